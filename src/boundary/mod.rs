@@ -1,0 +1,14 @@
+//! Solid boundaries as sampled boundary particles (paper §3.4 and §4.1–4.2).
+//!
+//! | module | what |
+//! |---|---|
+//! | [`samples`] | [`BoundarySamples`] storage (SoA) and the bodies that own ranges of it |
+//! | [`sampling`] | lattice sampling of tanks and boxes, and the sample volumes of eq. 14–15 |
+//! | [`friction`] | the Coulomb friction boundary condition, eq. 22 |
+
+pub mod friction;
+pub mod samples;
+pub mod sampling;
+
+pub use samples::{BodyKind, BoundaryBody, BoundarySamples};
+pub use sampling::{BoundarySampling, BoundaryShape, StaticBoundary};

@@ -1,0 +1,245 @@
+//! Sampling static solids into boundary particles at the fluid spacing, and the sample
+//! volumes of eq. 14–15.
+//!
+//! Two samplings:
+//! * [`BoundarySampling::Surface`]: one layer (Akinci et al. 2012, the paper's §4.1.1). The
+//!   volume is eq. 14, V_b = 1/Σ_k W_bk over the body's own samples.
+//! * [`BoundarySampling::Lattice`]: `layers` layers of the fluid's cubic lattice continued into
+//!   the solid. Eq. 14 is then evaluated on the complete lattice, V_b = 1/Σ_lattice W ≈ Δ³, so a
+//!   fluid particle beside a wall sees exactly the density of the bulk and the wall surface lies
+//!   half a spacing beyond the last samples (departure from the single-layer text: it makes the
+//!   rest state exact at walls, which the validation cases need).
+
+use bevy::math::{IVec3, Vec3};
+use bevy::prelude::Component;
+
+use crate::config::{Domain, SphConfig};
+use crate::error::SphError;
+use crate::kernel::CubicSpline;
+use crate::neighbours::{Grid, Periodic};
+
+/// Shape of a static solid, axis-aligned (m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BoundaryShape {
+    /// A container whose inside `min..max` holds fluid; walls are sampled outside it on every
+    /// face whose axis is not periodic (so with periodic x and z, two plates normal to y).
+    Tank { min: Vec3, max: Vec3 },
+    /// A solid box `min..max`; fluid stays outside; sampled inward from its faces.
+    Cuboid { min: Vec3, max: Vec3 },
+}
+
+/// How a solid is turned into samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BoundarySampling {
+    /// One layer with eq. 14 volumes (Akinci et al. 2012).
+    Surface,
+    /// `layers` (≥ 2) layers of the fluid lattice with the lattice volume.
+    Lattice { layers: u32 },
+}
+
+/// A static solid boundary. Spawn it as a component; the plugin samples it once.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct StaticBoundary {
+    pub shape: BoundaryShape,
+    pub sampling: BoundarySampling,
+    /// Coulomb friction coefficient μ ≥ 0 (eq. 22); 0 turns the friction pass off.
+    pub friction: f32,
+}
+
+impl StaticBoundary {
+    /// A closed tank with two lattice layers and no friction.
+    pub fn tank(min: Vec3, max: Vec3) -> Self {
+        Self {
+            shape: BoundaryShape::Tank { min, max },
+            sampling: BoundarySampling::Lattice { layers: 2 },
+            friction: 0.0,
+        }
+    }
+
+    pub fn cuboid(min: Vec3, max: Vec3) -> Self {
+        Self {
+            shape: BoundaryShape::Cuboid { min, max },
+            sampling: BoundarySampling::Lattice { layers: 2 },
+            friction: 0.0,
+        }
+    }
+
+    pub fn with_sampling(mut self, sampling: BoundarySampling) -> Self {
+        self.sampling = sampling;
+        self
+    }
+
+    pub fn with_friction(mut self, mu: f32) -> Self {
+        self.friction = mu;
+        self
+    }
+
+    /// Samples (position, normal into the fluid, volume, depth) at the config's spacing.
+    pub fn sample(&self, config: &SphConfig) -> Result<Vec<(Vec3, Vec3, f32, f32)>, SphError> {
+        crate::error::non_negative("boundary.friction", self.friction)?;
+        let layers = match self.sampling {
+            BoundarySampling::Surface => 1,
+            BoundarySampling::Lattice { layers } if layers >= 2 => layers as i32,
+            BoundarySampling::Lattice { layers } => {
+                return Err(SphError::param(
+                    "boundary.sampling.layers",
+                    layers as f64,
+                    "a lattice needs >= 2 layers (use Surface for one)",
+                ));
+            }
+        };
+        let (min, max, inside) = match self.shape {
+            BoundaryShape::Tank { min, max } => (min, max, false),
+            BoundaryShape::Cuboid { min, max } => (min, max, true),
+        };
+        if !(min.is_finite() && max.is_finite() && max.cmpgt(min).all()) {
+            return Err(SphError::InvalidScene(format!(
+                "boundary box [{min}, {max}] must be finite with max > min"
+            )));
+        }
+        let dx = config.spacing;
+        let n = ((max - min) / dx).round().as_ivec3();
+        if inside && n.min_element() < 1 {
+            return Err(SphError::InvalidScene(format!(
+                "boundary box [{min}, {max}] is thinner than one spacing ({dx} m) and cannot be sampled"
+            )));
+        }
+        let periodic = config.domain.periodic;
+        let (lo, hi) = if inside {
+            (IVec3::ZERO, n)
+        } else {
+            let pad = |a: usize| if periodic[a] { 0 } else { layers };
+            let p = IVec3::new(pad(0), pad(1), pad(2));
+            (-p, n + p)
+        };
+        let mut out = Vec::new();
+        for z in lo.z..hi.z {
+            for y in lo.y..hi.y {
+                for x in lo.x..hi.x {
+                    let p = min + (Vec3::new(x as f32, y as f32, z as f32) + 0.5) * dx;
+                    if let Some((normal, depth)) = self.classify(p, min, max, layers, dx, inside) {
+                        out.push((p, normal, 0.0, depth));
+                    }
+                }
+            }
+        }
+        if out.is_empty() {
+            return Err(SphError::InvalidScene(format!(
+                "boundary box [{min}, {max}] gives no sample (all its faces are periodic?)"
+            )));
+        }
+        let kernel = CubicSpline::new(config.support_radius());
+        match self.sampling {
+            BoundarySampling::Surface => surface_volumes(&mut out, &config.domain, &kernel),
+            BoundarySampling::Lattice { .. } => {
+                let v = lattice_volume(dx, &kernel);
+                out.iter_mut().for_each(|s| s.2 = v);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Normal (into the fluid) and depth of lattice point `p`, or `None` if not a sample.
+    fn classify(
+        &self,
+        p: Vec3,
+        min: Vec3,
+        max: Vec3,
+        layers: i32,
+        dx: f32,
+        inside: bool,
+    ) -> Option<(Vec3, f32)> {
+        let depth_max = layers as f32 * dx;
+        if inside {
+            // Distance to the nearest face; keep the outer `layers` layers.
+            let dmin = p - min;
+            let dmax = max - p;
+            let mut best = (f32::MAX, Vec3::ZERO);
+            for a in 0..3 {
+                let mut e = Vec3::ZERO;
+                if dmin[a] < best.0 {
+                    e[a] = -1.0;
+                    best = (dmin[a], e);
+                }
+                let mut e = Vec3::ZERO;
+                if dmax[a] < best.0 {
+                    e[a] = 1.0;
+                    best = (dmax[a], e);
+                }
+            }
+            (best.0 < depth_max).then_some((best.1, best.0))
+        } else {
+            let q = p.clamp(min, max);
+            let d = q - p;
+            if d == Vec3::ZERO {
+                return None;
+            }
+            let cheb = d.abs().max_element();
+            (cheb < depth_max).then(|| (d.normalize(), d.length()))
+        }
+    }
+}
+
+/// Eq. 14 on the complete cubic lattice of spacing `dx`: V = 1/Σ W(|k|·dx) (≈ dx³).
+pub fn lattice_volume(dx: f32, kernel: &CubicSpline) -> f32 {
+    let r = (kernel.support() / dx).ceil() as i32;
+    let mut sum = 0.0f64;
+    for z in -r..=r {
+        for y in -r..=r {
+            for x in -r..=r {
+                let d = Vec3::new(x as f32, y as f32, z as f32) * dx;
+                sum += kernel.w(d.length()) as f64;
+            }
+        }
+    }
+    (1.0 / sum) as f32
+}
+
+/// Eq. 14 over the samples themselves: V_b = 1/Σ_k W_bk, self included.
+fn surface_volumes(samples: &mut [(Vec3, Vec3, f32, f32)], domain: &Domain, kernel: &CubicSpline) {
+    let pts: Vec<Vec3> = samples.iter().map(|s| s.0).collect();
+    let mut grid = Grid::new(domain, kernel.support());
+    grid.build(&pts);
+    let per = Periodic::new(domain);
+    for (i, s) in samples.iter_mut().enumerate() {
+        let mut sum = 0.0f64;
+        grid.for_each_near(pts[i], |j| {
+            sum += kernel.w(per.delta(pts[i], pts[j as usize]).length()) as f64;
+        });
+        // Samples outside the grid see only themselves.
+        if sum == 0.0 {
+            sum = kernel.w_zero() as f64;
+        }
+        s.2 = (1.0 / sum) as f32;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lattice_volume_is_spacing_cubed() {
+        let dx = 0.05;
+        let v = lattice_volume(dx, &CubicSpline::new(2.0 * dx));
+        assert!((v / (dx * dx * dx) - 1.0).abs() < 1e-3, "{v}");
+    }
+
+    #[test]
+    fn tank_samples_have_inward_normals() {
+        let config = SphConfig {
+            spacing: 0.1,
+            domain: Domain::new(Vec3::splat(-1.0), Vec3::splat(2.0)),
+            ..Default::default()
+        };
+        let tank = StaticBoundary::tank(Vec3::ZERO, Vec3::ONE);
+        let s = tank.sample(&config).unwrap();
+        // 2 layers around a 10³ box: 14³ − 10³ samples.
+        assert_eq!(s.len(), 14 * 14 * 14 - 1000);
+        for (p, n, _, d) in &s {
+            // Stepping along the normal by the depth lands on the box surface.
+            let q = *p + *n * *d;
+            assert!((q.clamp(Vec3::ZERO, Vec3::ONE) - q).length() < 1e-4);
+        }
+    }
+}

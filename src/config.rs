@@ -1,0 +1,181 @@
+//! [`SphConfig`]: resolution, domain, solver tolerances and time stepping, with validation.
+
+use bevy::math::Vec3;
+use bevy::prelude::Resource;
+
+use crate::error::{SphError, non_negative, positive};
+
+/// Axis-aligned simulation domain (m). Fluid particles that leave it are removed and counted
+/// as escaped; along a periodic axis they wrap around instead.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Domain {
+    pub min: Vec3,
+    pub max: Vec3,
+    /// Periodic along x, y, z.
+    pub periodic: [bool; 3],
+}
+
+impl Domain {
+    pub fn new(min: Vec3, max: Vec3) -> Self {
+        Self {
+            min,
+            max,
+            periodic: [false; 3],
+        }
+    }
+
+    pub fn with_periodic(mut self, x: bool, y: bool, z: bool) -> Self {
+        self.periodic = [x, y, z];
+        self
+    }
+
+    pub fn size(&self) -> Vec3 {
+        self.max - self.min
+    }
+
+    pub fn contains(&self, p: Vec3) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+}
+
+/// Global settings of the fluid solver. Insert it before adding [`crate::SphPlugin`]
+/// (or let the plugin insert the default). SI units throughout.
+#[derive(Resource, Clone, Debug, PartialEq)]
+pub struct SphConfig {
+    /// Particle spacing Δ (m). The kernel support radius is h = 2Δ (paper, Table 1).
+    pub spacing: f32,
+    /// Gravity (m/s²).
+    pub gravity: Vec3,
+    /// Simulation domain.
+    pub domain: Domain,
+    /// CFL factor λ: dt ≤ λ·Δ / v_max.
+    pub cfl: f32,
+    /// Viscous limit factor C of the explicit step: dt ≤ C·h²/ν_max.
+    pub viscous_dt_factor: f32,
+    /// Largest and smallest time step (s).
+    pub max_dt: f32,
+    pub min_dt: f32,
+    /// Longest frame time accepted (s); a longer frame (a spike) is clamped to this.
+    pub max_frame_time: f32,
+    /// Most substeps per frame; past it the fluid runs slower than real time.
+    pub max_substeps: u32,
+    /// Density solver tolerance θ: average density error (fraction, paper: 0.1 %).
+    pub density_tolerance: f32,
+    /// Divergence solver on (Bender & Koschier's DFSPH) and its tolerance: average
+    /// |Dρ/Dt|·dt/ρ0 (fraction).
+    pub divergence_solver: bool,
+    pub divergence_tolerance: f32,
+    /// Iteration bounds of both solvers.
+    pub min_pressure_iterations: u32,
+    pub max_pressure_iterations: u32,
+    pub max_divergence_iterations: u32,
+    /// Steps between z-order re-sorts of the particle arrays.
+    pub sort_interval: u32,
+}
+
+impl Default for SphConfig {
+    fn default() -> Self {
+        Self {
+            spacing: 0.05,
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            domain: Domain::new(Vec3::splat(-10.0), Vec3::splat(10.0)),
+            cfl: 0.4,
+            viscous_dt_factor: 0.03,
+            max_dt: 5.0e-3,
+            min_dt: 1.0e-7,
+            max_frame_time: 0.1,
+            max_substeps: 400,
+            density_tolerance: 1.0e-3,
+            divergence_solver: true,
+            divergence_tolerance: 1.0e-3,
+            min_pressure_iterations: 2,
+            max_pressure_iterations: 100,
+            max_divergence_iterations: 100,
+            sort_interval: 16,
+        }
+    }
+}
+
+impl SphConfig {
+    /// Kernel support radius h = 2Δ (m).
+    pub fn support_radius(&self) -> f32 {
+        2.0 * self.spacing
+    }
+
+    /// Rest volume of one particle, Δ³ (m³).
+    pub fn particle_volume(&self) -> f32 {
+        self.spacing.powi(3)
+    }
+
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), SphError> {
+        positive("spacing", self.spacing)?;
+        if !self.gravity.is_finite() {
+            return Err(SphError::param(
+                "gravity",
+                f64::NAN,
+                "every component must be finite",
+            ));
+        }
+        let d = &self.domain;
+        if !(d.min.is_finite() && d.max.is_finite()) {
+            return Err(SphError::param("domain", f64::NAN, "bounds must be finite"));
+        }
+        let size = d.size();
+        let min_size = size.min_element();
+        if min_size < 2.0 * self.support_radius() {
+            return Err(SphError::param(
+                "domain",
+                min_size as f64,
+                "every side must be at least two kernel supports (4 × spacing) long",
+            ));
+        }
+        let cells = (size / self.support_radius()).ceil() + 3.0;
+        if cells.x as f64 * cells.y as f64 * cells.z as f64 > 2.0e8 {
+            return Err(SphError::param(
+                "domain",
+                (cells.x * cells.y * cells.z) as f64,
+                "too many grid cells for this spacing (at most 2e8): shrink the domain or coarsen the spacing",
+            ));
+        }
+        positive("cfl", self.cfl)?;
+        if self.cfl > 2.0 {
+            return Err(SphError::param("cfl", self.cfl as f64, "must be <= 2"));
+        }
+        positive("viscous_dt_factor", self.viscous_dt_factor)?;
+        positive("max_dt", self.max_dt)?;
+        positive("min_dt", self.min_dt)?;
+        if self.min_dt > self.max_dt {
+            return Err(SphError::param(
+                "min_dt",
+                self.min_dt as f64,
+                "must not exceed max_dt",
+            ));
+        }
+        positive("max_frame_time", self.max_frame_time)?;
+        if self.max_substeps == 0 {
+            return Err(SphError::param("max_substeps", 0.0, "must be >= 1"));
+        }
+        positive("density_tolerance", self.density_tolerance)?;
+        positive("divergence_tolerance", self.divergence_tolerance)?;
+        if self.max_pressure_iterations == 0 || self.max_divergence_iterations == 0 {
+            return Err(SphError::param(
+                "max_pressure_iterations",
+                0.0,
+                "iteration caps must be >= 1",
+            ));
+        }
+        if self.min_pressure_iterations > self.max_pressure_iterations {
+            return Err(SphError::param(
+                "min_pressure_iterations",
+                self.min_pressure_iterations as f64,
+                "must not exceed max_pressure_iterations",
+            ));
+        }
+        if self.sort_interval == 0 {
+            return Err(SphError::param("sort_interval", 0.0, "must be >= 1"));
+        }
+        non_negative("gravity magnitude", self.gravity.length())?;
+        Ok(())
+    }
+}

@@ -1,0 +1,103 @@
+//! [`SphDiagnostics`]: per-step figures, run totals and which passes ran.
+
+use bevy::prelude::Resource;
+
+use crate::error::SphError;
+
+/// Figures of the last step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepStats {
+    /// Time step (s).
+    pub dt: f32,
+    /// Mean and largest predicted density error of the density solve (fractions).
+    pub avg_density_error: f32,
+    pub max_density_error: f32,
+    pub pressure_iterations: u32,
+    pub divergence_iterations: u32,
+    /// Largest particle speed (m/s) and kinetic energy ½Σm|v|² (J) after the step.
+    pub max_speed: f32,
+    pub kinetic_energy: f64,
+    /// Non-finite positions or velocities found (and removed) in this step: must stay 0.
+    pub nan_count: u32,
+    /// Particles that left the domain in this step (removed).
+    pub escaped: u32,
+}
+
+/// How many times each pass ran (counts of substeps).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PassCounts {
+    pub neighbour_search: u64,
+    pub z_order_sort: u64,
+    pub density: u64,
+    /// Steps in which boundary samples contributed (any sample exists).
+    pub boundary: u64,
+    pub divergence_solve: u64,
+    pub strain_rate: u64,
+    pub viscosity: u64,
+    pub pressure_solve: u64,
+    pub friction: u64,
+    pub integration: u64,
+    pub coupling: u64,
+}
+
+/// Diagnostics of the fluid solver, updated every substep.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct SphDiagnostics {
+    pub last: StepStats,
+    pub steps: u64,
+    /// Simulated time (s).
+    pub simulated_seconds: f64,
+    /// Frame time dropped by the frame clamp and the substep cap (s).
+    pub dropped_seconds: f64,
+    pub sum_avg_density_error: f64,
+    pub max_density_error: f32,
+    pub sum_pressure_iterations: u64,
+    pub sum_divergence_iterations: u64,
+    pub max_speed: f32,
+    pub nan_count: u64,
+    pub escaped: u64,
+    pub passes: PassCounts,
+    /// The last configuration or scene error; while set for the config, the solver does not step.
+    pub error: Option<SphError>,
+}
+
+impl SphDiagnostics {
+    /// Mean over steps of the mean density error (fraction).
+    pub fn avg_density_error(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.sum_avg_density_error / self.steps as f64
+        }
+    }
+
+    /// Mean density-solver iterations per step.
+    pub fn avg_pressure_iterations(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.sum_pressure_iterations as f64 / self.steps as f64
+        }
+    }
+
+    pub fn avg_divergence_iterations(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.sum_divergence_iterations as f64 / self.steps as f64
+        }
+    }
+
+    pub(crate) fn record(&mut self, s: StepStats) {
+        self.last = s;
+        self.steps += 1;
+        self.simulated_seconds += s.dt as f64;
+        self.sum_avg_density_error += s.avg_density_error as f64;
+        self.max_density_error = self.max_density_error.max(s.max_density_error);
+        self.sum_pressure_iterations += s.pressure_iterations as u64;
+        self.sum_divergence_iterations += s.divergence_iterations as u64;
+        self.max_speed = self.max_speed.max(s.max_speed);
+        self.nan_count += s.nan_count as u64;
+        self.escaped += s.escaped as u64;
+    }
+}

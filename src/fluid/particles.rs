@@ -1,0 +1,168 @@
+//! [`FluidParticles`]: the struct-of-arrays particle storage.
+
+use bevy::math::Vec3;
+use bevy::prelude::Resource;
+
+use super::material::FluidMaterial;
+use crate::config::SphConfig;
+use crate::error::SphError;
+
+/// All fluid particles, one array per quantity (SoA). Index `i` is the same particle in
+/// every array; the order changes when the solver re-sorts particles in z-order.
+/// Mass is uniform per material: mᵢ = ρ0·Δ³.
+#[derive(Resource, Default, Debug, Clone)]
+pub struct FluidParticles {
+    /// Position x (m).
+    pub position: Vec<Vec3>,
+    /// Velocity v (m/s).
+    pub velocity: Vec<Vec3>,
+    /// Density ρ (kg/m³), eq. 16.
+    pub density: Vec<f32>,
+    /// Kinematic viscosity ν (m²/s) from the Cross model, eq. 4.
+    pub viscosity: Vec<f32>,
+    /// Shear rate M (1/s), eq. 3 (zero when no material is shear-dependent).
+    pub shear_rate: Vec<f32>,
+    /// Pressure p (Pa) of the last density solve (diagnostic, p = κ·ρ0·ρ0 … see pressure module).
+    pub pressure: Vec<f32>,
+    /// Index into [`Self::materials`].
+    pub material: Vec<u16>,
+    /// DFSPH factor αᵢ (eq. 33 without the density error), s²-free form, m⁻⁶·m⁸.
+    pub(crate) factor: Vec<f32>,
+    /// Density-solver stiffness κᵢ (1/s²·1) kept for the warm start.
+    pub(crate) kappa: Vec<f32>,
+    /// Divergence-solver stiffness κᵛᵢ kept for the warm start.
+    pub(crate) kappa_v: Vec<f32>,
+    /// Scratch: predicted density ratio ρ*/ρ0 or density rate.
+    pub(crate) scratch: Vec<f32>,
+    /// Scratch: acceleration (m/s²).
+    pub(crate) accel: Vec<Vec3>,
+    /// Materials in use (at most u16::MAX). All share one rest density.
+    pub materials: Vec<FluidMaterial>,
+}
+
+impl FluidParticles {
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    /// Rest density ρ0 shared by all materials (kg/m³); 1000 if none yet.
+    pub fn rest_density(&self) -> f32 {
+        self.materials.first().map_or(1000.0, |m| m.rest_density)
+    }
+
+    /// Mass of one particle, ρ0·Δ³ (kg).
+    pub fn particle_mass(&self, config: &SphConfig) -> f32 {
+        self.rest_density() * config.particle_volume()
+    }
+
+    /// Total mass (kg), summed in f64.
+    pub fn total_mass(&self, config: &SphConfig) -> f64 {
+        self.len() as f64 * self.particle_mass(config) as f64
+    }
+
+    /// Whether any particle's viscosity depends on the shear rate (the strain-rate pass runs).
+    pub fn any_shear_dependent(&self) -> bool {
+        self.materials
+            .iter()
+            .any(|m| m.rheology.is_shear_dependent())
+    }
+
+    /// Registers `material` (validated) and returns its index.
+    pub fn add_material(&mut self, material: FluidMaterial) -> Result<u16, SphError> {
+        material.validate()?;
+        if let Some(first) = self.materials.first() {
+            if first.rest_density != material.rest_density {
+                return Err(SphError::param(
+                    "material.rest_density",
+                    material.rest_density as f64,
+                    "all fluids must share one rest density (multiphase is not supported)",
+                ));
+            }
+        }
+        if let Some(i) = self.materials.iter().position(|m| *m == material) {
+            return Ok(i as u16);
+        }
+        if self.materials.len() >= u16::MAX as usize {
+            return Err(SphError::InvalidScene("too many materials".into()));
+        }
+        self.materials.push(material);
+        Ok((self.materials.len() - 1) as u16)
+    }
+
+    /// Appends one particle at rest state (ρ = ρ0, ν = ν0).
+    pub fn push(&mut self, position: Vec3, velocity: Vec3, material: u16) {
+        let m = self.materials[material as usize];
+        self.position.push(position);
+        self.velocity.push(velocity);
+        self.density.push(m.rest_density);
+        self.viscosity.push(m.rheology.nu0);
+        self.shear_rate.push(0.0);
+        self.pressure.push(0.0);
+        self.material.push(material);
+        self.factor.push(0.0);
+        self.kappa.push(0.0);
+        self.kappa_v.push(0.0);
+        self.scratch.push(0.0);
+        self.accel.push(Vec3::ZERO);
+    }
+
+    /// Applies `perm` (new index k holds old particle perm[k]) to every array, using `tmp`
+    /// buffers so that steady-state sorting allocates nothing.
+    pub(crate) fn permute(&mut self, perm: &[u32], tmp: &mut PermuteScratch) {
+        fn apply<T: Copy>(v: &mut Vec<T>, perm: &[u32], buf: &mut Vec<T>) {
+            buf.clear();
+            buf.extend(perm.iter().map(|&p| v[p as usize]));
+            std::mem::swap(v, buf);
+        }
+        apply(&mut self.position, perm, &mut tmp.v3);
+        apply(&mut self.velocity, perm, &mut tmp.v3);
+        apply(&mut self.accel, perm, &mut tmp.v3);
+        apply(&mut self.density, perm, &mut tmp.f);
+        apply(&mut self.viscosity, perm, &mut tmp.f);
+        apply(&mut self.shear_rate, perm, &mut tmp.f);
+        apply(&mut self.pressure, perm, &mut tmp.f);
+        apply(&mut self.factor, perm, &mut tmp.f);
+        apply(&mut self.kappa, perm, &mut tmp.f);
+        apply(&mut self.kappa_v, perm, &mut tmp.f);
+        apply(&mut self.scratch, perm, &mut tmp.f);
+        apply(&mut self.material, perm, &mut tmp.u);
+    }
+
+    /// Removes the particles whose `keep` flag is false (escaped ones), keeping order.
+    pub(crate) fn retain(&mut self, keep: &[bool]) {
+        fn filt<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut k = 0;
+            for i in 0..v.len() {
+                if keep[i] {
+                    v[k] = v[i];
+                    k += 1;
+                }
+            }
+            v.truncate(k);
+        }
+        filt(&mut self.position, keep);
+        filt(&mut self.velocity, keep);
+        filt(&mut self.accel, keep);
+        filt(&mut self.density, keep);
+        filt(&mut self.viscosity, keep);
+        filt(&mut self.shear_rate, keep);
+        filt(&mut self.pressure, keep);
+        filt(&mut self.factor, keep);
+        filt(&mut self.kappa, keep);
+        filt(&mut self.kappa_v, keep);
+        filt(&mut self.scratch, keep);
+        filt(&mut self.material, keep);
+    }
+}
+
+/// Reusable buffers for [`FluidParticles::permute`].
+#[derive(Default, Debug)]
+pub(crate) struct PermuteScratch {
+    v3: Vec<Vec3>,
+    f: Vec<f32>,
+    u: Vec<u16>,
+}

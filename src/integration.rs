@@ -1,0 +1,92 @@
+//! Time step size (CFL and viscous limit) and the position update (eq. 30).
+
+use rayon::prelude::*;
+
+use crate::config::SphConfig;
+use crate::fluid::FluidParticles;
+use crate::neighbours::Periodic;
+
+/// Largest stable step (s): dt ≤ λΔ/v_max (CFL), dt ≤ C·h²/ν_max (explicit viscosity),
+/// clamped to [min_dt, max_dt]. `max_speed` is the last step's largest speed; the speed
+/// gained from gravity over one max_dt is added so a resting fluid does not take a step too
+/// large for the fall that starts it.
+pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) -> f32 {
+    let h = config.support_radius();
+    let v = max_speed + config.gravity.length() * config.max_dt;
+    let mut dt = config.max_dt;
+    if v > 0.0 {
+        dt = dt.min(config.cfl * config.spacing / v);
+    }
+    if max_viscosity > 0.0 {
+        dt = dt.min(config.viscous_dt_factor * h * h / max_viscosity);
+    }
+    dt.max(config.min_dt)
+}
+
+/// Outcome of [`integrate_positions`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IntegrationStats {
+    pub max_speed: f32,
+    pub kinetic_energy: f64,
+    pub escaped: u32,
+    pub nan_count: u32,
+}
+
+/// x ← x + dt·v (eq. 30), wrapping periodic axes. Particles outside the domain (escaped) or
+/// with a non-finite position or velocity are removed and counted, so neither spreads.
+pub fn integrate_positions(
+    particles: &mut FluidParticles,
+    config: &SphConfig,
+    dt: f32,
+    keep: &mut Vec<bool>,
+) -> IntegrationStats {
+    let per = Periodic::new(&config.domain);
+    let domain = config.domain;
+    let mass = particles.particle_mass(config) as f64;
+    let n = particles.len();
+    keep.clear();
+    keep.resize(n, true);
+    let (max_speed, ke, escaped, nan) = particles
+        .position
+        .par_iter_mut()
+        .zip(particles.velocity.par_iter())
+        .zip(keep.par_iter_mut())
+        .map(|((x, v), k)| {
+            if !(v.is_finite() && x.is_finite()) {
+                *k = false;
+                return (0.0f32, 0.0f64, 0u32, 1u32);
+            }
+            let p = per.wrap(*x + *v * dt, domain.min);
+            *x = p;
+            let inside = (0..3)
+                .all(|a| domain.periodic[a] || (p[a] >= domain.min[a] && p[a] <= domain.max[a]));
+            if !inside {
+                *k = false;
+                return (0.0, 0.0, 1, 0);
+            }
+            let s2 = v.length_squared();
+            (s2.sqrt(), 0.5 * mass * s2 as f64, 0, 0)
+        })
+        .reduce(
+            || (0.0, 0.0, 0, 0),
+            |a, b| (a.0.max(b.0), a.1 + b.1, a.2 + b.2, a.3 + b.3),
+        );
+    if escaped + nan > 0 {
+        particles.retain(keep);
+    }
+    IntegrationStats {
+        max_speed,
+        kinetic_energy: ke,
+        escaped,
+        nan_count: nan,
+    }
+}
+
+/// Largest ν the explicit step must resolve (m²/s): ν0 of every material (ν ≤ ν0).
+pub fn max_viscosity(particles: &FluidParticles) -> f32 {
+    particles
+        .materials
+        .iter()
+        .map(|m| m.rheology.nu0)
+        .fold(0.0, f32::max)
+}

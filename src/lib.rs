@@ -1,0 +1,67 @@
+//! # bevy_viscous_sph
+//!
+//! Non-Newtonian SPH fluids for Bevy, after Wang et al. (2018), *Fluid-Solid Boundary Handling
+//! Using Pairwise Interaction Model for Non-Newtonian Fluid*: cubic B-spline SPH, Cross-model
+//! shear-thinning viscosity, boundary particles with volume contribution Ψ, Coulomb friction at
+//! walls, and a DFSPH density solver.
+//!
+//! ## Equation map
+//! | paper | here |
+//! |---|---|
+//! | cubic B-spline, h = 2Δ (Table 1) | [`kernel::CubicSpline`] |
+//! | eq. 2–4, 10–11 (Cross viscosity) | [`viscosity`], [`fluid::CrossModel`] |
+//! | eq. 12 (free surface, no tension) | [`pressure`] (κ ≥ 0) |
+//! | eq. 13–16 (boundary Ψ, density) | [`boundary::sampling`], [`density`] |
+//! | eq. 22 (Coulomb friction) | [`boundary::friction`] |
+//! | eq. 23–33 (DFSPH) | [`pressure`] |
+//! | eq. 30 (positions), time step | [`integration`] |
+//!
+//! ## Use
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_viscous_sph::prelude::*;
+//!
+//! let mut app = App::new();
+//! app.add_plugins((MinimalPlugins, TransformPlugin, SphPlugin::default()))
+//!     .insert_resource(SphConfig {
+//!         spacing: 0.05,
+//!         domain: Domain::new(Vec3::ZERO, Vec3::new(2.0, 2.0, 1.0)),
+//!         ..default()
+//!     });
+//! app.world_mut().spawn(StaticBoundary::tank(Vec3::ZERO, Vec3::new(2.0, 2.0, 1.0)));
+//! app.world_mut().spawn(FluidBlock::new(Vec3::ZERO, Vec3::new(0.5, 1.0, 1.0), FluidMaterial::water()));
+//! app.update();
+//! ```
+
+pub mod boundary;
+pub mod config;
+pub mod density;
+pub mod diagnostics;
+pub mod error;
+pub mod fluid;
+pub mod integration;
+pub mod kernel;
+pub mod neighbours;
+pub mod plugin;
+pub mod pressure;
+pub mod schedule;
+pub mod solver_state;
+pub mod systems;
+pub mod viscosity;
+
+pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, StaticBoundary};
+pub use config::{Domain, SphConfig};
+pub use diagnostics::{SphDiagnostics, StepStats};
+pub use error::SphError;
+pub use fluid::{CrossModel, FluidBlock, FluidBlockError, FluidMaterial, FluidParticles};
+pub use plugin::SphPlugin;
+pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep};
+
+/// Everything a game needs to add fluid.
+pub mod prelude {
+    pub use crate::{
+        BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, FluidBlock,
+        FluidBlockError, FluidMaterial, FluidParticles, SphConfig, SphDiagnostics, SphError,
+        SphFrameSystems, SphPlugin, SphSystems, StaticBoundary,
+    };
+}

@@ -1,0 +1,105 @@
+//! [`SphPlugin`]: adds the resources, the substep schedule and the frame driver.
+//!
+//! | adds | kind |
+//! |---|---|
+//! | [`SphConfig`] (default if absent), [`FluidParticles`], [`BoundarySamples`], [`SphDiagnostics`], [`SolverState`], [`SphTimeStep`] | resources |
+//! | [`SphSubstep`] with [`SphSystems`] chained | schedule |
+//! | [`SphFrameSystems::Setup`] → [`SphFrameSystems::Advance`] | sets in the chosen schedule, before rapier's `SyncBackend` |
+
+use bevy::ecs::schedule::{InternedScheduleLabel, ScheduleLabel, SingleThreadedExecutor};
+use bevy::prelude::*;
+use bevy_rapier3d::plugin::PhysicsSet;
+
+use crate::boundary::BoundarySamples;
+use crate::config::SphConfig;
+use crate::diagnostics::SphDiagnostics;
+use crate::fluid::FluidParticles;
+use crate::schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep, advance_fluid};
+use crate::solver_state::SolverState;
+use crate::systems::*;
+
+/// The fluid plugin. `SphPlugin::default()` runs in `FixedUpdate`; use
+/// [`SphPlugin::in_schedule`] for another schedule (e.g. `Update` for variable frames).
+pub struct SphPlugin {
+    schedule: InternedScheduleLabel,
+}
+
+impl Default for SphPlugin {
+    fn default() -> Self {
+        Self {
+            schedule: FixedUpdate.intern(),
+        }
+    }
+}
+
+impl SphPlugin {
+    /// Runs the frame driver in `schedule`; each run advances the fluid by that schedule's
+    /// `Time` delta.
+    pub fn in_schedule(schedule: impl ScheduleLabel) -> Self {
+        Self {
+            schedule: schedule.intern(),
+        }
+    }
+}
+
+impl Plugin for SphPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<SphConfig>()
+            .init_resource::<FluidParticles>()
+            .init_resource::<BoundarySamples>()
+            .init_resource::<SphDiagnostics>()
+            .init_resource::<SolverState>()
+            .init_resource::<SphTimeStep>();
+
+        let mut substep = Schedule::new(SphSubstep);
+        substep.set_executor(SingleThreadedExecutor::new());
+        app.add_schedule(substep);
+        app.configure_sets(
+            SphSubstep,
+            (
+                SphSystems::NeighbourSearch,
+                SphSystems::Density,
+                SphSystems::Viscosity,
+                SphSystems::Pressure,
+                SphSystems::Friction,
+                SphSystems::Integration,
+                SphSystems::Coupling,
+            )
+                .chain(),
+        );
+        app.add_systems(
+            SphSubstep,
+            (
+                neighbour_search.in_set(SphSystems::NeighbourSearch),
+                density_pass.in_set(SphSystems::Density),
+                (
+                    strain_rate_pass.run_if(|p: Res<FluidParticles>| p.any_shear_dependent()),
+                    viscosity_pass,
+                )
+                    .chain()
+                    .in_set(SphSystems::Viscosity),
+                pressure_pass.in_set(SphSystems::Pressure),
+                friction_pass
+                    .run_if(|b: Res<BoundarySamples>| b.any_friction())
+                    .in_set(SphSystems::Friction),
+                integration_pass.in_set(SphSystems::Integration),
+            ),
+        );
+
+        app.configure_sets(
+            self.schedule,
+            (SphFrameSystems::Setup, SphFrameSystems::Advance)
+                .chain()
+                .before(PhysicsSet::SyncBackend),
+        );
+        app.add_systems(
+            self.schedule,
+            (
+                (spawn_fluid_blocks, sample_static_boundaries).in_set(SphFrameSystems::Setup),
+                (ApplyDeferred, advance_fluid)
+                    .chain()
+                    .in_set(SphFrameSystems::Advance),
+            ),
+        );
+    }
+}

@@ -1,0 +1,16 @@
+//! DFSPH pressure solvers (paper §4.3, eq. 23–33; Bender & Koschier 2017).
+//!
+//! Both solvers iterate a Jacobi update of a per-particle stiffness κ on the velocities:
+//! Δvᵢ = −dt [Σⱼ V(κᵢ + κⱼ)∇Wᵢⱼ + Σ_k V_k κᵢ∇W_ik] (eq. 26–29 in volume form; the boundary
+//! mirrors κᵢ, Akinci et al. 2012). The pressure is pᵢ = κᵢρᵢ²/ρ0. Only compression is
+//! corrected (κ ≥ 0): a free surface keeps zero pressure (eq. 12) and no negative pressure
+//! pulls surface particles into clumps.
+//!
+//! | solver | target | error |
+//! |---|---|---|
+//! | [`solve_density`] | ρ*/ρ0 = 1 (eq. 28, 31–33) | mean of max(ρ*/ρ0 − 1, 0) |
+//! | [`solve_divergence`] | Dρ/Dt = 0 | mean of max(Dρ/Dt/ρ0, 0)·dt |
+
+mod solvers;
+
+pub use solvers::{SolverInput, SolverResult, solve_density, solve_divergence};

@@ -1,0 +1,166 @@
+use bevy::math::Vec3;
+use rayon::prelude::*;
+
+use crate::density::StepGeometry;
+use crate::neighbours::{NeighbourLists, Neighbours};
+
+/// What both solvers read: geometry, boundary samples, α factors, tolerances.
+pub struct SolverInput<'a> {
+    pub lists: &'a NeighbourLists,
+    pub geo: &'a StepGeometry,
+    pub dt: f32,
+    pub x: &'a [Vec3],
+    /// ρᵢ/ρ0 is density/rest_density.
+    pub density: &'a [f32],
+    pub rest_density: f32,
+    pub factor: &'a [f32],
+    pub xb: &'a [Vec3],
+    pub vb: &'a [Vec3],
+    pub volb: &'a [f32],
+    pub tolerance: f32,
+    pub min_iterations: u32,
+    pub max_iterations: u32,
+}
+
+/// Outcome of one solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolverResult {
+    pub iterations: u32,
+    /// Mean error at the end (fraction).
+    pub avg_error: f32,
+    /// Largest per-particle error at the end (fraction).
+    pub max_error: f32,
+}
+
+/// Dρᵢ/Dt / ρ0 = Σⱼ V(vᵢ − vⱼ)·∇Wᵢⱼ + Σ_k V_k(vᵢ − v_k)·∇W_ik (1/s), the rate behind eq. 28.
+#[inline(always)]
+fn density_rate(inp: &SolverInput<'_>, i: usize, nb: Neighbours<'_>, v: &[Vec3]) -> f32 {
+    let (xi, vi) = (inp.x[i], v[i]);
+    let mut rate = 0.0f32;
+    for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+        let j = j as usize;
+        rate += (vi - v[j]).dot(inp.geo.periodic.delta(xi, inp.x[j])) * g;
+    }
+    rate *= inp.geo.fluid_volume;
+    for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+        let b = b as usize;
+        rate += (vi - inp.vb[b]).dot(inp.geo.periodic.delta(xi, inp.xb[b])) * (g * inp.volb[b]);
+    }
+    rate
+}
+
+/// v_new = v − dt[Σⱼ V(κᵢ+κⱼ)∇Wᵢⱼ + Σ_k V_kκᵢ∇W_ik], eq. 29.
+fn apply_stiffness(inp: &SolverInput<'_>, kappa: &[f32], v: &[Vec3], v_new: &mut [Vec3]) {
+    inp.lists.par_map(v_new, |i, nb| {
+        let (xi, ki) = (inp.x[i], kappa[i]);
+        let mut dv = Vec3::ZERO;
+        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+            let j = j as usize;
+            dv += inp.geo.periodic.delta(xi, inp.x[j]) * ((ki + kappa[j]) * g);
+        }
+        dv *= inp.geo.fluid_volume;
+        if ki != 0.0 {
+            for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+                let b = b as usize;
+                dv += inp.geo.periodic.delta(xi, inp.xb[b]) * (ki * g * inp.volb[b]);
+            }
+        }
+        v[i] - inp.dt * dv
+    });
+}
+
+/// Shared Jacobi loop: `error(i, nb, v)` gives a particle's error (≥ 0, fraction) and
+/// `to_kappa` turns it into a stiffness increment δκ = error·αᵢ·`to_kappa`.
+#[allow(clippy::too_many_arguments)]
+fn iterate(
+    inp: &SolverInput<'_>,
+    to_kappa: f32,
+    error: impl Fn(usize, Neighbours<'_>, &[Vec3]) -> f32 + Sync,
+    error_scale: f32,
+    v: &mut Vec<Vec3>,
+    kappa: &mut [f32],
+    delta: &mut [f32],
+    v_tmp: &mut Vec<Vec3>,
+) -> SolverResult {
+    let n = v.len();
+    v_tmp.resize(n, Vec3::ZERO);
+    // Warm start: half of the last step's stiffness.
+    kappa.par_iter_mut().for_each(|k| *k *= 0.5);
+    apply_stiffness(inp, kappa, v, v_tmp);
+    std::mem::swap(v, v_tmp);
+    let mut result = SolverResult::default();
+    loop {
+        let (sum, max) = inp.lists.par_map_stats(delta, |i, nb| {
+            let e = error(i, nb, v).max(0.0);
+            (e * inp.factor[i] * to_kappa, e * error_scale)
+        });
+        result.avg_error = if n > 0 { (sum / n as f64) as f32 } else { 0.0 };
+        result.max_error = max;
+        if (result.iterations >= inp.min_iterations && result.avg_error <= inp.tolerance)
+            || result.iterations >= inp.max_iterations
+        {
+            break;
+        }
+        apply_stiffness(inp, delta, v, v_tmp);
+        std::mem::swap(v, v_tmp);
+        kappa
+            .par_iter_mut()
+            .zip(delta.par_iter())
+            .for_each(|(k, d)| *k += d);
+        result.iterations += 1;
+    }
+    result
+}
+
+/// Density solve (eq. 28–33): iterate until the mean predicted density error
+/// max(ρ*/ρ0 − 1, 0) is below the tolerance; ρ*/ρ0 = ρ/ρ0 + dt·Dρ/Dt/ρ0 (eq. 28, with the
+/// actual ρ(t) rather than the text's assumption ρ(t) = ρ0). `kappa` persists between steps.
+pub fn solve_density(
+    inp: &SolverInput<'_>,
+    v: &mut Vec<Vec3>,
+    kappa: &mut [f32],
+    delta: &mut [f32],
+    v_tmp: &mut Vec<Vec3>,
+) -> SolverResult {
+    let inv_rho0 = 1.0 / inp.rest_density;
+    let dt = inp.dt;
+    iterate(
+        inp,
+        1.0 / (dt * dt),
+        |i, nb, v| inp.density[i] * inv_rho0 + dt * density_rate(inp, i, nb, v) - 1.0,
+        1.0,
+        v,
+        kappa,
+        delta,
+        v_tmp,
+    )
+}
+
+/// Divergence-free solve (Bender & Koschier 2017): iterate until the mean compressive
+/// density rate times dt is below the tolerance. Particles with fewer than 20 neighbours
+/// (the free surface) are left alone, as in SPlisHSPlasH.
+pub fn solve_divergence(
+    inp: &SolverInput<'_>,
+    v: &mut Vec<Vec3>,
+    kappa: &mut [f32],
+    delta: &mut [f32],
+    v_tmp: &mut Vec<Vec3>,
+) -> SolverResult {
+    let dt = inp.dt;
+    iterate(
+        inp,
+        1.0 / dt,
+        |i, nb, v| {
+            if nb.fluid.len() + nb.boundary.len() < 20 {
+                0.0
+            } else {
+                density_rate(inp, i, nb, v)
+            }
+        },
+        dt,
+        v,
+        kappa,
+        delta,
+        v_tmp,
+    )
+}

@@ -1,0 +1,100 @@
+//! The substep schedule, its system sets and the frame driver.
+//!
+//! | item | runs in | what |
+//! |---|---|---|
+//! | [`SphFrameSystems::Setup`] | the plugin's schedule (default `FixedUpdate`) | turns new [`crate::FluidBlock`] and [`crate::StaticBoundary`] components into particles and samples |
+//! | [`SphFrameSystems::Advance`] | same, before rapier's `PhysicsSet::SyncBackend` | splits the frame time into substeps and runs [`SphSubstep`] for each |
+//! | [`SphSystems`] | [`SphSubstep`] | the seven passes of one step, chained in this order |
+//!
+//! User code that pushes the fluid (e.g. moves a boundary) runs before `Advance`.
+
+use bevy::ecs::schedule::ScheduleLabel;
+use bevy::prelude::*;
+
+use crate::config::SphConfig;
+use crate::diagnostics::SphDiagnostics;
+use crate::fluid::FluidParticles;
+use crate::integration::{max_viscosity, stable_time_step};
+use crate::solver_state::SolverState;
+
+/// The schedule of one fluid substep, run as many times per frame as the time step needs.
+#[derive(ScheduleLabel, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SphSubstep;
+
+/// Passes of one substep, chained in this order inside [`SphSubstep`].
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SphSystems {
+    /// Grid, z-order re-sort (every `sort_interval` steps) and CSR neighbour lists.
+    NeighbourSearch,
+    /// Density with boundary Ψ (eq. 16), DFSPH factors, then the divergence-free solve.
+    Density,
+    /// Strain rate and Cross viscosity (eq. 10, 3, 4; skipped when no material is
+    /// shear-dependent) and the predicted velocity v* with gravity and viscosity (eq. 25, 11).
+    Viscosity,
+    /// The DFSPH density solve (eq. 28–33).
+    Pressure,
+    /// Coulomb friction at boundaries (eq. 22); skipped when no boundary has μ > 0.
+    Friction,
+    /// Position update (eq. 30), escapes and non-finite values, step statistics.
+    Integration,
+    /// Fluid load on dynamic bodies (eq. 20–21); skipped when no dynamic body exists.
+    Coupling,
+}
+
+/// Frame-level sets in the plugin's schedule.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SphFrameSystems {
+    Setup,
+    Advance,
+}
+
+/// The current substep's time step (s), readable by systems in [`SphSubstep`].
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct SphTimeStep {
+    pub dt: f32,
+}
+
+/// Splits `frame` seconds into substeps no longer than `dt_max`, avoiding a tiny last one.
+pub fn next_substep(remaining: f32, dt_max: f32) -> f32 {
+    if remaining <= dt_max {
+        remaining
+    } else if remaining < 2.0 * dt_max {
+        0.5 * remaining
+    } else {
+        dt_max
+    }
+}
+
+/// Exclusive driver: clamps the frame time (a spike becomes at most `max_frame_time`) and
+/// runs [`SphSubstep`] until the frame is covered or `max_substeps` is reached.
+pub fn advance_fluid(world: &mut World) {
+    let frame = world.resource::<Time>().delta_secs();
+    let config = world.resource::<SphConfig>().clone();
+    if let Err(e) = config.validate() {
+        let mut diag = world.resource_mut::<SphDiagnostics>();
+        if diag.error.as_ref() != Some(&e) {
+            error!("bevy_viscous_sph: {e}; the fluid does not step until it is fixed");
+            diag.error = Some(e);
+        }
+        return;
+    }
+    if world.resource::<FluidParticles>().is_empty() {
+        return;
+    }
+    let mut remaining = frame.min(config.max_frame_time);
+    let dropped = (frame - remaining).max(0.0) as f64;
+    let mut substeps = 0;
+    while remaining > 1e-7 && substeps < config.max_substeps {
+        let speed = world.resource::<SolverState>().max_speed;
+        let nu = max_viscosity(world.resource::<FluidParticles>());
+        let dt = next_substep(remaining, stable_time_step(&config, speed, nu));
+        world.resource_mut::<SphTimeStep>().dt = dt;
+        world.run_schedule(SphSubstep);
+        remaining -= dt;
+        substeps += 1;
+        if world.resource::<FluidParticles>().is_empty() {
+            break;
+        }
+    }
+    world.resource_mut::<SphDiagnostics>().dropped_seconds += dropped + remaining.max(0.0) as f64;
+}

@@ -1,0 +1,58 @@
+//! [`SolverState`]: grids, neighbour lists and reused buffers that live between steps.
+
+use bevy::math::Vec3;
+use bevy::prelude::Resource;
+
+use crate::config::{Domain, SphConfig};
+use crate::density::StepGeometry;
+use crate::diagnostics::StepStats;
+use crate::fluid::particles::PermuteScratch;
+use crate::kernel::CubicSpline;
+use crate::neighbours::{Grid, NeighbourLists, Periodic};
+
+/// Solver working state. Everything here is reused from step to step, so a steady-state step
+/// allocates nothing.
+#[derive(Resource, Default, Debug)]
+pub struct SolverState {
+    pub(crate) grid: Grid,
+    pub(crate) boundary_grid: Grid,
+    /// Neighbour lists of the current step.
+    pub lists: NeighbourLists,
+    pub(crate) geometry: Option<StepGeometry>,
+    built_for: Option<(f32, Domain)>,
+    pub(crate) permute: PermuteScratch,
+    pub(crate) keys: Vec<(u64, u32)>,
+    pub(crate) perm: Vec<u32>,
+    pub(crate) v_tmp: Vec<Vec3>,
+    pub(crate) keep: Vec<bool>,
+    pub(crate) steps_since_sort: u32,
+    /// Largest speed after the last step (m/s), for the CFL condition.
+    pub max_speed: f32,
+    /// Figures gathered by the passes of the current step.
+    pub(crate) pending: StepStats,
+}
+
+impl SolverState {
+    /// (Re)creates the grids when spacing or domain changed. Returns the step geometry.
+    pub(crate) fn ensure(&mut self, config: &SphConfig) -> StepGeometry {
+        let key = (config.spacing, config.domain);
+        if self.built_for != Some(key) {
+            let h = config.support_radius();
+            self.grid = Grid::new(&config.domain, h);
+            self.boundary_grid = Grid::new(&config.domain, h);
+            self.geometry = Some(StepGeometry {
+                kernel: CubicSpline::new(h),
+                periodic: Periodic::new(&config.domain),
+                fluid_volume: config.particle_volume(),
+            });
+            self.built_for = Some(key);
+            self.steps_since_sort = 0;
+        }
+        self.geometry.unwrap()
+    }
+
+    /// Whether [`Self::ensure`] has to rebuild the boundary grid for this config.
+    pub(crate) fn is_built_for(&self, config: &SphConfig) -> bool {
+        self.built_for == Some((config.spacing, config.domain))
+    }
+}

@@ -1,0 +1,349 @@
+//! Thin Bevy systems around the pure passes; one per [`crate::SphSystems`] variant.
+
+use bevy::prelude::*;
+use rayon::prelude::*;
+
+use crate::boundary::friction::coulomb_friction;
+use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
+use crate::config::SphConfig;
+use crate::density::density_and_factor;
+use crate::diagnostics::{SphDiagnostics, StepStats};
+use crate::fluid::{FluidBlock, FluidBlockError, FluidBlockSpawned, FluidParticles};
+use crate::integration::integrate_positions;
+use crate::neighbours::z_order;
+use crate::pressure::{SolverInput, solve_density, solve_divergence};
+use crate::schedule::SphTimeStep;
+use crate::solver_state::SolverState;
+use crate::viscosity::{strain_rate, viscous_acceleration};
+
+/// Marker: this [`StaticBoundary`] was sampled into body `index` of [`BoundarySamples`].
+#[derive(Component, Clone, Copy, Debug)]
+pub struct BoundarySampled {
+    pub index: usize,
+}
+
+/// Turns new [`FluidBlock`]s into particles; a bad block gets [`FluidBlockError`] and a log line.
+pub fn spawn_fluid_blocks(
+    mut commands: Commands,
+    blocks: Query<(Entity, &FluidBlock), (Without<FluidBlockSpawned>, Without<FluidBlockError>)>,
+    config: Res<SphConfig>,
+    mut particles: ResMut<FluidParticles>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    if blocks.is_empty() || config.validate().is_err() {
+        return;
+    }
+    for (entity, block) in &blocks {
+        match block.spawn_into(&mut particles, &config) {
+            Ok(count) => {
+                commands.entity(entity).insert(FluidBlockSpawned { count });
+            }
+            Err(e) => {
+                error!("bevy_viscous_sph: fluid block {entity}: {e}");
+                commands.entity(entity).insert(FluidBlockError(e.clone()));
+                diag.error = Some(e);
+            }
+        }
+    }
+}
+
+/// Samples new [`StaticBoundary`]s into [`BoundarySamples`].
+pub fn sample_static_boundaries(
+    mut commands: Commands,
+    new: Query<(Entity, &StaticBoundary), Without<BoundarySampled>>,
+    config: Res<SphConfig>,
+    mut samples: ResMut<BoundarySamples>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    if new.is_empty() || config.validate().is_err() {
+        return;
+    }
+    for (entity, boundary) in &new {
+        match boundary.sample(&config) {
+            Ok(s) => {
+                let index = samples.add_body(Some(entity), BodyKind::Static, boundary.friction, s);
+                commands.entity(entity).insert(BoundarySampled { index });
+            }
+            Err(e) => {
+                warn!("bevy_viscous_sph: boundary {entity} cannot be sampled: {e}");
+                commands
+                    .entity(entity)
+                    .insert(BoundarySampled { index: usize::MAX });
+                diag.error = Some(e);
+            }
+        }
+    }
+}
+
+/// [`crate::SphSystems::NeighbourSearch`].
+pub fn neighbour_search(
+    config: Res<SphConfig>,
+    mut particles: ResMut<FluidParticles>,
+    mut boundary: ResMut<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let rebuilt = !state.is_built_for(&config);
+    let geo = state.ensure(&config);
+    let st = &mut *state;
+    if st.steps_since_sort == 0 {
+        z_order(&st.grid, &particles.position, &mut st.keys, &mut st.perm);
+        particles.permute(&st.perm, &mut st.permute);
+        diag.passes.z_order_sort += 1;
+    }
+    st.steps_since_sort = (st.steps_since_sort + 1) % config.sort_interval;
+    st.grid.build(&particles.position);
+    if boundary.dirty || rebuilt {
+        st.boundary_grid.build(&boundary.position);
+        boundary.dirty = false;
+    }
+    let bgrid = (!boundary.is_empty()).then_some(&st.boundary_grid);
+    st.lists.build(
+        &particles.position,
+        &st.grid,
+        &boundary.position,
+        bgrid,
+        &geo.kernel,
+        &geo.periodic,
+    );
+    st.pending = StepStats::default();
+    diag.passes.neighbour_search += 1;
+}
+
+/// [`crate::SphSystems::Density`]: eq. 16, α factors, then the divergence-free solve.
+pub fn density_pass(
+    config: Res<SphConfig>,
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let st = &mut *state;
+    let geo = st
+        .geometry
+        .expect("geometry is set by the neighbour search");
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    density_and_factor(
+        &st.lists,
+        &geo,
+        rho0,
+        &p.position,
+        &boundary.position,
+        &boundary.volume,
+        &mut p.density,
+        &mut p.factor,
+    );
+    diag.passes.density += 1;
+    if !boundary.is_empty() {
+        diag.passes.boundary += 1;
+    }
+    if config.divergence_solver {
+        let input = SolverInput {
+            lists: &st.lists,
+            geo: &geo,
+            dt: time_step.dt,
+            x: &p.position,
+            density: &p.density,
+            rest_density: rho0,
+            factor: &p.factor,
+            xb: &boundary.position,
+            vb: &boundary.velocity,
+            volb: &boundary.volume,
+            tolerance: config.divergence_tolerance,
+            min_iterations: 1,
+            max_iterations: config.max_divergence_iterations,
+        };
+        let r = solve_divergence(
+            &input,
+            &mut p.velocity,
+            &mut p.kappa_v,
+            &mut p.scratch,
+            &mut st.v_tmp,
+        );
+        st.pending.divergence_iterations = r.iterations;
+        diag.passes.divergence_solve += 1;
+    }
+}
+
+/// [`crate::SphSystems::Viscosity`], first half: shear rate and ν (eq. 10, 3, 4).
+pub fn strain_rate_pass(
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    state: Res<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let geo = state
+        .geometry
+        .expect("geometry is set by the neighbour search");
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    strain_rate(
+        &state.lists,
+        &geo,
+        rho0,
+        &p.position,
+        &p.velocity,
+        &p.density,
+        &p.material,
+        &p.materials,
+        &boundary.position,
+        &boundary.velocity,
+        &boundary.volume,
+        &mut p.shear_rate,
+        &mut p.viscosity,
+    );
+    diag.passes.strain_rate += 1;
+}
+
+/// [`crate::SphSystems::Viscosity`], second half: v* = v + dt(g + viscous acceleration).
+pub fn viscosity_pass(
+    config: Res<SphConfig>,
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    state: Res<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let geo = state
+        .geometry
+        .expect("geometry is set by the neighbour search");
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    viscous_acceleration(
+        &state.lists,
+        &geo,
+        rho0,
+        config.spacing,
+        time_step.dt,
+        config.gravity,
+        &p.position,
+        &p.velocity,
+        &p.density,
+        &p.viscosity,
+        &boundary.position,
+        &boundary.velocity,
+        &boundary.volume,
+        &boundary.normal,
+        &boundary.depth,
+        &mut p.accel,
+    );
+    std::mem::swap(&mut p.velocity, &mut p.accel);
+    diag.passes.viscosity += 1;
+}
+
+/// [`crate::SphSystems::Pressure`]: the density solve; pressures pᵢ = κᵢρᵢ²/ρ0.
+pub fn pressure_pass(
+    config: Res<SphConfig>,
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let st = &mut *state;
+    let geo = st
+        .geometry
+        .expect("geometry is set by the neighbour search");
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    let input = SolverInput {
+        lists: &st.lists,
+        geo: &geo,
+        dt: time_step.dt,
+        x: &p.position,
+        density: &p.density,
+        rest_density: rho0,
+        factor: &p.factor,
+        xb: &boundary.position,
+        vb: &boundary.velocity,
+        volb: &boundary.volume,
+        tolerance: config.density_tolerance,
+        min_iterations: config.min_pressure_iterations,
+        max_iterations: config.max_pressure_iterations,
+    };
+    let r = solve_density(
+        &input,
+        &mut p.velocity,
+        &mut p.kappa,
+        &mut p.scratch,
+        &mut st.v_tmp,
+    );
+    p.pressure
+        .par_iter_mut()
+        .zip(p.kappa.par_iter().zip(p.density.par_iter()))
+        .for_each(|(pr, (k, rho))| *pr = k * rho * rho / rho0);
+    st.pending.pressure_iterations = r.iterations;
+    st.pending.avg_density_error = r.avg_error;
+    st.pending.max_density_error = r.max_error;
+    diag.passes.pressure_solve += 1;
+}
+
+/// [`crate::SphSystems::Friction`]: eq. 22 against the kernel-weighted wall normal and wall
+/// velocity of the particle's boundary neighbours with μ > 0.
+pub fn friction_pass(
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let st = &mut *state;
+    let geo = st
+        .geometry
+        .expect("geometry is set by the neighbour search");
+    let p = &mut *particles;
+    let mu_of: Vec<f32> = boundary.bodies.iter().map(|b| b.friction).collect();
+    let (x, v) = (&p.position, &p.velocity);
+    st.v_tmp.resize(v.len(), Vec3::ZERO);
+    st.lists.par_map(&mut st.v_tmp, |i, nb| {
+        let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
+        for &b in nb.boundary {
+            let b = b as usize;
+            let m = mu_of[boundary.body[b] as usize];
+            if m > 0.0 {
+                let w = geo
+                    .kernel
+                    .w(geo.periodic.delta(x[i], boundary.position[b]).length());
+                n += boundary.normal[b] * w;
+                vw += boundary.velocity[b] * w;
+                mu += m * w;
+                wsum += w;
+            }
+        }
+        if wsum <= 0.0 || n.length_squared() < 1e-12 {
+            return v[i];
+        }
+        let vw = vw / wsum;
+        vw + coulomb_friction(v[i] - vw, n.normalize(), mu / wsum)
+    });
+    std::mem::swap(&mut p.velocity, &mut st.v_tmp);
+    diag.passes.friction += 1;
+}
+
+/// [`crate::SphSystems::Integration`]: positions, escapes, non-finite values, statistics.
+pub fn integration_pass(
+    config: Res<SphConfig>,
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let st = &mut *state;
+    let s = integrate_positions(&mut particles, &config, time_step.dt, &mut st.keep);
+    if s.nan_count > 0 {
+        warn!(
+            "bevy_viscous_sph: removed {} particles with non-finite position or velocity",
+            s.nan_count
+        );
+    }
+    st.max_speed = s.max_speed;
+    let mut stats = st.pending;
+    stats.dt = time_step.dt;
+    stats.max_speed = s.max_speed;
+    stats.kinetic_energy = s.kinetic_energy;
+    stats.escaped = s.escaped;
+    stats.nan_count = s.nan_count;
+    diag.record(stats);
+    diag.passes.integration += 1;
+}

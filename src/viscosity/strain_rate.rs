@@ -1,0 +1,54 @@
+use bevy::math::{Mat3, Vec3};
+
+use crate::density::StepGeometry;
+use crate::fluid::FluidMaterial;
+use crate::neighbours::NeighbourLists;
+
+/// Shear rate and Cross viscosity of every particle.
+///
+/// Eq. 10 with the sign that makes it a gradient: ∇vᵢ = Σⱼ (mⱼ/ρⱼ)(vⱼ − vᵢ) ⊗ ∇Wᵢⱼ
+/// + Σ_k V_k (v_k − vᵢ) ⊗ ∇W_ik (the text's vᵢ − vⱼ gives −∇v, harmless for M but wrong as a
+/// gradient). Eq. 3 reads "trace(M)²"; the shear rate meant is M = √(½ tr(M·M)) with
+/// M = ∇v + ∇vᵀ, which equals |u′| in simple shear. Then ν = ν(M) by eq. 4.
+#[allow(clippy::too_many_arguments)]
+pub fn strain_rate(
+    lists: &NeighbourLists,
+    geo: &StepGeometry,
+    rest_density: f32,
+    x: &[Vec3],
+    v: &[Vec3],
+    density: &[f32],
+    material: &[u16],
+    materials: &[FluidMaterial],
+    xb: &[Vec3],
+    vb: &[Vec3],
+    volb: &[f32],
+    shear_rate: &mut [f32],
+    viscosity: &mut [f32],
+) {
+    let mass = rest_density * geo.fluid_volume;
+    lists.par_map2(shear_rate, viscosity, |i, nb| {
+        let (xi, vi) = (x[i], v[i]);
+        let mut grad = Mat3::ZERO;
+        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+            let j = j as usize;
+            let gw = geo.periodic.delta(xi, x[j]) * (g * mass / density[j]);
+            grad += outer(v[j] - vi, gw);
+        }
+        for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+            let b = b as usize;
+            let gw = geo.periodic.delta(xi, xb[b]) * (g * volb[b]);
+            grad += outer(vb[b] - vi, gw);
+        }
+        let m = grad + grad.transpose();
+        let mm = m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared();
+        let rate = (0.5 * mm).sqrt();
+        let nu = materials[material[i] as usize].rheology.viscosity(rate);
+        (rate, nu)
+    });
+}
+
+#[inline(always)]
+fn outer(a: Vec3, b: Vec3) -> Mat3 {
+    Mat3::from_cols(a * b.x, a * b.y, a * b.z)
+}
