@@ -5,7 +5,7 @@ use bevy::prelude::Resource;
 
 use crate::error::{SphError, non_negative, positive};
 
-/// Axis-aligned simulation domain (m). Fluid particles that leave it are removed and counted
+/// Axis-aligned simulation domain (m). Fluid particles more than h beyond it are removed and counted
 /// as escaped; along a periodic axis they wrap around instead.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Domain {
@@ -80,7 +80,7 @@ impl Default for SphConfig {
             gravity: Vec3::new(0.0, -9.81, 0.0),
             domain: Domain::new(Vec3::splat(-10.0), Vec3::splat(10.0)),
             cfl: 0.4,
-            viscous_dt_factor: 0.03,
+            viscous_dt_factor: 0.02,
             max_dt: 5.0e-3,
             min_dt: 1.0e-7,
             max_frame_time: 0.1,

@@ -32,7 +32,8 @@ pub struct IntegrationStats {
     pub nan_count: u32,
 }
 
-/// x ← x + dt·v (eq. 30), wrapping periodic axes. Particles outside the domain (escaped) or
+/// x ← x + dt·v (eq. 30), wrapping periodic axes. Particles more than h outside the domain
+/// (escaped: a wall at the domain's edge lies within h of it) or
 /// with a non-finite position or velocity are removed and counted, so neither spreads.
 pub fn integrate_positions(
     particles: &mut FluidParticles,
@@ -41,6 +42,7 @@ pub fn integrate_positions(
     keep: &mut Vec<bool>,
 ) -> IntegrationStats {
     let per = Periodic::new(&config.domain);
+    let h = config.support_radius();
     let domain = config.domain;
     let mass = particles.particle_mass(config) as f64;
     let n = particles.len();
@@ -58,8 +60,9 @@ pub fn integrate_positions(
             }
             let p = per.wrap(*x + *v * dt, domain.min);
             *x = p;
-            let inside = (0..3)
-                .all(|a| domain.periodic[a] || (p[a] >= domain.min[a] && p[a] <= domain.max[a]));
+            let inside = (0..3).all(|a| {
+                domain.periodic[a] || (p[a] >= domain.min[a] - h && p[a] <= domain.max[a] + h)
+            });
             if !inside {
                 *k = false;
                 return (0.0, 0.0, 1, 0);

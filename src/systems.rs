@@ -233,7 +233,7 @@ pub fn viscosity_pass(
     diag.passes.viscosity += 1;
 }
 
-/// [`crate::SphSystems::Pressure`]: the density solve; pressures pᵢ = κᵢρᵢ²/ρ0.
+/// [`crate::SphSystems::Pressure`]: the density solve; pressures pᵢ = (κᵢ + κᵛᵢ)ρᵢ²/ρ0.
 pub fn pressure_pass(
     config: Res<SphConfig>,
     time_step: Res<SphTimeStep>,
@@ -270,10 +270,12 @@ pub fn pressure_pass(
         &mut p.scratch,
         &mut st.v_tmp,
     );
+    // Both solvers apply Δv = −dt Σ V(κᵢ + κⱼ)∇W in one step: the pressure is their sum.
     p.pressure
         .par_iter_mut()
-        .zip(p.kappa.par_iter().zip(p.density.par_iter()))
-        .for_each(|(pr, (k, rho))| *pr = k * rho * rho / rho0);
+        .zip(p.kappa.par_iter().zip(p.kappa_v.par_iter()))
+        .zip(p.density.par_iter())
+        .for_each(|((pr, (k, kv)), rho)| *pr = (k + kv) * rho * rho / rho0);
     st.pending.pressure_iterations = r.iterations;
     st.pending.avg_density_error = r.avg_error;
     st.pending.max_density_error = r.max_error;

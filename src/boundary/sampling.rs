@@ -47,11 +47,11 @@ pub struct StaticBoundary {
 }
 
 impl StaticBoundary {
-    /// A closed tank with two lattice layers and no friction.
+    /// A closed tank sampled as one layer (Akinci, eq. 14), no friction.
     pub fn tank(min: Vec3, max: Vec3) -> Self {
         Self {
             shape: BoundaryShape::Tank { min, max },
-            sampling: BoundarySampling::Lattice { layers: 2 },
+            sampling: BoundarySampling::Surface,
             friction: 0.0,
         }
     }
@@ -59,7 +59,7 @@ impl StaticBoundary {
     pub fn cuboid(min: Vec3, max: Vec3) -> Self {
         Self {
             shape: BoundaryShape::Cuboid { min, max },
-            sampling: BoundarySampling::Lattice { layers: 2 },
+            sampling: BoundarySampling::Surface,
             friction: 0.0,
         }
     }
@@ -232,7 +232,8 @@ mod tests {
             domain: Domain::new(Vec3::splat(-1.0), Vec3::splat(2.0)),
             ..Default::default()
         };
-        let tank = StaticBoundary::tank(Vec3::ZERO, Vec3::ONE);
+        let tank = StaticBoundary::tank(Vec3::ZERO, Vec3::ONE)
+            .with_sampling(BoundarySampling::Lattice { layers: 2 });
         let s = tank.sample(&config).unwrap();
         // 2 layers around a 10³ box: 14³ − 10³ samples.
         assert_eq!(s.len(), 14 * 14 * 14 - 1000);

@@ -14,7 +14,7 @@ use crate::neighbours::NeighbourLists;
 /// Boundary samples are no-slip walls moving with the solid: vᵢ_k = β(vᵢ − v_k). For lattice
 /// walls β = 1 + d_k/dᵢ mirrors the velocity linearly through the wall surface (Morris et al.
 /// 1997), d_k the sample's depth and dᵢ the particle's distance to the surface (floored at
-/// Δ/4, β ≤ 5); for surface samples (d_k = 0) β = 1.
+/// Δ/4, β ≤ 2 for stability of the explicit step); for surface samples (d_k = 0) β = 1.
 #[allow(clippy::too_many_arguments)]
 pub fn viscous_acceleration(
     lists: &NeighbourLists,
@@ -56,7 +56,7 @@ pub fn viscous_acceleration(
             let depth = depthb[b];
             let beta = if depth > 0.0 {
                 let di = (d.dot(normalb[b]) - depth).max(d_floor);
-                (1.0 + depth / di).min(5.0)
+                (1.0 + depth / di).min(2.0)
             } else {
                 1.0
             };

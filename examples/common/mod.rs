@@ -1,0 +1,400 @@
+//! Shared by every example: the common flags, the JSON report, the headless runner and (with
+//! the `render` feature) a window with particles, an orbit camera and screenshots.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_viscous_sph::prelude::*;
+
+/// `--headless`, `--seconds S`, `--spacing M`, `--report PATH`, `--screenshot PATH`.
+#[derive(Clone, Debug, Resource)]
+pub struct Flags {
+    pub headless: bool,
+    pub seconds: f64,
+    pub spacing: Option<f32>,
+    pub report: Option<PathBuf>,
+    pub screenshot: Option<PathBuf>,
+}
+
+impl Flags {
+    /// Parses `std::env::args`; `default_seconds` applies without `--seconds`.
+    pub fn parse(default_seconds: f64) -> Result<Self, String> {
+        let mut f = Flags {
+            headless: false,
+            seconds: default_seconds,
+            spacing: None,
+            report: None,
+            screenshot: None,
+        };
+        let mut args = std::env::args().skip(1);
+        while let Some(a) = args.next() {
+            let mut value = |name: &str| args.next().ok_or(format!("{name} needs a value"));
+            match a.as_str() {
+                "--headless" => f.headless = true,
+                "--seconds" => {
+                    f.seconds = value("--seconds")?
+                        .parse()
+                        .map_err(|e| format!("--seconds: {e}"))?
+                }
+                "--spacing" => {
+                    f.spacing = Some(
+                        value("--spacing")?
+                            .parse()
+                            .map_err(|e| format!("--spacing: {e}"))?,
+                    )
+                }
+                "--report" => f.report = Some(value("--report")?.into()),
+                "--screenshot" => f.screenshot = Some(value("--screenshot")?.into()),
+                "--help" | "-h" => {
+                    return Err(
+                        "flags: --headless --seconds S --spacing M --report PATH --screenshot PATH"
+                            .into(),
+                    );
+                }
+                other => return Err(format!("unknown flag {other}")),
+            }
+        }
+        if !(f.seconds.is_finite() && f.seconds > 0.0) {
+            return Err(format!("--seconds must be > 0, got {}", f.seconds));
+        }
+        if let Some(s) = f.spacing {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(format!("--spacing must be > 0, got {s}"));
+            }
+        }
+        if cfg!(not(feature = "render")) && !f.headless {
+            eprintln!("built without the `render` feature: running headless");
+            f.headless = true;
+        }
+        Ok(f)
+    }
+}
+
+/// The common JSON report.
+#[derive(serde::Serialize, Debug)]
+pub struct Report {
+    pub example: String,
+    pub particles: usize,
+    pub boundary_samples: usize,
+    pub spacing: f32,
+    pub steps: u64,
+    pub simulated_seconds: f64,
+    pub wall_seconds: f64,
+    pub avg_density_error: f64,
+    pub max_density_error: f32,
+    pub avg_pressure_iterations: f64,
+    pub avg_divergence_iterations: f64,
+    pub max_speed: f32,
+    pub nan_count: u64,
+    pub escaped_particles: u64,
+    pub error: Option<String>,
+}
+
+pub fn report(app: &App, example: &str, wall: f64) -> Report {
+    let w = app.world();
+    let d = w.resource::<SphDiagnostics>();
+    Report {
+        example: example.into(),
+        particles: w.resource::<FluidParticles>().len(),
+        boundary_samples: w.resource::<BoundarySamples>().len(),
+        spacing: w.resource::<SphConfig>().spacing,
+        steps: d.steps,
+        simulated_seconds: d.simulated_seconds,
+        wall_seconds: wall,
+        avg_density_error: d.avg_density_error(),
+        max_density_error: d.max_density_error,
+        avg_pressure_iterations: d.avg_pressure_iterations(),
+        avg_divergence_iterations: d.avg_divergence_iterations(),
+        max_speed: d.max_speed,
+        nan_count: d.nan_count,
+        escaped_particles: d.escaped,
+        error: d.error.as_ref().map(|e| e.to_string()),
+    }
+}
+
+pub fn write_report(path: &Option<PathBuf>, r: &Report) {
+    if let Some(p) = path {
+        let json = serde_json::to_string_pretty(r).expect("report serialises");
+        if let Err(e) = std::fs::write(p, json) {
+            eprintln!("cannot write report {}: {e}", p.display());
+        } else {
+            println!("report written to {}", p.display());
+        }
+    }
+}
+
+/// Fixed step of the examples (s).
+pub const FRAME: f64 = 1.0 / 60.0;
+
+/// A headless app (MinimalPlugins) stepping the fluid by exact fixed frames.
+pub fn headless_app(config: SphConfig) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin))
+        .insert_resource(config)
+        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
+        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
+        .add_plugins(SphPlugin::default());
+    app
+}
+
+/// Runs a headless app until `flags.seconds` are simulated, printing progress with an ETA,
+/// then writes the report. Exits non-zero if the solver reported an error.
+pub fn run_headless(mut app: App, example: &str, flags: &Flags) {
+    let start = Instant::now();
+    let mut next_print = 0.0;
+    loop {
+        app.update();
+        let d = app.world().resource::<SphDiagnostics>();
+        let t = d.simulated_seconds;
+        if let Some(e) = &d.error {
+            eprintln!("error: {e}");
+            break;
+        }
+        let wall = start.elapsed().as_secs_f64();
+        if t >= next_print || t >= flags.seconds {
+            let eta = if t > 0.0 {
+                wall / t * (flags.seconds - t).max(0.0)
+            } else {
+                0.0
+            };
+            println!(
+                "t = {t:7.3} / {:.3} s  steps {:6}  dt {:.2e} s  density error {:.3} %  iterations {}  max speed {:.2} m/s  wall {wall:.1} s  ETA {eta:.1} s",
+                flags.seconds,
+                d.steps,
+                d.last.dt,
+                d.last.avg_density_error * 100.0,
+                d.last.pressure_iterations,
+                d.last.max_speed
+            );
+            next_print = t + (flags.seconds / 20.0).max(FRAME);
+        }
+        if t >= flags.seconds - 1e-9 {
+            break;
+        }
+    }
+    let r = report(&app, example, start.elapsed().as_secs_f64());
+    write_report(&flags.report, &r);
+    if r.error.is_some() {
+        std::process::exit(2);
+    }
+}
+
+#[cfg(feature = "render")]
+pub mod window {
+    //! Windowed viewer: particles as small spheres coloured by speed, orbit camera
+    //! (drag with the left mouse button, scroll to zoom), optional screenshot then exit.
+
+    use super::*;
+    use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
+    use bevy::render::view::screenshot::{Screenshot, save_to_disk};
+
+    #[derive(Resource)]
+    struct Palette(Vec<Handle<StandardMaterial>>, Handle<Mesh>);
+
+    #[derive(Component)]
+    struct ParticleView;
+
+    #[derive(Component)]
+    pub struct Orbit {
+        pub focus: Vec3,
+        pub radius: f32,
+        pub yaw: f32,
+        pub pitch: f32,
+    }
+
+    #[derive(Resource)]
+    struct RunState {
+        start: Instant,
+        example: String,
+        shot_frame: Option<u32>,
+        frames_after: u32,
+    }
+
+    /// A windowed app showing the fluid; exits after `flags.seconds` of simulated time
+    /// (writing the report, and the screenshot if asked).
+    pub fn windowed_app(
+        config: SphConfig,
+        flags: &Flags,
+        example: &str,
+        focus: Vec3,
+        radius: f32,
+    ) -> App {
+        let mut app = App::new();
+        app.add_plugins(DefaultPlugins.set(WindowPlugin {
+            primary_window: Some(Window {
+                title: format!("bevy_viscous_sph: {example}"),
+                resolution: (1280, 720).into(),
+                ..default()
+            }),
+            ..default()
+        }))
+        .insert_resource(config)
+        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
+        .insert_resource(flags.clone())
+        .insert_resource(RunState {
+            start: Instant::now(),
+            example: example.into(),
+            shot_frame: None,
+            frames_after: 0,
+        })
+        .add_plugins(SphPlugin::default())
+        .add_systems(
+            Startup,
+            move |mut commands: Commands,
+                  mut meshes: ResMut<Assets<Mesh>>,
+                  mut mats: ResMut<Assets<StandardMaterial>>| {
+                let palette = (0..8)
+                    .map(|k| {
+                        let t = k as f32 / 7.0;
+                        mats.add(StandardMaterial {
+                            base_color: Color::srgb(0.1 + 0.9 * t, 0.35 + 0.4 * t, 0.9 - 0.6 * t),
+                            perceptual_roughness: 0.3,
+                            ..default()
+                        })
+                    })
+                    .collect();
+                commands.insert_resource(Palette(palette, meshes.add(Sphere::new(0.5))));
+                commands.spawn((
+                    Camera3d::default(),
+                    Transform::default(),
+                    Orbit {
+                        focus,
+                        radius,
+                        yaw: -0.6,
+                        pitch: 0.45,
+                    },
+                ));
+                commands.spawn((
+                    DirectionalLight {
+                        illuminance: 9000.0,
+                        shadow_maps_enabled: false,
+                        ..default()
+                    },
+                    Transform::from_xyz(3.0, 8.0, 5.0).looking_at(Vec3::ZERO, Vec3::Y),
+                ));
+                commands.insert_resource(GlobalAmbientLight {
+                    brightness: 400.0,
+                    ..default()
+                });
+            },
+        )
+        .add_systems(Update, (orbit_camera, sync_particles, finish));
+        app
+    }
+
+    fn orbit_camera(
+        buttons: Res<ButtonInput<MouseButton>>,
+        motion: Res<AccumulatedMouseMotion>,
+        scroll: Res<AccumulatedMouseScroll>,
+        mut q: Query<(&mut Orbit, &mut Transform)>,
+    ) {
+        for (mut o, mut t) in &mut q {
+            if buttons.pressed(MouseButton::Left) {
+                o.yaw -= motion.delta.x * 0.005;
+                o.pitch = (o.pitch + motion.delta.y * 0.005).clamp(-1.4, 1.4);
+            }
+            o.radius = (o.radius * (1.0 - scroll.delta.y * 0.1)).max(0.2);
+            let dir = Vec3::new(
+                o.pitch.cos() * o.yaw.sin(),
+                o.pitch.sin(),
+                o.pitch.cos() * o.yaw.cos(),
+            );
+            *t = Transform::from_translation(o.focus + dir * o.radius).looking_at(o.focus, Vec3::Y);
+        }
+    }
+
+    fn sync_particles(
+        mut commands: Commands,
+        particles: Res<FluidParticles>,
+        config: Res<SphConfig>,
+        palette: Option<Res<Palette>>,
+        mut views: Query<
+            (&mut Transform, &mut MeshMaterial3d<StandardMaterial>),
+            With<ParticleView>,
+        >,
+    ) {
+        let Some(palette) = palette else { return };
+        let n = particles.len();
+        let have = views.iter().count();
+        let scale = Vec3::splat(config.spacing);
+        for i in have..n {
+            commands.spawn((
+                ParticleView,
+                Mesh3d(palette.1.clone()),
+                MeshMaterial3d(palette.0[0].clone()),
+                Transform::from_translation(particles.position[i]).with_scale(scale),
+            ));
+        }
+        let vmax = particles
+            .velocity
+            .iter()
+            .map(|v| v.length())
+            .fold(0.5f32, f32::max);
+        for (i, (mut t, mut m)) in views.iter_mut().enumerate() {
+            if i >= n {
+                t.scale = Vec3::ZERO;
+                continue;
+            }
+            t.translation = particles.position[i];
+            let k = ((particles.velocity[i].length() / vmax) * 7.0).round() as usize;
+            if m.0 != palette.0[k.min(7)] {
+                m.0 = palette.0[k.min(7)].clone();
+            }
+        }
+    }
+
+    fn finish(
+        mut commands: Commands,
+        flags: Res<Flags>,
+        mut state: ResMut<RunState>,
+        diag: Res<SphDiagnostics>,
+        particles: Res<FluidParticles>,
+        samples: Res<BoundarySamples>,
+        config: Res<SphConfig>,
+        mut exit: MessageWriter<AppExit>,
+    ) {
+        if diag.simulated_seconds < flags.seconds - 1e-9 && diag.error.is_none() {
+            return;
+        }
+        if state.shot_frame.is_none() {
+            if let Some(path) = &flags.screenshot {
+                commands
+                    .spawn(Screenshot::primary_window())
+                    .observe(save_to_disk(path.clone()));
+            }
+            state.shot_frame = Some(0);
+            let d = &*diag;
+            let r = Report {
+                example: state.example.clone(),
+                particles: particles.len(),
+                boundary_samples: samples.len(),
+                spacing: config.spacing,
+                steps: d.steps,
+                simulated_seconds: d.simulated_seconds,
+                wall_seconds: state.start.elapsed().as_secs_f64(),
+                avg_density_error: d.avg_density_error(),
+                max_density_error: d.max_density_error,
+                avg_pressure_iterations: d.avg_pressure_iterations(),
+                avg_divergence_iterations: d.avg_divergence_iterations(),
+                max_speed: d.max_speed,
+                nan_count: d.nan_count,
+                escaped_particles: d.escaped,
+                error: d.error.as_ref().map(|e| e.to_string()),
+            };
+            write_report(&flags.report, &r);
+            return;
+        }
+        // Give the screenshot a few frames to reach the disk.
+        state.frames_after += 1;
+        let done = match &flags.screenshot {
+            Some(p) => p.exists() && state.frames_after > 3,
+            None => true,
+        };
+        if done || state.frames_after > 600 {
+            exit.write(AppExit::Success);
+        }
+    }
+}

@@ -1,0 +1,109 @@
+//! Shared headless app for the integration tests: MinimalPlugins, TransformPlugin, the
+//! fluid plugin in FixedUpdate, and exact fixed steps per `app.update()`.
+#![allow(dead_code)]
+
+use std::time::Duration;
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_viscous_sph::prelude::*;
+
+/// Fixed step of the test apps (s). The fluid substeps inside it as its time step needs.
+pub const FRAME: f64 = 1.0 / 50.0;
+
+pub fn build_app(config: SphConfig) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin))
+        .insert_resource(config)
+        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
+        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
+        .add_plugins(SphPlugin::default());
+    app
+}
+
+/// Updates until the fluid has simulated at least `seconds` in total.
+pub fn run_until(app: &mut App, seconds: f64) {
+    let mut guard = 0;
+    while app.world().resource::<SphDiagnostics>().simulated_seconds < seconds - 1e-9 {
+        app.update();
+        guard += 1;
+        assert!(
+            guard < 1_000_000,
+            "the fluid does not advance: {:?}",
+            app.world().resource::<SphDiagnostics>().error
+        );
+    }
+}
+
+/// Updates until the plugin has spawned the scene's particles (FixedUpdate does not run in
+/// the very first frame); returns the particle count.
+pub fn start(app: &mut App) -> usize {
+    for _ in 0..10 {
+        app.update();
+        let n = app.world().resource::<FluidParticles>().len();
+        if n > 0 {
+            return n;
+        }
+    }
+    panic!("no particle was spawned");
+}
+
+pub fn diagnostics(app: &App) -> SphDiagnostics {
+    app.world().resource::<SphDiagnostics>().clone()
+}
+
+pub fn particles(app: &App) -> FluidParticles {
+    app.world().resource::<FluidParticles>().clone()
+}
+
+/// Asserts that nothing went non-finite and nothing escaped.
+pub fn assert_clean(app: &App) {
+    let d = diagnostics(app);
+    assert_eq!(d.nan_count, 0, "non-finite values appeared");
+    assert_eq!(d.escaped, 0, "particles escaped");
+    assert!(d.error.is_none(), "error: {:?}", d.error);
+    let p = particles(app);
+    assert!(p.position.iter().all(|x| x.is_finite()));
+    assert!(p.velocity.iter().all(|v| v.is_finite()));
+    assert!(p.density.iter().all(|r| r.is_finite()));
+}
+
+/// Plane Poiseuille (or Couette) channel: periodic x and z, plates normal to y at 0 and L,
+/// `across` particles between them, body force `force` along x.
+pub fn channel_app(material: FluidMaterial, l: f32, across: u32, force: f32) -> App {
+    let dx = l / across as f32;
+    let len = 6.0 * dx;
+    let domain = Domain::new(Vec3::ZERO, Vec3::new(len, l, len)).with_periodic(true, false, true);
+    let config = SphConfig {
+        spacing: dx,
+        gravity: Vec3::new(force, 0.0, 0.0),
+        domain,
+        max_dt: 1.0,
+        ..default()
+    };
+    let mut app = build_app(config);
+    app.world_mut().spawn(
+        StaticBoundary::tank(Vec3::ZERO, Vec3::new(len, l, len))
+            .with_sampling(BoundarySampling::Lattice { layers: 2 }),
+    );
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(len, l, len),
+        material,
+    ));
+    app
+}
+
+/// Mean x-velocity of the particles in the layer nearest height `y`, and that layer's mean y.
+pub fn layer_velocity(p: &FluidParticles, y: f32, dx: f32) -> (f32, f32) {
+    let (mut s, mut sy, mut n) = (0.0f64, 0.0f64, 0);
+    for (x, v) in p.position.iter().zip(&p.velocity) {
+        if (x.y - y).abs() < 0.5 * dx {
+            s += v.x as f64;
+            sy += x.y as f64;
+            n += 1;
+        }
+    }
+    assert!(n > 0, "no particle near y = {y}");
+    ((s / n as f64) as f32, (sy / n as f64) as f32)
+}

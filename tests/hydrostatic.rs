@@ -1,0 +1,98 @@
+//! A water column at rest in a closed tank: hydrostatic pressure, density error, height drift.
+
+mod common;
+
+use bevy::prelude::*;
+use bevy_viscous_sph::prelude::*;
+use common::*;
+
+const DX: f32 = 0.05;
+const H: f32 = 1.0;
+
+fn column_app() -> App {
+    let tank = Vec3::new(0.5, 1.5, 0.5);
+    let config = SphConfig {
+        spacing: DX,
+        domain: Domain::new(Vec3::ZERO, tank),
+        ..default()
+    };
+    let mut app = build_app(config);
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(tank.x, H, tank.z),
+        FluidMaterial::newtonian(1000.0, 0.05),
+    ));
+    app
+}
+
+fn mean_height(p: &FluidParticles) -> f64 {
+    p.position.iter().map(|x| x.y as f64).sum::<f64>() / p.len() as f64
+}
+
+/// A column of a viscous liquid (ν = 0.05 m²/s, so the settling of the start lattice is
+/// damped within a second). After 3 s: interior pressure slope within 2 % of ρ0·g, mean density error of every
+/// step ≤ 0.1 %, mean particle height drift from t = 1 s to 3 s ≤ 0.1 % of the column height, speeds below
+/// 1 % of √(gH), and the particle count and mass unchanged.
+#[test]
+#[ignore = "not met yet (issue 2): measured slope 15 % low, drift 0.74 %, max speed 0.13 m/s at 3 s"]
+fn hydrostatic_column_at_rest() {
+    let mut app = column_app();
+    start(&mut app);
+    let p0 = particles(&app);
+    // The cubic start lattice settles into the wall lattice's hollows in the first second
+    // (a one-off drop of about 0.4 spacing at the floor); drift is measured after that.
+    run_until(&mut app, 1.0);
+    let h0 = mean_height(&particles(&app));
+    let config = app.world().resource::<SphConfig>().clone();
+    run_until(&mut app, 3.0);
+    let d = diagnostics(&app);
+    let p = particles(&app);
+    assert_eq!(p.len(), p0.len());
+    assert_eq!(p.total_mass(&config), p0.total_mass(&config));
+
+    // Least-squares slope of p against y for particles at least h from every wall and from
+    // the surface.
+    let h = config.support_radius();
+    let (mut n, mut sy, mut sp, mut syy, mut syp) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+    for (x, &pr) in p.position.iter().zip(&p.pressure) {
+        let interior =
+            x.x > h && x.x < 0.5 - h && x.z > h && x.z < 0.5 - h && x.y > h && x.y < H - h;
+        if interior {
+            let (y, q) = (x.y as f64, pr as f64);
+            n += 1.0;
+            sy += y;
+            sp += q;
+            syy += y * y;
+            syp += y * q;
+        }
+    }
+    assert!(n > 20.0);
+    let slope = (n * syp - sy * sp) / (n * syy - sy * sy);
+    let expected = -1000.0 * 9.81;
+    let slope_err = ((slope - expected) / expected).abs();
+    let drift = ((mean_height(&p) - h0) / H as f64).abs();
+    println!(
+        "pressure slope {slope:.1} Pa/m (expected {expected:.1}, error {:.2} %), avg density error {:.4} %, max {:.4} %, height drift {:.4} %, max speed {:.2e} m/s, avg iterations {:.2}",
+        slope_err * 100.0,
+        d.avg_density_error() * 100.0,
+        d.max_density_error * 100.0,
+        drift * 100.0,
+        d.last.max_speed,
+        d.avg_pressure_iterations()
+    );
+    assert!(slope_err < 0.02, "pressure slope {slope} vs {expected}");
+    assert!(
+        d.avg_density_error() <= 1.0e-3,
+        "avg density error {}",
+        d.avg_density_error()
+    );
+    assert!(drift <= 1.0e-3, "height drift {drift}");
+    assert!(
+        d.last.max_speed < 0.01 * (9.81f32 * H).sqrt(),
+        "speed {}",
+        d.last.max_speed
+    );
+    assert_clean(&app);
+}

@@ -1,0 +1,254 @@
+//! Plugin behaviour: passes a scene does not need are skipped, frame spikes are clamped, bad
+//! input gives errors, never panics or NaN.
+
+mod common;
+
+use std::time::Duration;
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_viscous_sph::prelude::*;
+use common::*;
+
+fn small_scene(material: FluidMaterial, friction: f32) -> App {
+    let tank = Vec3::new(0.6, 0.6, 0.3);
+    let config = SphConfig {
+        spacing: 0.05,
+        domain: Domain::new(Vec3::ZERO, tank),
+        ..default()
+    };
+    let mut app = build_app(config);
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, tank).with_friction(friction));
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(0.3, 0.4, 0.3),
+        material,
+    ));
+    app
+}
+
+/// A Newtonian scene without bodies or friction runs neither the strain-rate, the friction nor
+/// the coupling pass; a Cross fluid runs the strain-rate pass; a wall with μ > 0 the friction pass.
+#[test]
+fn passes_a_scene_does_not_need_are_skipped() {
+    let mut app = small_scene(FluidMaterial::water(), 0.0);
+    run_until(&mut app, 0.2);
+    let d = diagnostics(&app);
+    assert!(d.steps > 0);
+    assert_eq!(d.passes.strain_rate, 0);
+    assert_eq!(d.passes.friction, 0);
+    assert_eq!(d.passes.coupling, 0);
+    assert_eq!(d.passes.density, d.steps);
+    assert_eq!(d.passes.pressure_solve, d.steps);
+    assert_eq!(d.passes.boundary, d.steps);
+    assert_clean(&app);
+
+    let mut app = small_scene(FluidMaterial::cross(1000.0, 1.0, 0.1, 1.0, 0.5), 0.5);
+    run_until(&mut app, 0.2);
+    let d = diagnostics(&app);
+    assert_eq!(d.passes.strain_rate, d.steps);
+    assert_eq!(d.passes.friction, d.steps);
+    assert_clean(&app);
+}
+
+/// A 1 s frame spike advances the fluid by at most `max_frame_time`, in stable substeps; a
+/// zero-length frame does nothing.
+#[test]
+fn frame_spike_is_clamped() {
+    let mut app = small_scene(FluidMaterial::water(), 0.0);
+    app.world_mut().resource_mut::<SphConfig>().max_frame_time = 0.05;
+    let mut app = {
+        // Drive the fluid from Update with a manual 1 s frame.
+        let mut a = App::new();
+        a.add_plugins((MinimalPlugins, TransformPlugin))
+            .insert_resource(app.world().resource::<SphConfig>().clone())
+            .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::ZERO))
+            .add_plugins(SphPlugin::in_schedule(Update));
+        a.world_mut()
+            .spawn(StaticBoundary::tank(Vec3::ZERO, Vec3::new(0.6, 0.6, 0.3)));
+        a.world_mut().spawn(FluidBlock::new(
+            Vec3::ZERO,
+            Vec3::new(0.3, 0.4, 0.3),
+            FluidMaterial::water(),
+        ));
+        a
+    };
+    app.update();
+    app.update();
+    assert_eq!(
+        diagnostics(&app).steps,
+        0,
+        "a zero-length frame must not step"
+    );
+    // Time<Virtual> caps a frame at 0.25 s; the plugin clamps further to max_frame_time.
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs(1)));
+    app.update();
+    let d = diagnostics(&app);
+    assert!(
+        d.simulated_seconds <= 0.05 + 1e-6,
+        "simulated {}",
+        d.simulated_seconds
+    );
+    assert!(
+        d.simulated_seconds > 0.04,
+        "simulated {}",
+        d.simulated_seconds
+    );
+    assert!(
+        d.steps >= 1 && d.last.dt <= 5.0e-3 + 1e-7,
+        "dt {}",
+        d.last.dt
+    );
+    assert!(d.dropped_seconds > 0.1);
+    assert_clean(&app);
+}
+
+/// Every invalid parameter is reported by `validate` with its field name.
+#[test]
+fn invalid_parameters_return_errors_naming_the_field() {
+    let field = |e: SphError| match e {
+        SphError::InvalidParameter { field, .. } => field.to_string(),
+        SphError::InvalidScene(m) => m,
+    };
+    let bad_materials = [
+        (FluidMaterial::newtonian(1000.0, -1.0), "material.nu0"),
+        (FluidMaterial::newtonian(1000.0, f32::NAN), "material.nu0"),
+        (
+            FluidMaterial::cross(1000.0, 1.0, 0.1, 1.0, 0.0),
+            "material.n",
+        ),
+        (
+            FluidMaterial::cross(1000.0, 1.0, 0.1, 1.0, -2.0),
+            "material.n",
+        ),
+        (
+            FluidMaterial::cross(1000.0, 1.0, 2.0, 1.0, 0.5),
+            "material.nu_inf",
+        ),
+        (
+            FluidMaterial::cross(1000.0, 1.0, 0.1, -1.0, 0.5),
+            "material.i",
+        ),
+        (FluidMaterial::newtonian(0.0, 1e-6), "material.rest_density"),
+    ];
+    for (m, name) in bad_materials {
+        assert_eq!(field(m.validate().unwrap_err()), name);
+    }
+    for (config, name) in [
+        (
+            SphConfig {
+                spacing: 0.0,
+                ..default()
+            },
+            "spacing",
+        ),
+        (
+            SphConfig {
+                spacing: -0.1,
+                ..default()
+            },
+            "spacing",
+        ),
+        (
+            SphConfig {
+                spacing: f32::NAN,
+                ..default()
+            },
+            "spacing",
+        ),
+        (
+            SphConfig {
+                cfl: 0.0,
+                ..default()
+            },
+            "cfl",
+        ),
+        (
+            SphConfig {
+                max_dt: -1.0,
+                ..default()
+            },
+            "max_dt",
+        ),
+        (
+            SphConfig {
+                density_tolerance: 0.0,
+                ..default()
+            },
+            "density_tolerance",
+        ),
+        (
+            SphConfig {
+                domain: Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.1, 1.0)),
+                ..default()
+            },
+            "domain",
+        ),
+    ] {
+        assert_eq!(field(config.validate().unwrap_err()), name);
+    }
+    // Blocks: outside the domain, empty, non-finite.
+    let config = SphConfig {
+        domain: Domain::new(Vec3::ZERO, Vec3::ONE),
+        ..default()
+    };
+    let mut p = FluidParticles::default();
+    let outside = FluidBlock::new(Vec3::splat(0.5), Vec3::splat(1.5), FluidMaterial::water());
+    assert!(field(outside.spawn_into(&mut p, &config).unwrap_err()).contains("outside the domain"));
+    let empty = FluidBlock::new(Vec3::ZERO, Vec3::splat(0.01), FluidMaterial::water());
+    assert!(field(empty.spawn_into(&mut p, &config).unwrap_err()).contains("no particle"));
+    let nan = FluidBlock::new(Vec3::ZERO, Vec3::splat(f32::NAN), FluidMaterial::water());
+    assert!(nan.spawn_into(&mut p, &config).is_err());
+    let bad = FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::splat(0.5),
+        FluidMaterial::newtonian(1000.0, -1.0),
+    );
+    assert_eq!(
+        field(bad.spawn_into(&mut p, &config).unwrap_err()),
+        "material.nu0"
+    );
+    assert!(p.is_empty(), "no particle is added by a rejected block");
+}
+
+/// In an app, an invalid config or block is reported in the diagnostics and the log; the app
+/// keeps running, nothing is stepped, nothing panics.
+#[test]
+fn invalid_input_in_an_app_is_reported_not_panicking() {
+    let mut app = small_scene(FluidMaterial::water(), 0.0);
+    app.world_mut().resource_mut::<SphConfig>().spacing = -1.0;
+    for _ in 0..3 {
+        app.update();
+    }
+    let d = diagnostics(&app);
+    assert_eq!(d.steps, 0);
+    assert!(matches!(
+        d.error,
+        Some(SphError::InvalidParameter {
+            field: "spacing",
+            ..
+        })
+    ));
+
+    let mut app = small_scene(FluidMaterial::newtonian(1000.0, f32::NAN), 0.0);
+    for _ in 0..3 {
+        app.update();
+    }
+    let d = diagnostics(&app);
+    assert!(matches!(
+        d.error,
+        Some(SphError::InvalidParameter {
+            field: "material.nu0",
+            ..
+        })
+    ));
+    assert!(particles(&app).is_empty());
+    let errs: Vec<_> = app
+        .world_mut()
+        .query::<&FluidBlockError>()
+        .iter(app.world())
+        .collect();
+    assert_eq!(errs.len(), 1);
+    assert_eq!(d.steps, 0, "an empty scene does not step");
+}

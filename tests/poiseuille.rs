@@ -1,0 +1,141 @@
+//! Plane Poiseuille flow against the Morris et al. (1997) series (Newtonian) and against a
+//! 1D steady reference for shear-thinning Cross fluids.
+
+mod common;
+
+use bevy_viscous_sph::prelude::*;
+use common::*;
+
+const L: f32 = 1.0e-3;
+const NU: f32 = 1.0e-6;
+const F: f32 = 2.0e-4;
+const ACROSS: u32 = 20;
+
+/// Morris et al. (1997) start-up series for plane Poiseuille flow, walls at 0 and L.
+fn morris_poiseuille(y: f64, t: f64) -> f64 {
+    let (l, nu, f) = (L as f64, NU as f64, F as f64);
+    let pi = std::f64::consts::PI;
+    let mut u = f / (2.0 * nu) * y * (l - y);
+    for n in 0..200 {
+        let k = (2 * n + 1) as f64;
+        u -= 4.0 * f * l * l / (nu * pi.powi(3) * k.powi(3))
+            * (k * pi * y / l).sin()
+            * (-(k * k) * pi * pi * nu * t / (l * l)).exp();
+    }
+    u
+}
+
+/// Centre velocity within 2 % of u_max at t = 0.225 s and at steady state (t = 1.5 s, where
+/// the slowest mode has decayed to e^{-π²νt/L²} ≈ 4e-7), 20 particles across.
+#[test]
+#[ignore = "not met yet (issue 2): centre velocity 27 % above the series at t = 0.24 s"]
+fn newtonian_poiseuille_matches_morris_series() {
+    let mut app = channel_app(FluidMaterial::newtonian(1000.0, NU), L, ACROSS, F);
+    let dx = L / ACROSS as f32;
+    let u_max = F * L * L / (8.0 * NU);
+    let n0 = start(&mut app);
+    for &t in &[0.225f64, 1.5] {
+        run_until(&mut app, t);
+        let time = diagnostics(&app).simulated_seconds;
+        let p = particles(&app);
+        for y in [0.5 * L - 0.5 * dx, 0.25 * L - 0.5 * dx] {
+            let (u, ym) = layer_velocity(&p, y, dx);
+            let reference = morris_poiseuille(ym as f64, time) as f32;
+            let err = (u - reference).abs() / u_max;
+            println!(
+                "t = {time:.3} s, y = {ym:.2e}: u = {u:.4e}, series = {reference:.4e}, error = {:.2} % of u_max",
+                err * 100.0
+            );
+            assert!(err < 0.02, "t = {time}: y = {ym}: {u} vs {reference}");
+        }
+    }
+    assert_eq!(particles(&app).len(), n0, "particle count changed");
+    assert_clean(&app);
+}
+
+/// Steady 1D reference for a generalised Newtonian fluid in the channel: with y measured
+/// from the centre and half-width H, the stress is ν(γ̇)γ̇ = F|y|; solve it for γ̇ by
+/// bisection and integrate u(y) = ∫_{|y|}^{H} γ̇ ds (trapezoid, 4000 intervals).
+fn cross_reference(model: CrossModel, y_from_wall: f64) -> f64 {
+    let h = L as f64 / 2.0;
+    let shear = |s: f64| -> f64 {
+        let target = F as f64 * s;
+        let (mut lo, mut hi) = (0.0f64, 1.0e6f64);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if model.viscosity(mid as f32) as f64 * mid < target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let y = (y_from_wall - h).abs();
+    let n = 4000;
+    let ds = (h - y) / n as f64;
+    let mut u = 0.0;
+    for k in 0..n {
+        let a = y + k as f64 * ds;
+        u += 0.5 * (shear(a) + shear(a + ds)) * ds;
+    }
+    u
+}
+
+fn check_shear_thinning(model: CrossModel, seconds: f64, tolerance: f32) {
+    let mut app = channel_app(
+        FluidMaterial {
+            rest_density: 1000.0,
+            rheology: model,
+        },
+        L,
+        ACROSS,
+        F,
+    );
+    let dx = L / ACROSS as f32;
+    run_until(&mut app, seconds);
+    let p = particles(&app);
+    let u_ref_max = cross_reference(model, 0.5 * L as f64) as f32;
+    for y in [0.5 * L - 0.5 * dx, 0.25 * L - 0.5 * dx, 0.1 * L] {
+        let (u, ym) = layer_velocity(&p, y, dx);
+        let reference = cross_reference(model, ym as f64) as f32;
+        let err = (u - reference).abs() / u_ref_max;
+        println!(
+            "y = {ym:.2e}: u = {u:.4e}, reference = {reference:.4e}, error = {:.2} %",
+            err * 100.0
+        );
+        assert!(err < tolerance, "y = {ym}: {u} vs {reference}");
+    }
+    assert!(
+        diagnostics(&app).passes.strain_rate > 0,
+        "the strain-rate pass must run"
+    );
+    assert_clean(&app);
+}
+
+/// Cross model with ν∞ = 0 (I·γ̇ ≈ 18 at the wall): close to the power law ν ∝ γ̇^{-1/2}.
+/// Steady velocities within 3 % of the reference maximum at t = 3 s.
+#[test]
+#[ignore = "not met yet (issue 2): depends on the Newtonian channel being right first"]
+fn power_law_poiseuille_matches_reference() {
+    let model = CrossModel {
+        nu0: 3.0e-6,
+        nu_inf: 0.0,
+        i: 100.0,
+        n: 0.5,
+    };
+    check_shear_thinning(model, 3.0, 0.03);
+}
+
+/// Full Cross model (ν0 = 2e-6, ν∞ = 2e-7, I = 10 s, n = 0.5): steady profile within 3 %.
+#[test]
+#[ignore = "not met yet (issue 2): depends on the Newtonian channel being right first"]
+fn cross_poiseuille_matches_reference() {
+    let model = CrossModel {
+        nu0: 2.0e-6,
+        nu_inf: 2.0e-7,
+        i: 10.0,
+        n: 0.5,
+    };
+    check_shear_thinning(model, 1.5, 0.03);
+}
