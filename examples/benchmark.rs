@@ -1,8 +1,9 @@
-//! Benchmark: the dam break at about 27k and 64k particles, headless, printing µs per
-//! particle-step, mean pressure iterations and density error.
+//! Benchmark: the dam break at about 27k and 64k fluid particles, headless, printing µs per
+//! particle-step, mean pressure iterations and density error, beside salva3d 0.11 (its DFSPH
+//! at its default tolerances) on the same column, tank samples and frame time, in the same run.
 //!
-//! `cargo run --release --example benchmark -- [--seconds S]` (default 0.3 s of simulated time
-//! per size). Run it on a quiet machine.
+//! `cargo run --release --example benchmark -- [--seconds S]` (default 0.5 s simulated per
+//! solver and size). Run it on a quiet machine; ratios are only meaningful within one run.
 
 mod common;
 
@@ -13,45 +14,122 @@ mod dam_break;
 use std::time::Instant;
 
 use bevy_viscous_sph::prelude::*;
+use salva3d::LiquidWorld;
+use salva3d::kernel::CubicSplineKernel;
+use salva3d::object::{Boundary, Fluid, interaction_groups::InteractionGroups};
+use salva3d::solver::DFSPHSolver;
+
+struct Row {
+    particles: usize,
+    us_per_particle_step: f64,
+    steps: u64,
+    iterations: f64,
+    density_error: f64,
+}
+
+fn run_ours(spacing: f32, seconds: f64) -> Row {
+    let (config, boundary, column) = dam_break::dam_break_scene(spacing);
+    let mut app = common::headless_app(config);
+    app.world_mut().spawn(boundary);
+    app.world_mut().spawn(column);
+    while app.world().resource::<FluidParticles>().is_empty() {
+        app.update();
+    }
+    let start = Instant::now();
+    let mut particle_steps = 0u64;
+    while app.world().resource::<SphDiagnostics>().simulated_seconds < seconds {
+        let before = app.world().resource::<SphDiagnostics>().steps;
+        app.update();
+        let d = app.world().resource::<SphDiagnostics>();
+        particle_steps +=
+            (d.steps - before) * app.world().resource::<FluidParticles>().len() as u64;
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let d = app.world().resource::<SphDiagnostics>();
+    Row {
+        particles: app.world().resource::<FluidParticles>().len(),
+        us_per_particle_step: wall * 1e6 / particle_steps.max(1) as f64,
+        steps: d.steps,
+        iterations: d.avg_pressure_iterations(),
+        density_error: d.avg_density_error(),
+    }
+}
+
+fn run_salva(spacing: f32, seconds: f64) -> Row {
+    let (config, boundary, column) = dam_break::dam_break_scene(spacing);
+    let to_na = |p: bevy::math::Vec3| salva3d::math::Vector::new(p.x, p.y, p.z);
+    let fluid: Vec<_> = column.lattice(spacing).map(to_na).collect();
+    let walls: Vec<_> = boundary
+        .sample(&config)
+        .expect("tank samples")
+        .into_iter()
+        .map(|s| to_na(s.0))
+        .collect();
+    let n = fluid.len();
+    let radius = spacing / 2.0;
+    let mut world = LiquidWorld::new(
+        DFSPHSolver::<CubicSplineKernel, CubicSplineKernel>::new(),
+        radius,
+        2.0,
+        1.0,
+    );
+    world.add_fluid(Fluid::new(fluid, radius, 1000.0, InteractionGroups::all()));
+    world.add_boundary(Boundary::new(walls, InteractionGroups::all()));
+    let gravity = salva3d::math::Vector::new(0.0, -9.81, 0.0);
+    let frame = common::FRAME as f32;
+    let mut t = 0.0f64;
+    let start = Instant::now();
+    while t < seconds {
+        world.step(frame, &gravity);
+        t += frame as f64;
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let steps = world.counters.nsubsteps as u64;
+    Row {
+        particles: n,
+        us_per_particle_step: wall * 1e6 / (steps.max(1) * n as u64) as f64,
+        steps,
+        iterations: f64::NAN,
+        density_error: f64::NAN,
+    }
+}
 
 fn main() {
-    let flags = common::Flags::parse(0.3).unwrap_or_else(|e| {
+    let flags = common::Flags::parse(0.5).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(2)
     });
     println!(
-        "| particles | spacing (m) | steps | µs per particle-step | avg pressure iterations | avg divergence iterations | avg density error |"
+        "| particles | solver | steps | µs per particle-step | avg pressure iterations | avg density error | salva3d / ours |"
     );
     println!("|---|---|---|---|---|---|---|");
     for spacing in [0.05f32, 0.0375] {
-        let (config, boundary, column) = dam_break::dam_break_scene(spacing);
-        let mut app = common::headless_app(config);
-        app.world_mut().spawn(boundary);
-        app.world_mut().spawn(column);
-        // Spawn, then time only the stepping.
-        while app.world().resource::<FluidParticles>().is_empty() {
-            app.update();
-        }
-        let start = Instant::now();
-        let steps0 = app.world().resource::<SphDiagnostics>().steps;
-        let mut particle_steps = 0u64;
-        while app.world().resource::<SphDiagnostics>().simulated_seconds < flags.seconds {
-            let before = app.world().resource::<SphDiagnostics>().steps;
-            app.update();
-            let d = app.world().resource::<SphDiagnostics>();
-            particle_steps +=
-                (d.steps - before) * app.world().resource::<FluidParticles>().len() as u64;
-        }
-        let wall = start.elapsed().as_secs_f64();
-        let d = app.world().resource::<SphDiagnostics>();
+        let ours = run_ours(spacing, flags.seconds);
+        let salva = run_salva(spacing, flags.seconds);
         println!(
-            "| {} | {spacing} | {} | {:.2} | {:.2} | {:.2} | {:.3} % |",
-            app.world().resource::<FluidParticles>().len(),
-            d.steps - steps0,
-            wall * 1e6 / particle_steps.max(1) as f64,
-            d.avg_pressure_iterations(),
-            d.avg_divergence_iterations(),
-            d.avg_density_error() * 100.0
+            "| {} | bevy_viscous_sph | {} | {:.2} | {:.2} | {:.3} % | |",
+            ours.particles,
+            ours.steps,
+            ours.us_per_particle_step,
+            ours.iterations,
+            ours.density_error * 100.0
+        );
+        println!(
+            "| {} | salva3d 0.11 | {} | {:.2} | {} | {} | {:.2} |",
+            salva.particles,
+            salva.steps,
+            salva.us_per_particle_step,
+            if salva.iterations.is_nan() {
+                "n/a".into()
+            } else {
+                format!("{:.2}", salva.iterations)
+            },
+            if salva.density_error.is_nan() {
+                "n/a".into()
+            } else {
+                format!("{:.3}", salva.density_error)
+            },
+            salva.us_per_particle_step / ours.us_per_particle_step
         );
     }
 }

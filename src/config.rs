@@ -65,6 +65,10 @@ pub struct SphConfig {
     /// |Dρ/Dt|·dt/ρ0 (fraction).
     pub divergence_solver: bool,
     pub divergence_tolerance: f32,
+    /// Both solvers also stop only once the largest per-particle error is below
+    /// `max_error_factor` × their tolerance: the mean alone lets the few compressed particles
+    /// at a floor carry several percent while the mean over a tall column stays below θ.
+    pub max_error_factor: f32,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,
     pub max_pressure_iterations: u32,
@@ -80,7 +84,7 @@ impl Default for SphConfig {
             gravity: Vec3::new(0.0, -9.81, 0.0),
             domain: Domain::new(Vec3::splat(-10.0), Vec3::splat(10.0)),
             cfl: 0.4,
-            viscous_dt_factor: 0.02,
+            viscous_dt_factor: 0.005,
             max_dt: 5.0e-3,
             min_dt: 1.0e-7,
             max_frame_time: 0.1,
@@ -88,6 +92,7 @@ impl Default for SphConfig {
             density_tolerance: 1.0e-3,
             divergence_solver: true,
             divergence_tolerance: 1.0e-3,
+            max_error_factor: 10.0,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,
             max_divergence_iterations: 100,
@@ -158,6 +163,14 @@ impl SphConfig {
         }
         positive("density_tolerance", self.density_tolerance)?;
         positive("divergence_tolerance", self.divergence_tolerance)?;
+        positive("max_error_factor", self.max_error_factor)?;
+        if self.max_error_factor < 1.0 {
+            return Err(SphError::param(
+                "max_error_factor",
+                self.max_error_factor as f64,
+                "must be >= 1 (the largest error cannot be below the mean)",
+            ));
+        }
         if self.max_pressure_iterations == 0 || self.max_divergence_iterations == 0 {
             return Err(SphError::param(
                 "max_pressure_iterations",

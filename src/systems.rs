@@ -152,6 +152,7 @@ pub fn density_pass(
             vb: &boundary.velocity,
             volb: &boundary.volume,
             tolerance: config.divergence_tolerance,
+            max_tolerance: config.max_error_factor * config.divergence_tolerance,
             min_iterations: 1,
             max_iterations: config.max_divergence_iterations,
         };
@@ -169,6 +170,7 @@ pub fn density_pass(
 
 /// [`crate::SphSystems::Viscosity`], first half: shear rate and ν (eq. 10, 3, 4).
 pub fn strain_rate_pass(
+    config: Res<SphConfig>,
     mut particles: ResMut<FluidParticles>,
     boundary: Res<BoundarySamples>,
     state: Res<SolverState>,
@@ -188,9 +190,12 @@ pub fn strain_rate_pass(
         &p.density,
         &p.material,
         &p.materials,
+        config.spacing,
         &boundary.position,
         &boundary.velocity,
         &boundary.volume,
+        &boundary.normal,
+        &boundary.depth,
         &mut p.shear_rate,
         &mut p.viscosity,
     );
@@ -260,6 +265,7 @@ pub fn pressure_pass(
         vb: &boundary.velocity,
         volb: &boundary.volume,
         tolerance: config.density_tolerance,
+        max_tolerance: config.max_error_factor * config.density_tolerance,
         min_iterations: config.min_pressure_iterations,
         max_iterations: config.max_pressure_iterations,
     };
@@ -295,14 +301,13 @@ pub fn friction_pass(
         .geometry
         .expect("geometry is set by the neighbour search");
     let p = &mut *particles;
-    let mu_of: Vec<f32> = boundary.bodies.iter().map(|b| b.friction).collect();
     let (x, v) = (&p.position, &p.velocity);
     st.v_tmp.resize(v.len(), Vec3::ZERO);
     st.lists.par_map(&mut st.v_tmp, |i, nb| {
         let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
         for &b in nb.boundary {
             let b = b as usize;
-            let m = mu_of[boundary.body[b] as usize];
+            let m = boundary.bodies[boundary.body[b] as usize].friction;
             if m > 0.0 {
                 let w = geo
                     .kernel

@@ -25,10 +25,9 @@ fn morris_poiseuille(y: f64, t: f64) -> f64 {
     u
 }
 
-/// Centre velocity within 2 % of u_max at t = 0.225 s and at steady state (t = 1.5 s, where
-/// the slowest mode has decayed to e^{-π²νt/L²} ≈ 4e-7), 20 particles across.
+/// Centre and quarter-channel velocity within 2 % of u_max at t = 0.225 s and at steady state
+/// (t = 1.5 s, where the slowest mode has decayed to e^{-π²νt/L²} ≈ 4e-7), 20 particles across.
 #[test]
-#[ignore = "not met yet (issue 2): centre velocity 27 % above the series at t = 0.24 s"]
 fn newtonian_poiseuille_matches_morris_series() {
     let mut app = channel_app(FluidMaterial::newtonian(1000.0, NU), L, ACROSS, F);
     let dx = L / ACROSS as f32;
@@ -114,9 +113,8 @@ fn check_shear_thinning(model: CrossModel, seconds: f64, tolerance: f32) {
 }
 
 /// Cross model with ν∞ = 0 (I·γ̇ ≈ 18 at the wall): close to the power law ν ∝ γ̇^{-1/2}.
-/// Steady velocities within 3 % of the reference maximum at t = 3 s.
+/// Steady velocities within 2 % of the reference maximum at t = 3 s.
 #[test]
-#[ignore = "not met yet (issue 2): depends on the Newtonian channel being right first"]
 fn power_law_poiseuille_matches_reference() {
     let model = CrossModel {
         nu0: 3.0e-6,
@@ -124,12 +122,12 @@ fn power_law_poiseuille_matches_reference() {
         i: 100.0,
         n: 0.5,
     };
-    check_shear_thinning(model, 3.0, 0.03);
+    check_shear_thinning(model, 3.0, 0.02);
 }
 
-/// Full Cross model (ν0 = 2e-6, ν∞ = 2e-7, I = 10 s, n = 0.5): steady profile within 3 %.
+/// Full Cross model (ν0 = 2e-6, ν∞ = 2e-7, I = 10 s, n = 0.5): steady profile within 2 %
+/// of the reference maximum at t = 1.5 s.
 #[test]
-#[ignore = "not met yet (issue 2): depends on the Newtonian channel being right first"]
 fn cross_poiseuille_matches_reference() {
     let model = CrossModel {
         nu0: 2.0e-6,
@@ -137,5 +135,5 @@ fn cross_poiseuille_matches_reference() {
         i: 10.0,
         n: 0.5,
     };
-    check_shear_thinning(model, 1.5, 0.03);
+    check_shear_thinning(model, 1.5, 0.02);
 }

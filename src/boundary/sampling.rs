@@ -47,19 +47,20 @@ pub struct StaticBoundary {
 }
 
 impl StaticBoundary {
-    /// A closed tank sampled as one layer (Akinci, eq. 14), no friction.
+    /// A closed tank with two lattice layers (exact rest density at the walls), no friction.
     pub fn tank(min: Vec3, max: Vec3) -> Self {
         Self {
             shape: BoundaryShape::Tank { min, max },
-            sampling: BoundarySampling::Surface,
+            sampling: BoundarySampling::Lattice { layers: 2 },
             friction: 0.0,
         }
     }
 
+    /// A solid box with two lattice layers, no friction.
     pub fn cuboid(min: Vec3, max: Vec3) -> Self {
         Self {
             shape: BoundaryShape::Cuboid { min, max },
-            sampling: BoundarySampling::Surface,
+            sampling: BoundarySampling::Lattice { layers: 2 },
             friction: 0.0,
         }
     }

@@ -18,6 +18,8 @@ pub struct SolverInput<'a> {
     pub vb: &'a [Vec3],
     pub volb: &'a [f32],
     pub tolerance: f32,
+    /// Largest per-particle error allowed at convergence (fraction).
+    pub max_tolerance: f32,
     pub min_iterations: u32,
     pub max_iterations: u32,
 }
@@ -84,8 +86,16 @@ fn iterate(
 ) -> SolverResult {
     let n = v.len();
     v_tmp.resize(n, Vec3::ZERO);
-    // Warm start: half of the last step's stiffness.
-    kappa.par_iter_mut().for_each(|k| *k *= 0.5);
+    // Warm start (as SPlisHSPlasH): half of the last step's stiffness, only for particles
+    // that are compressed now; a particle that has left the compressed region keeps none.
+    inp.lists.par_map(delta, |i, nb| {
+        if error(i, nb, v) > 0.0 {
+            0.5 * kappa[i]
+        } else {
+            0.0
+        }
+    });
+    kappa.copy_from_slice(delta);
     apply_stiffness(inp, kappa, v, v_tmp);
     std::mem::swap(v, v_tmp);
     let mut result = SolverResult::default();
@@ -96,7 +106,9 @@ fn iterate(
         });
         result.avg_error = if n > 0 { (sum / n as f64) as f32 } else { 0.0 };
         result.max_error = max;
-        if (result.iterations >= inp.min_iterations && result.avg_error <= inp.tolerance)
+        if (result.iterations >= inp.min_iterations
+            && result.avg_error <= inp.tolerance
+            && result.max_error <= inp.max_tolerance)
             || result.iterations >= inp.max_iterations
         {
             break;

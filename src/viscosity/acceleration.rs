@@ -3,18 +3,19 @@ use bevy::math::Vec3;
 use crate::density::StepGeometry;
 use crate::neighbours::NeighbourLists;
 
+use super::mirror_factor;
+
 /// Predicted velocity v* = v + dt·(g + (1/ρ)∇·φ) (eq. 25), written to `v_star`.
 ///
-/// The viscous term is eq. 11 in the pairwise form of Monaghan (2005) for a divergence-free
-/// flow, (1/ρ)∇·φᵢ ≈ 2(d+2) Σⱼ (mⱼ/ρⱼ) ν̄ᵢⱼ (vᵢⱼ·xᵢⱼ)/(|xᵢⱼ|² + 0.01h²) ∇Wᵢⱼ with
-/// ν̄ᵢⱼ = ½(νᵢ + νⱼ) from eq. 4. Departure from the text's double sum of φ/ρ²: the pairwise form
-/// acts along xᵢⱼ, so it conserves linear and angular momentum (a rigidly spinning blob feels
-/// no viscous torque), has no odd-even decoupling, and needs no stress at boundary samples.
+/// The viscous term is eq. 11 in the pairwise form of Morris et al. (1997) for variable
+/// viscosity, (1/ρ)∇·φᵢ ≈ Σⱼ (mⱼ/ρⱼ)(νᵢ + νⱼ) (xᵢⱼ·∇Wᵢⱼ)/(|xᵢⱼ|² + 0.01h²) vᵢⱼ, with νᵢ from
+/// eq. 4 (φ = ρνM, eq. 2, and ∇·v = 0). Departure from the text's double sum of φ/ρ²: the
+/// double sum has a 2h stencil that decouples odd-even modes and needs stresses at boundary
+/// samples; the pairwise form has neither problem and reproduces ν∇²v to 1 % on a lattice with
+/// h = 2Δ (Monaghan's form (vᵢⱼ·xᵢⱼ)∇W, tried first, gives only 70 % of it there).
 ///
-/// Boundary samples are no-slip walls moving with the solid: vᵢ_k = β(vᵢ − v_k). For lattice
-/// walls β = 1 + d_k/dᵢ mirrors the velocity linearly through the wall surface (Morris et al.
-/// 1997), d_k the sample's depth and dᵢ the particle's distance to the surface (floored at
-/// Δ/4, β ≤ 2 for stability of the explicit step); for surface samples (d_k = 0) β = 1.
+/// Boundary samples are no-slip walls moving with the solid: vᵢ_k = β(vᵢ − v_k) with the
+/// mirror factor β of [`mirror_factor`].
 #[allow(clippy::too_many_arguments)]
 pub fn viscous_acceleration(
     lists: &NeighbourLists,
@@ -38,32 +39,23 @@ pub fn viscous_acceleration(
     let eta2 = 0.01 * h * h;
     let mass = rest_density * geo.fluid_volume;
     let d_floor = 0.25 * spacing;
-    const FACTOR: f32 = 2.0 * (3.0 + 2.0);
     lists.par_map(v_star, |i, nb| {
         let (xi, vi, nui) = (x[i], v[i], nu[i]);
         let mut acc = Vec3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let j = j as usize;
             let d = geo.periodic.delta(xi, x[j]);
-            let vij = vi - v[j];
-            let s = 0.5 * (nui + nu[j]) * (mass / density[j]) * vij.dot(d)
+            let s = (nui + nu[j]) * (mass / density[j]) * g * d.length_squared()
                 / (d.length_squared() + eta2);
-            acc += d * (s * g);
+            acc += (vi - v[j]) * s;
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
             let d = geo.periodic.delta(xi, xb[b]);
-            let depth = depthb[b];
-            let beta = if depth > 0.0 {
-                let di = (d.dot(normalb[b]) - depth).max(d_floor);
-                (1.0 + depth / di).min(2.0)
-            } else {
-                1.0
-            };
-            let vik = (vi - vb[b]) * beta;
-            let s = nui * volb[b] * vik.dot(d) / (d.length_squared() + eta2);
-            acc += d * (s * g);
+            let beta = mirror_factor(d, normalb[b], depthb[b], d_floor);
+            let s = 2.0 * nui * volb[b] * g * d.length_squared() / (d.length_squared() + eta2);
+            acc += (vi - vb[b]) * (beta * s);
         }
-        vi + dt * (gravity + FACTOR * acc)
+        vi + dt * (gravity + acc)
     });
 }

@@ -4,10 +4,13 @@ use crate::density::StepGeometry;
 use crate::fluid::FluidMaterial;
 use crate::neighbours::NeighbourLists;
 
+use super::mirror_factor;
+
 /// Shear rate and Cross viscosity of every particle.
 ///
 /// Eq. 10 with the sign that makes it a gradient: ∇vᵢ = Σⱼ (mⱼ/ρⱼ)(vⱼ − vᵢ) ⊗ ∇Wᵢⱼ
-/// + Σ_k V_k (v_k − vᵢ) ⊗ ∇W_ik (the text's vᵢ − vⱼ gives −∇v, harmless for M but wrong as a
+/// + Σ_k V_k β(v_k − vᵢ) ⊗ ∇W_ik, β the wall mirror factor of [`mirror_factor`] as in the
+/// viscous term, so the wall shear rate is not underestimated (the text's vᵢ − vⱼ gives −∇v, harmless for M but wrong as a
 /// gradient). Eq. 3 reads "trace(M)²"; the shear rate meant is M = √(½ tr(M·M)) with
 /// M = ∇v + ∇vᵀ, which equals |u′| in simple shear. Then ν = ν(M) by eq. 4.
 #[allow(clippy::too_many_arguments)]
@@ -20,9 +23,12 @@ pub fn strain_rate(
     density: &[f32],
     material: &[u16],
     materials: &[FluidMaterial],
+    spacing: f32,
     xb: &[Vec3],
     vb: &[Vec3],
     volb: &[f32],
+    normalb: &[Vec3],
+    depthb: &[f32],
     shear_rate: &mut [f32],
     viscosity: &mut [f32],
 ) {
@@ -37,8 +43,9 @@ pub fn strain_rate(
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            let gw = geo.periodic.delta(xi, xb[b]) * (g * volb[b]);
-            grad += outer(vb[b] - vi, gw);
+            let d = geo.periodic.delta(xi, xb[b]);
+            let beta = mirror_factor(d, normalb[b], depthb[b], 0.25 * spacing);
+            grad += outer((vb[b] - vi) * beta, d * (g * volb[b]));
         }
         let m = grad + grad.transpose();
         let mm = m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared();

@@ -9,7 +9,7 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_viscous_sph::prelude::*;
 
 /// Fixed step of the test apps (s). The fluid substeps inside it as its time step needs.
-pub const FRAME: f64 = 1.0 / 50.0;
+pub const FRAME: f64 = 1.0 / 40.0;
 
 pub fn build_app(config: SphConfig) -> App {
     let mut app = App::new();
@@ -79,6 +79,10 @@ pub fn channel_app(material: FluidMaterial, l: f32, across: u32, force: f32) -> 
         gravity: Vec3::new(force, 0.0, 0.0),
         domain,
         max_dt: 1.0,
+        max_substeps: 100_000,
+        // A closed channel has no free surface and no pressure noise to excite; the explicit
+        // viscous step is stable up to four times the default factor here.
+        viscous_dt_factor: 0.02,
         ..default()
     };
     let mut app = build_app(config);
