@@ -55,7 +55,9 @@ fn run_ours(spacing: f32, seconds: f64) -> Row {
     }
 }
 
-fn run_salva(spacing: f32, seconds: f64) -> Row {
+/// salva3d on the same column and tank samples, stepped with `dt` (our mean time step) so both
+/// take the same steps; salva's own CFL may split a step further.
+fn run_salva(spacing: f32, seconds: f64, dt: f32) -> Row {
     let (config, boundary, column) = dam_break::dam_break_scene(spacing);
     let to_na = |p: bevy::math::Vec3| salva3d::math::Vector::new(p.x, p.y, p.z);
     let fluid: Vec<_> = column.lattice(spacing).map(to_na).collect();
@@ -76,15 +78,17 @@ fn run_salva(spacing: f32, seconds: f64) -> Row {
     world.add_fluid(Fluid::new(fluid, radius, 1000.0, InteractionGroups::all()));
     world.add_boundary(Boundary::new(walls, InteractionGroups::all()));
     let gravity = salva3d::math::Vector::new(0.0, -9.81, 0.0);
-    let frame = common::FRAME as f32;
+    let frame = dt;
     let mut t = 0.0f64;
+    let mut steps = 0u64;
     let start = Instant::now();
     while t < seconds {
         world.step(frame, &gravity);
+        // The counters are reset at every `step`: add up its substeps.
+        steps += world.counters.nsubsteps as u64;
         t += frame as f64;
     }
     let wall = start.elapsed().as_secs_f64();
-    let steps = world.counters.nsubsteps as u64;
     Row {
         particles: n,
         us_per_particle_step: wall * 1e6 / (steps.max(1) * n as u64) as f64,
@@ -105,7 +109,8 @@ fn main() {
     println!("|---|---|---|---|---|---|---|");
     for spacing in [0.05f32, 0.0375] {
         let ours = run_ours(spacing, flags.seconds);
-        let salva = run_salva(spacing, flags.seconds);
+        let dt = (flags.seconds / ours.steps.max(1) as f64) as f32;
+        let salva = run_salva(spacing, flags.seconds, dt);
         println!(
             "| {} | bevy_viscous_sph | {} | {:.2} | {:.2} | {:.3} % | |",
             ours.particles,

@@ -222,6 +222,9 @@ pub mod window {
         focus: Vec3,
         radius: f32,
     ) -> App {
+        let floor = 0.5 * (config.domain.min + config.domain.max);
+        let floor_y = config.domain.min.y - config.spacing;
+        let floor_size = config.domain.size();
         let mut app = App::new();
         app.add_plugins(DefaultPlugins.set(WindowPlugin {
             primary_window: Some(Window {
@@ -279,6 +282,17 @@ pub mod window {
                     brightness: 400.0,
                     ..default()
                 });
+                // Floor under the domain.
+                commands.spawn((
+                    Mesh3d(meshes.add(Plane3d::default().mesh().size(1.0, 1.0))),
+                    MeshMaterial3d(mats.add(StandardMaterial {
+                        base_color: Color::srgb(0.25, 0.26, 0.28),
+                        perceptual_roughness: 0.9,
+                        ..default()
+                    })),
+                    Transform::from_translation(Vec3::new(floor.x, floor_y, floor.z))
+                        .with_scale(Vec3::new(floor_size.x, 1.0, floor_size.z)),
+                ));
             },
         )
         .add_systems(Update, (orbit_camera, sync_particles, finish));
