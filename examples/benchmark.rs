@@ -46,6 +46,17 @@ fn run_ours(spacing: f32, seconds: f64) -> Row {
     }
     let wall = start.elapsed().as_secs_f64();
     let d = app.world().resource::<SphDiagnostics>();
+    let t = d.seconds;
+    let per = |x: f64| x * 1e6 / particle_steps.max(1) as f64;
+    eprintln!(
+        "  per pass (µs per particle-step): neighbours {:.3}, density {:.3}, divergence {:.3}, viscosity {:.3}, pressure {:.3}, integration {:.3}",
+        per(t.neighbour_search),
+        per(t.density),
+        per(t.divergence_solve),
+        per(t.viscosity),
+        per(t.pressure_solve),
+        per(t.integration)
+    );
     Row {
         particles: app.world().resource::<FluidParticles>().len(),
         us_per_particle_step: wall * 1e6 / particle_steps.max(1) as f64,

@@ -135,12 +135,13 @@ impl SphConfig {
                 "every side must be at least two kernel supports (4 × spacing) long",
             ));
         }
-        let cells = (size / self.support_radius()).ceil() + 3.0;
-        if cells.x as f64 * cells.y as f64 * cells.z as f64 > 2.0e8 {
+        let cell = self.support_radius() / crate::neighbours::CELLS_PER_SUPPORT as f32;
+        let cells = ((size + 2.0 * self.support_radius()) / cell).ceil() + 1.0;
+        if cells.x as f64 * cells.y as f64 * cells.z as f64 > 5.0e7 {
             return Err(SphError::param(
                 "domain",
                 (cells.x * cells.y * cells.z) as f64,
-                "too many grid cells for this spacing (at most 2e8): shrink the domain or coarsen the spacing",
+                "too many grid cells for this spacing (at most 5e7): shrink the domain or coarsen the spacing",
             ));
         }
         positive("cfl", self.cfl)?;

@@ -40,6 +40,18 @@ pub struct PassCounts {
     pub coupling: u64,
 }
 
+/// Wall time spent in each pass since start (s), for profiling.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassSeconds {
+    pub neighbour_search: f64,
+    pub density: f64,
+    pub divergence_solve: f64,
+    pub viscosity: f64,
+    pub pressure_solve: f64,
+    pub friction: f64,
+    pub integration: f64,
+}
+
 /// Diagnostics of the fluid solver, updated every substep.
 #[derive(Resource, Clone, Debug, Default)]
 pub struct SphDiagnostics {
@@ -57,6 +69,7 @@ pub struct SphDiagnostics {
     pub nan_count: u64,
     pub escaped: u64,
     pub passes: PassCounts,
+    pub seconds: PassSeconds,
     /// The last configuration or scene error; while set for the config, the solver does not step.
     pub error: Option<SphError>,
 }

@@ -69,6 +69,10 @@ impl Periodic {
     }
 }
 
+/// Grid cells per kernel support h (the stencil reaches this many cells each way). 2 (cells of
+/// h/2, 125 cells, fewer candidates) measured no faster than 1 here, within run-to-run noise.
+pub const CELLS_PER_SUPPORT: i32 = 1;
+
 /// Uniform grid with counting-sorted entries. Points outside the grid are not entered.
 #[derive(Clone, Debug, Default)]
 pub struct Grid {
@@ -79,27 +83,30 @@ pub struct Grid {
     /// `entries[cell_start[c]..cell_start[c + 1]]` are the points in cell `c`.
     cell_start: Vec<u32>,
     entries: Vec<u32>,
+    /// Positions in `entries` order, so a cell row is read as one contiguous slice.
+    sorted: Vec<Vec3>,
     cell_of: Vec<u32>,
 }
 
 const OUTSIDE: u32 = u32::MAX;
 
 impl Grid {
-    /// A grid over `domain` with cells of at least `h`; non-periodic axes get one margin
-    /// cell on each side so that samples just outside the domain are found.
+    /// A grid over `domain` with cells of at least h/[`CELLS_PER_SUPPORT`]; non-periodic axes
+    /// get a margin of h on each side so that samples just outside the domain are found.
     pub fn new(domain: &Domain, h: f32) -> Self {
         let size = domain.size();
         let mut origin = domain.min;
         let mut dims = UVec3::ONE;
-        let mut cell = Vec3::splat(h);
+        let c = h / CELLS_PER_SUPPORT as f32;
+        let mut cell = Vec3::splat(c);
         for a in 0..3 {
             if domain.periodic[a] {
-                let n = (size[a] / h).floor().max(1.0);
+                let n = (size[a] / c).floor().max(1.0);
                 dims[a] = n as u32;
                 cell[a] = size[a] / n;
             } else {
                 origin[a] -= h;
-                dims[a] = ((size[a] + 2.0 * h) / h).ceil() as u32 + 1;
+                dims[a] = ((size[a] + 2.0 * h) / c).ceil() as u32 + 1;
             }
         }
         Self {
@@ -109,6 +116,7 @@ impl Grid {
             periodic: domain.periodic,
             cell_start: vec![0; (dims.x * dims.y * dims.z) as usize + 1],
             entries: Vec::new(),
+            sorted: Vec::new(),
             cell_of: Vec::new(),
         }
     }
@@ -167,11 +175,14 @@ impl Grid {
         let total = *self.cell_start.last().unwrap() as usize;
         self.entries.clear();
         self.entries.resize(total, 0);
+        self.sorted.clear();
+        self.sorted.resize(total, Vec3::ZERO);
         // Fill using cell_start as a moving cursor, then shift it back.
         for (i, &c) in self.cell_of.iter().enumerate() {
             if c != OUTSIDE {
                 let slot = &mut self.cell_start[c as usize];
                 self.entries[*slot as usize] = i as u32;
+                self.sorted[*slot as usize] = points[i];
                 *slot += 1;
             }
         }
@@ -181,26 +192,68 @@ impl Grid {
         self.cell_start[0] = 0;
     }
 
-    /// Calls `f(j)` for every entry in the 27 cells around `p` (each cell once, also when a
-    /// periodic axis has fewer than three cells).
+    /// Calls `f(j, x_j)` for every entry in the cells within h of `p`'s cell. The cells of one
+    /// (y, z) row are adjacent in the counting sort, so each row is one contiguous slice of
+    /// indices and positions (one slice per row instead of one lookup per cell); rows that wrap around a
+    /// periodic axis fall back to one slice per cell.
     #[inline]
-    pub fn for_each_near(&self, p: Vec3, mut f: impl FnMut(u32)) {
+    pub fn for_each_candidate(&self, p: Vec3, mut f: impl FnMut(u32, Vec3)) {
+        const R: i32 = CELLS_PER_SUPPORT;
+        const SPAN: usize = (2 * R + 1) as usize;
         let c = self.coords(p);
-        let mut offs = [[0i32; 3]; 3];
+        let nx = self.dims.x as i32;
+        let contiguous = if self.periodic[0] {
+            nx >= 2 * R + 1 && c[0] >= R && c[0] <= nx - 1 - R
+        } else {
+            true
+        };
+        let ny = self.dims.y as i32;
+        let nz = self.dims.z as i32;
+        if !contiguous
+            || (self.periodic[1] && ny < 2 * R + 1)
+            || (self.periodic[2] && nz < 2 * R + 1)
+        {
+            self.for_each_near(p, f);
+            return;
+        }
+        let (x0, x1) = ((c[0] - R).max(0), (c[0] + R).min(nx - 1));
+        if x0 > x1 {
+            return;
+        }
+        for kz in 0..SPAN as i32 {
+            for ky in 0..SPAN as i32 {
+                let (y, z) = (c[1] + ky - R, c[2] + kz - R);
+                let (Some(a), Some(b)) = (self.linear([x0, y, z]), self.linear([x1, y, z])) else {
+                    continue;
+                };
+                let (s, e) = (
+                    self.cell_start[a as usize] as usize,
+                    self.cell_start[b as usize + 1] as usize,
+                );
+                for (&j, &xj) in self.entries[s..e].iter().zip(&self.sorted[s..e]) {
+                    f(j, xj);
+                }
+            }
+        }
+    }
+
+    /// Calls `f(j, x_j)` for every entry in the cells within h of `p`'s cell, cell by cell
+    /// (each cell once, also when a periodic axis has fewer cells than the stencil).
+    #[inline]
+    pub fn for_each_near(&self, p: Vec3, mut f: impl FnMut(u32, Vec3)) {
+        const R: i32 = CELLS_PER_SUPPORT;
+        const SPAN: usize = (2 * R + 1) as usize;
+        let c = self.coords(p);
+        let mut offs = [[0i32; SPAN]; 3];
         let mut count = [0usize; 3];
         for a in 0..3 {
             let n = self.dims[a] as i32;
-            let span = if self.periodic[a] { n.min(3) } else { 3 };
+            let wraps_all = self.periodic[a] && n < 2 * R + 1;
+            let span = if wraps_all { n as usize } else { SPAN };
             for k in 0..span {
-                let o = k as i32 - 1;
-                offs[a][count[a]] = c[a]
-                    + if self.periodic[a] && n < 3 {
-                        k as i32
-                    } else {
-                        o
-                    };
-                count[a] += 1;
+                offs[a][k] = c[a] + if wraps_all { k as i32 } else { k as i32 - R };
             }
+            count[a] = span;
         }
         for &z in &offs[2][..count[2]] {
             for &y in &offs[1][..count[1]] {
@@ -210,8 +263,8 @@ impl Grid {
                             self.cell_start[l as usize] as usize,
                             self.cell_start[l as usize + 1] as usize,
                         );
-                        for &j in &self.entries[s..e] {
-                            f(j);
+                        for (&j, &xj) in self.entries[s..e].iter().zip(&self.sorted[s..e]) {
+                            f(j, xj);
                         }
                     }
                 }
@@ -266,14 +319,12 @@ impl NeighbourLists {
         })
     }
 
-    /// Rebuilds the lists of `fluid` positions against the fluid grid and the boundary grid
-    /// (`boundary` positions). Parallel over chunks; buffers are reused.
+    /// Rebuilds the lists of `fluid` positions against the fluid grid and the boundary grid. Parallel over chunks; buffers are reused.
     #[allow(clippy::too_many_arguments)]
     pub fn build(
         &mut self,
         fluid: &[Vec3],
         fluid_grid: &Grid,
-        boundary: &[Vec3],
         boundary_grid: Option<&Grid>,
         kernel: &CubicSpline,
         periodic: &Periodic,
@@ -300,9 +351,9 @@ impl NeighbourLists {
                 chunk.boundary_offset.push(0);
                 for i in start..end {
                     let xi = fluid[i];
-                    fluid_grid.for_each_near(xi, |j| {
+                    fluid_grid.for_each_candidate(xi, |j, xj| {
                         if j as usize != i {
-                            let d = periodic.delta(xi, fluid[j as usize]);
+                            let d = periodic.delta(xi, xj);
                             let r2 = d.length_squared();
                             if r2 < h2 {
                                 chunk.fluid.push(j);
@@ -312,8 +363,8 @@ impl NeighbourLists {
                     });
                     chunk.fluid_offset.push(chunk.fluid.len() as u32);
                     if let Some(bg) = boundary_grid {
-                        bg.for_each_near(xi, |k| {
-                            let d = periodic.delta(xi, boundary[k as usize]);
+                        bg.for_each_candidate(xi, |k, xk| {
+                            let d = periodic.delta(xi, xk);
                             let r2 = d.length_squared();
                             if r2 < h2 {
                                 chunk.boundary.push(k);
@@ -447,7 +498,7 @@ mod tests {
             let mut grid = Grid::new(&domain, h);
             grid.build(&pts);
             let mut lists = NeighbourLists::default();
-            lists.build(&pts, &grid, &[], None, &kernel, &per);
+            lists.build(&pts, &grid, None, &kernel, &per);
             for i in 0..pts.len() {
                 let mut brute: Vec<u32> = (0..pts.len() as u32)
                     .filter(|&j| j as usize != i && per.delta(pts[i], pts[j as usize]).length() < h)

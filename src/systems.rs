@@ -1,5 +1,7 @@
 //! Thin Bevy systems around the pure passes; one per [`crate::SphSystems`] variant.
 
+use std::time::Instant;
+
 use bevy::prelude::*;
 use rayon::prelude::*;
 
@@ -83,6 +85,7 @@ pub fn neighbour_search(
     mut state: ResMut<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
+    let t0 = Instant::now();
     let rebuilt = !state.is_built_for(&config);
     let geo = state.ensure(&config);
     let st = &mut *state;
@@ -101,13 +104,13 @@ pub fn neighbour_search(
     st.lists.build(
         &particles.position,
         &st.grid,
-        &boundary.position,
         bgrid,
         &geo.kernel,
         &geo.periodic,
     );
     st.pending = StepStats::default();
     diag.passes.neighbour_search += 1;
+    diag.seconds.neighbour_search += t0.elapsed().as_secs_f64();
 }
 
 /// [`crate::SphSystems::Density`]: eq. 16, α factors, then the divergence-free solve.
@@ -119,6 +122,7 @@ pub fn density_pass(
     mut state: ResMut<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
+    let t0 = Instant::now();
     let st = &mut *state;
     let geo = st
         .geometry
@@ -135,6 +139,8 @@ pub fn density_pass(
         &mut p.density,
         &mut p.factor,
     );
+    diag.seconds.density += t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
     diag.passes.density += 1;
     if !boundary.is_empty() {
         diag.passes.boundary += 1;
@@ -164,6 +170,7 @@ pub fn density_pass(
             &mut st.v_tmp,
         );
         st.pending.divergence_iterations = r.iterations;
+        diag.seconds.divergence_solve += t0.elapsed().as_secs_f64();
         diag.passes.divergence_solve += 1;
     }
 }
@@ -176,6 +183,7 @@ pub fn strain_rate_pass(
     state: Res<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
+    let t0 = Instant::now();
     let geo = state
         .geometry
         .expect("geometry is set by the neighbour search");
@@ -200,6 +208,7 @@ pub fn strain_rate_pass(
         &mut p.viscosity,
     );
     diag.passes.strain_rate += 1;
+    diag.seconds.viscosity += t0.elapsed().as_secs_f64();
 }
 
 /// [`crate::SphSystems::Viscosity`], second half: v* = v + dt(g + viscous acceleration).
@@ -211,6 +220,7 @@ pub fn viscosity_pass(
     state: Res<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
+    let t0 = Instant::now();
     let geo = state
         .geometry
         .expect("geometry is set by the neighbour search");
@@ -236,6 +246,7 @@ pub fn viscosity_pass(
     );
     std::mem::swap(&mut p.velocity, &mut p.accel);
     diag.passes.viscosity += 1;
+    diag.seconds.viscosity += t0.elapsed().as_secs_f64();
 }
 
 /// [`crate::SphSystems::Pressure`]: the density solve; pressures pᵢ = (κᵢ + κᵛᵢ)ρᵢ²/ρ0.
@@ -247,6 +258,7 @@ pub fn pressure_pass(
     mut state: ResMut<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
+    let t0 = Instant::now();
     let st = &mut *state;
     let geo = st
         .geometry
@@ -286,6 +298,7 @@ pub fn pressure_pass(
     st.pending.avg_density_error = r.avg_error;
     st.pending.max_density_error = r.max_error;
     diag.passes.pressure_solve += 1;
+    diag.seconds.pressure_solve += t0.elapsed().as_secs_f64();
 }
 
 /// [`crate::SphSystems::Friction`]: eq. 22 against the kernel-weighted wall normal and wall
@@ -296,6 +309,7 @@ pub fn friction_pass(
     mut state: ResMut<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
+    let t0 = Instant::now();
     let st = &mut *state;
     let geo = st
         .geometry
@@ -326,6 +340,7 @@ pub fn friction_pass(
     });
     std::mem::swap(&mut p.velocity, &mut st.v_tmp);
     diag.passes.friction += 1;
+    diag.seconds.friction += t0.elapsed().as_secs_f64();
 }
 
 /// [`crate::SphSystems::Integration`]: positions, escapes, non-finite values, statistics.
@@ -336,6 +351,7 @@ pub fn integration_pass(
     mut state: ResMut<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
+    let t0 = Instant::now();
     let st = &mut *state;
     let s = integrate_positions(&mut particles, &config, time_step.dt, &mut st.keep);
     if s.nan_count > 0 {
@@ -353,4 +369,5 @@ pub fn integration_pass(
     stats.nan_count = s.nan_count;
     diag.record(stats);
     diag.passes.integration += 1;
+    diag.seconds.integration += t0.elapsed().as_secs_f64();
 }

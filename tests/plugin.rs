@@ -180,6 +180,27 @@ fn invalid_parameters_return_errors_naming_the_field() {
         ),
         (
             SphConfig {
+                max_error_factor: 0.5,
+                ..default()
+            },
+            "max_error_factor",
+        ),
+        (
+            SphConfig {
+                viscous_dt_factor: f32::NAN,
+                ..default()
+            },
+            "viscous_dt_factor",
+        ),
+        (
+            SphConfig {
+                max_substeps: 0,
+                ..default()
+            },
+            "max_substeps",
+        ),
+        (
+            SphConfig {
                 domain: Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.1, 1.0)),
                 ..default()
             },

@@ -93,26 +93,46 @@ pub struct Report {
     pub error: Option<String>,
 }
 
+impl Report {
+    /// The report of a run from the plugin's resources and the wall time (s).
+    pub fn new(
+        example: &str,
+        particles: &FluidParticles,
+        samples: &BoundarySamples,
+        config: &SphConfig,
+        d: &SphDiagnostics,
+        wall: f64,
+    ) -> Self {
+        Report {
+            example: example.into(),
+            particles: particles.len(),
+            boundary_samples: samples.len(),
+            spacing: config.spacing,
+            steps: d.steps,
+            simulated_seconds: d.simulated_seconds,
+            wall_seconds: wall,
+            avg_density_error: d.avg_density_error(),
+            max_density_error: d.max_density_error,
+            avg_pressure_iterations: d.avg_pressure_iterations(),
+            avg_divergence_iterations: d.avg_divergence_iterations(),
+            max_speed: d.max_speed,
+            nan_count: d.nan_count,
+            escaped_particles: d.escaped,
+            error: d.error.as_ref().map(|e| e.to_string()),
+        }
+    }
+}
+
 pub fn report(app: &App, example: &str, wall: f64) -> Report {
     let w = app.world();
-    let d = w.resource::<SphDiagnostics>();
-    Report {
-        example: example.into(),
-        particles: w.resource::<FluidParticles>().len(),
-        boundary_samples: w.resource::<BoundarySamples>().len(),
-        spacing: w.resource::<SphConfig>().spacing,
-        steps: d.steps,
-        simulated_seconds: d.simulated_seconds,
-        wall_seconds: wall,
-        avg_density_error: d.avg_density_error(),
-        max_density_error: d.max_density_error,
-        avg_pressure_iterations: d.avg_pressure_iterations(),
-        avg_divergence_iterations: d.avg_divergence_iterations(),
-        max_speed: d.max_speed,
-        nan_count: d.nan_count,
-        escaped_particles: d.escaped,
-        error: d.error.as_ref().map(|e| e.to_string()),
-    }
+    Report::new(
+        example,
+        w.resource::<FluidParticles>(),
+        w.resource::<BoundarySamples>(),
+        w.resource::<SphConfig>(),
+        w.resource::<SphDiagnostics>(),
+        wall,
+    )
 }
 
 pub fn write_report(path: &Option<PathBuf>, r: &Report) {
@@ -380,24 +400,14 @@ pub mod window {
                     .observe(save_to_disk(path.clone()));
             }
             state.shot_frame = Some(0);
-            let d = &*diag;
-            let r = Report {
-                example: state.example.clone(),
-                particles: particles.len(),
-                boundary_samples: samples.len(),
-                spacing: config.spacing,
-                steps: d.steps,
-                simulated_seconds: d.simulated_seconds,
-                wall_seconds: state.start.elapsed().as_secs_f64(),
-                avg_density_error: d.avg_density_error(),
-                max_density_error: d.max_density_error,
-                avg_pressure_iterations: d.avg_pressure_iterations(),
-                avg_divergence_iterations: d.avg_divergence_iterations(),
-                max_speed: d.max_speed,
-                nan_count: d.nan_count,
-                escaped_particles: d.escaped,
-                error: d.error.as_ref().map(|e| e.to_string()),
-            };
+            let r = Report::new(
+                &state.example,
+                &particles,
+                &samples,
+                &config,
+                &diag,
+                state.start.elapsed().as_secs_f64(),
+            );
             write_report(&flags.report, &r);
             return;
         }

@@ -204,8 +204,8 @@ fn surface_volumes(samples: &mut [(Vec3, Vec3, f32, f32)], domain: &Domain, kern
     let per = Periodic::new(domain);
     for (i, s) in samples.iter_mut().enumerate() {
         let mut sum = 0.0f64;
-        grid.for_each_near(pts[i], |j| {
-            sum += kernel.w(per.delta(pts[i], pts[j as usize]).length()) as f64;
+        grid.for_each_near(pts[i], |_, xj| {
+            sum += kernel.w(per.delta(pts[i], xj).length()) as f64;
         });
         // Samples outside the grid see only themselves.
         if sum == 0.0 {
