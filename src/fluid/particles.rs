@@ -22,15 +22,15 @@ pub struct FluidParticles {
     pub viscosity: Vec<f32>,
     /// Shear rate M (1/s), eq. 3 (zero when no material is shear-dependent).
     pub shear_rate: Vec<f32>,
-    /// Pressure p (Pa) of the last density solve (diagnostic, p = κ·ρ0·ρ0 … see pressure module).
+    /// Pressure p (Pa) of the last step, p = (κ + κᵛ)ρ²/ρ0 from both DFSPH solvers (diagnostic).
     pub pressure: Vec<f32>,
     /// Index into [`Self::materials`].
     pub material: Vec<u16>,
-    /// DFSPH factor αᵢ (eq. 33 without the density error), s²-free form, m⁻⁶·m⁸.
+    /// DFSPH factor αᵢ (m²), eq. 33 without the density error (see [`crate::density`]).
     pub(crate) factor: Vec<f32>,
-    /// Density-solver stiffness κᵢ (1/s²·1) kept for the warm start.
+    /// Density-solver stiffness κᵢ = pᵢρ0/ρᵢ² (m²/s²), kept for the warm start.
     pub(crate) kappa: Vec<f32>,
-    /// Divergence-solver stiffness κᵛᵢ kept for the warm start.
+    /// Divergence-solver stiffness κᵛᵢ (m²/s²), kept for the warm start.
     pub(crate) kappa_v: Vec<f32>,
     /// Scratch: predicted density ratio ρ*/ρ0 or density rate.
     pub(crate) scratch: Vec<f32>,
