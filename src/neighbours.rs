@@ -312,13 +312,6 @@ impl NeighbourLists {
         self.len == 0
     }
 
-    /// Total fluid–fluid and fluid–boundary pairs (directed).
-    pub fn pair_counts(&self) -> (usize, usize) {
-        self.chunks.iter().fold((0, 0), |(f, b), c| {
-            (f + c.fluid.len(), b + c.boundary.len())
-        })
-    }
-
     /// Rebuilds the lists of `fluid` positions against the fluid grid and the boundary grid. Parallel over chunks; buffers are reused.
     #[allow(clippy::too_many_arguments)]
     pub fn build(

@@ -33,10 +33,12 @@ pub struct SolverState {
 }
 
 impl SolverState {
-    /// (Re)creates the grids when spacing or domain changed. Returns the step geometry.
-    pub(crate) fn ensure(&mut self, config: &SphConfig) -> StepGeometry {
+    /// (Re)creates the grids when spacing or domain changed. Returns the step geometry and
+    /// whether the grids were recreated (the boundary grid then has to be rebuilt).
+    pub(crate) fn ensure(&mut self, config: &SphConfig) -> (StepGeometry, bool) {
         let key = (config.spacing, config.domain);
-        if self.built_for != Some(key) {
+        let rebuilt = self.built_for != Some(key);
+        if rebuilt {
             let h = config.support_radius();
             self.grid = Grid::new(&config.domain, h);
             self.boundary_grid = Grid::new(&config.domain, h);
@@ -48,11 +50,12 @@ impl SolverState {
             self.built_for = Some(key);
             self.steps_since_sort = 0;
         }
-        self.geometry.unwrap()
+        (self.geometry.unwrap(), rebuilt)
     }
 
-    /// Whether [`Self::ensure`] has to rebuild the boundary grid for this config.
-    pub(crate) fn is_built_for(&self, config: &SphConfig) -> bool {
-        self.built_for == Some((config.spacing, config.domain))
+    /// Geometry of the current step (set by the neighbour search, which runs first).
+    pub(crate) fn geometry(&self) -> StepGeometry {
+        self.geometry
+            .expect("geometry is set by the neighbour search")
     }
 }

@@ -86,8 +86,7 @@ pub fn neighbour_search(
     mut diag: ResMut<SphDiagnostics>,
 ) {
     let t0 = Instant::now();
-    let rebuilt = !state.is_built_for(&config);
-    let geo = state.ensure(&config);
+    let (geo, rebuilt) = state.ensure(&config);
     let st = &mut *state;
     if st.steps_since_sort == 0 {
         z_order(&st.grid, &particles.position, &mut st.keys, &mut st.perm);
@@ -124,9 +123,7 @@ pub fn density_pass(
 ) {
     let t0 = Instant::now();
     let st = &mut *state;
-    let geo = st
-        .geometry
-        .expect("geometry is set by the neighbour search");
+    let geo = st.geometry();
     let p = &mut *particles;
     let rho0 = p.rest_density();
     density_and_factor(
@@ -184,9 +181,7 @@ pub fn strain_rate_pass(
     mut diag: ResMut<SphDiagnostics>,
 ) {
     let t0 = Instant::now();
-    let geo = state
-        .geometry
-        .expect("geometry is set by the neighbour search");
+    let geo = state.geometry();
     let p = &mut *particles;
     let rho0 = p.rest_density();
     strain_rate(
@@ -221,9 +216,7 @@ pub fn viscosity_pass(
     mut diag: ResMut<SphDiagnostics>,
 ) {
     let t0 = Instant::now();
-    let geo = state
-        .geometry
-        .expect("geometry is set by the neighbour search");
+    let geo = state.geometry();
     let p = &mut *particles;
     let rho0 = p.rest_density();
     viscous_acceleration(
@@ -260,9 +253,7 @@ pub fn pressure_pass(
 ) {
     let t0 = Instant::now();
     let st = &mut *state;
-    let geo = st
-        .geometry
-        .expect("geometry is set by the neighbour search");
+    let geo = st.geometry();
     let p = &mut *particles;
     let rho0 = p.rest_density();
     let input = SolverInput {
@@ -311,9 +302,7 @@ pub fn friction_pass(
 ) {
     let t0 = Instant::now();
     let st = &mut *state;
-    let geo = st
-        .geometry
-        .expect("geometry is set by the neighbour search");
+    let geo = st.geometry();
     let p = &mut *particles;
     let (x, v) = (&p.position, &p.velocity);
     st.v_tmp.resize(v.len(), Vec3::ZERO);

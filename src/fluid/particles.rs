@@ -110,8 +110,9 @@ impl FluidParticles {
         self.accel.push(Vec3::ZERO);
     }
 
-    /// Applies `perm` (new index k holds old particle perm[k]) to every array, using `tmp`
-    /// buffers so that steady-state sorting allocates nothing.
+    /// Applies `perm` (new index k holds old particle perm[k]) to every array that carries
+    /// state between steps, using `tmp` buffers so that steady-state sorting allocates nothing.
+    /// `scratch` and `accel` are rewritten in every step before they are read: not permuted.
     pub(crate) fn permute(&mut self, perm: &[u32], tmp: &mut PermuteScratch) {
         fn apply<T: Copy>(v: &mut Vec<T>, perm: &[u32], buf: &mut Vec<T>) {
             buf.clear();
@@ -120,7 +121,6 @@ impl FluidParticles {
         }
         apply(&mut self.position, perm, &mut tmp.v3);
         apply(&mut self.velocity, perm, &mut tmp.v3);
-        apply(&mut self.accel, perm, &mut tmp.v3);
         apply(&mut self.density, perm, &mut tmp.f);
         apply(&mut self.viscosity, perm, &mut tmp.f);
         apply(&mut self.shear_rate, perm, &mut tmp.f);
@@ -128,7 +128,6 @@ impl FluidParticles {
         apply(&mut self.factor, perm, &mut tmp.f);
         apply(&mut self.kappa, perm, &mut tmp.f);
         apply(&mut self.kappa_v, perm, &mut tmp.f);
-        apply(&mut self.scratch, perm, &mut tmp.f);
         apply(&mut self.material, perm, &mut tmp.u);
     }
 
