@@ -49,6 +49,10 @@ fn run_ours(spacing: f32, seconds: f64) -> Row {
     let t = d.seconds;
     let per = |x: f64| x * 1e6 / particle_steps.max(1) as f64;
     eprintln!(
+        "  avg divergence iterations {:.2}",
+        d.avg_divergence_iterations()
+    );
+    eprintln!(
         "  per pass (µs per particle-step): neighbours {:.3}, density {:.3}, divergence {:.3}, viscosity {:.3}, pressure {:.3}, integration {:.3}",
         per(t.neighbour_search),
         per(t.density),
@@ -109,6 +113,17 @@ fn run_salva(spacing: f32, seconds: f64, dt: f32) -> Row {
     }
 }
 
+fn print_ours(ours: &Row) {
+    println!(
+        "| {} | bevy_viscous_sph | {} | {:.2} | {:.2} | {:.3} % | |",
+        ours.particles,
+        ours.steps,
+        ours.us_per_particle_step,
+        ours.iterations,
+        ours.density_error * 100.0
+    );
+}
+
 fn main() {
     let flags = common::Flags::parse(0.5).unwrap_or_else(|e| {
         eprintln!("{e}");
@@ -118,18 +133,19 @@ fn main() {
         "| particles | solver | steps | µs per particle-step | avg pressure iterations | avg density error | salva3d / ours |"
     );
     println!("|---|---|---|---|---|---|---|");
-    for spacing in [0.05f32, 0.0375] {
+    // `--spacing M` runs one resolution; BENCH_SKIP_SALVA=1 leaves salva3d out (for quick
+    // iteration on our own figures).
+    let skip_salva = std::env::var_os("BENCH_SKIP_SALVA").is_some();
+    let spacings = flags.spacing.map_or(vec![0.05f32, 0.0375], |s| vec![s]);
+    for spacing in spacings {
         let ours = run_ours(spacing, flags.seconds);
         let dt = (flags.seconds / ours.steps.max(1) as f64) as f32;
+        if skip_salva {
+            print_ours(&ours);
+            continue;
+        }
         let salva = run_salva(spacing, flags.seconds, dt);
-        println!(
-            "| {} | bevy_viscous_sph | {} | {:.2} | {:.2} | {:.3} % | |",
-            ours.particles,
-            ours.steps,
-            ours.us_per_particle_step,
-            ours.iterations,
-            ours.density_error * 100.0
-        );
+        print_ours(&ours);
         println!(
             "| {} | salva3d 0.11 | {} | {:.2} | {} | {} | {:.2} |",
             salva.particles,

@@ -66,8 +66,10 @@ pub struct SphConfig {
     pub divergence_solver: bool,
     pub divergence_tolerance: f32,
     /// Both solvers also stop only once the largest per-particle error is below
-    /// `max_error_factor` × their tolerance: the mean alone lets the few compressed particles
-    /// at a floor carry several percent while the mean over a tall column stays below θ.
+    /// `max_error_factor` × their tolerance. The paper and SPlisHSPlasH stop on the mean
+    /// alone; the default 100 (a 10 % cap per particle at θ = 0.1 %) only catches isolated
+    /// outliers. A smaller factor (e.g. 10) tightens the worst particle at about 1.5 more
+    /// iterations per step in the dam break.
     pub max_error_factor: f32,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,
@@ -92,7 +94,7 @@ impl Default for SphConfig {
             density_tolerance: 1.0e-3,
             divergence_solver: true,
             divergence_tolerance: 1.0e-3,
-            max_error_factor: 10.0,
+            max_error_factor: 100.0,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,
             max_divergence_iterations: 100,

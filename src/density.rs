@@ -38,19 +38,23 @@ pub fn density_and_factor(
         let mut rho = v as f64 * k.w_zero() as f64;
         let mut sum = Vec3::ZERO;
         let mut sum2 = 0.0f32;
-        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+        let mut sum_w = 0.0f32;
+        for ((&j, &w), &g) in nb.fluid.iter().zip(nb.fluid_w).zip(nb.fluid_g) {
             let d = geo.periodic.delta(xi, x[j as usize]);
-            rho += (v * k.w(d.length())) as f64;
+            sum_w += w;
             let gw = d * (g * v);
             sum += gw;
             sum2 += gw.length_squared();
         }
-        for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+        rho += (v * sum_w) as f64;
+        let mut sum_b = 0.0f32;
+        for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
             let d = geo.periodic.delta(xi, xb[b as usize]);
             let vk = vb[b as usize];
-            rho += (vk * k.w(d.length())) as f64;
+            sum_b += vk * w;
             sum += d * (g * vk);
         }
+        rho += sum_b as f64;
         let denom = sum.length_squared() + sum2;
         let alpha = if denom > 1e-9 / (k.support() * k.support()) {
             1.0 / denom

@@ -69,6 +69,30 @@ impl CubicSpline {
         }
     }
 
+    /// W(r) for 0 ≤ r < h from r², without branches so that a loop over many pairs vectorises
+    /// (the neighbour-list build). Same value as [`Self::w`].
+    #[inline(always)]
+    pub fn w_inside(&self, r2: f32) -> f32 {
+        let q = r2.sqrt() * self.inv_h;
+        let t = 1.0 - q;
+        let near = 6.0 * q * q * (q - 1.0) + 1.0;
+        let far = 2.0 * t * t * t;
+        self.sigma * if q <= 0.5 { near } else { far }
+    }
+
+    /// g(r) = W′(r)/r for 0 ≤ r < h from r², without branches (see [`Self::w_inside`]). Same
+    /// value as [`Self::grad_scale`] except g(0) = −2σ′/h² (finite; g·xᵢⱼ is still 0 there).
+    #[inline(always)]
+    pub fn grad_scale_inside(&self, r2: f32) -> f32 {
+        let r = r2.sqrt();
+        let q = r * self.inv_h;
+        let t = 1.0 - q;
+        // For q ≤ ½: W′/r = σ′/h² · (3q − 2), no division by r.
+        let near = self.grad_sigma * self.inv_h * self.inv_h * (3.0 * q - 2.0);
+        let far = -self.grad_sigma * self.inv_h * t * t / r.max(1.0e-12);
+        if q <= 0.5 { near } else { far }
+    }
+
     /// ∇ᵢW(xᵢ − xⱼ) for the vector `xij` = xᵢ − xⱼ (1/m⁴).
     #[inline]
     pub fn grad(&self, xij: Vec3) -> Vec3 {
@@ -103,5 +127,24 @@ mod tests {
         }
         assert_eq!(k.w(0.1001), 0.0);
         assert_eq!(k.grad(Vec3::ZERO), Vec3::ZERO);
+    }
+
+    /// The branchless pair evaluation equals W and W′/r inside the support.
+    #[test]
+    fn branchless_pair_matches() {
+        let k = CubicSpline::new(0.1);
+        for i in 1..1000 {
+            let r = i as f32 * 1e-4;
+            let (w, g) = (k.w_inside(r * r), k.grad_scale_inside(r * r));
+            assert!((w - k.w(r)).abs() <= 1e-5 * k.w_zero(), "w at r={r}");
+            let g0 = k.grad_scale(r);
+            assert!(
+                (g - g0).abs() <= 1e-4 * g0.abs().max(1.0),
+                "g at r={r}: {g} vs {g0}"
+            );
+        }
+        let (w0, g0) = (k.w_inside(0.0), k.grad_scale_inside(0.0));
+        assert_eq!(w0, k.w_zero());
+        assert!(g0.is_finite());
     }
 }

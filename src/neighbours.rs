@@ -5,7 +5,7 @@
 //! | piece | what it holds |
 //! |---|---|
 //! | [`Grid`] | counting-sorted particle indices per cell (`cell_start`, `entries`) |
-//! | [`NeighbourLists`] | per chunk of particles: CSR offsets, neighbour indices and g = W′(r)/r |
+//! | [`NeighbourLists`] | per chunk of particles: CSR offsets, neighbour indices, W(r) and g = W′(r)/r |
 //! | [`Periodic`] | the minimum-image difference xᵢ − xⱼ for periodic axes |
 //!
 //! Lists are stored per chunk of [`CHUNK`] consecutive particles so that chunks are built in
@@ -20,6 +20,31 @@ use crate::kernel::CubicSpline;
 
 /// Particles per neighbour-list chunk (one rayon task).
 pub const CHUNK: usize = 256;
+
+/// xᵢ − xⱼ as the passes see it: [`Open`] for a domain without periodic axes, [`Periodic`]
+/// otherwise. Hot loops are generic over it so that the common open case carries no
+/// per-pair check.
+pub trait Image: Copy + Sync {
+    fn delta(&self, xi: Vec3, xj: Vec3) -> Vec3;
+}
+
+/// No periodic axis: xᵢ − xⱼ.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Open;
+
+impl Image for Open {
+    #[inline(always)]
+    fn delta(&self, xi: Vec3, xj: Vec3) -> Vec3 {
+        xi - xj
+    }
+}
+
+impl Image for Periodic {
+    #[inline(always)]
+    fn delta(&self, xi: Vec3, xj: Vec3) -> Vec3 {
+        Periodic::delta(self, xi, xj)
+    }
+}
 
 /// Minimum-image difference for periodic axes.
 #[derive(Clone, Copy, Debug)]
@@ -39,6 +64,12 @@ impl Periodic {
             period,
             inv_period: period.recip(),
         }
+    }
+
+    /// Whether any axis is periodic.
+    #[inline]
+    pub fn is_periodic(&self) -> bool {
+        self.any
     }
 
     /// xᵢ − xⱼ with periodic axes wrapped to the nearest image.
@@ -69,26 +100,42 @@ impl Periodic {
     }
 }
 
-/// Grid cells per kernel support h (the stencil reaches this many cells each way). 2 (cells of
-/// h/2, 125 cells, fewer candidates) measured no faster than 1 here, within run-to-run noise.
+/// Grid cells per kernel support h (the stencil reaches this many cells each way). With cells
+/// of h/2 and each (y, z) row trimmed to the chord of the support sphere, a particle tests
+/// about 2.5× fewer candidates than with cells of h (27 cells, ~220 candidates at h = 2Δ).
 pub const CELLS_PER_SUPPORT: i32 = 1;
 
 /// Uniform grid with counting-sorted entries. Points outside the grid are not entered.
 #[derive(Clone, Debug, Default)]
 pub struct Grid {
     origin: Vec3,
+    cell: Vec3,
     inv_cell: Vec3,
+    /// Kernel support h (m): rows farther than h are skipped, rows are trimmed to the chord.
+    support: f32,
     dims: UVec3,
     periodic: [bool; 3],
     /// `entries[cell_start[c]..cell_start[c + 1]]` are the points in cell `c`.
     cell_start: Vec<u32>,
     entries: Vec<u32>,
-    /// Positions in `entries` order, so a cell row is read as one contiguous slice.
-    sorted: Vec<Vec3>,
+    /// Positions in `entries` order, one array per axis, so a cell row is read as contiguous
+    /// slices and the distance test vectorises.
+    sorted: [Vec<f32>; 3],
     cell_of: Vec<u32>,
 }
 
 const OUTSIDE: u32 = u32::MAX;
+
+/// ⌊v⌋ as an integer without a libm call (`floorf` is a function call on baseline x86-64);
+/// saturates for huge values, NaN gives 0.
+#[inline(always)]
+fn floor_i32(v: f32) -> i32 {
+    let t = v as i32;
+    t - (v < t as f32) as i32
+}
+
+/// Most rows a stencil can have, (2R + 1)².
+pub const MAX_ROWS: usize = ((2 * CELLS_PER_SUPPORT + 1) * (2 * CELLS_PER_SUPPORT + 1)) as usize;
 
 impl Grid {
     /// A grid over `domain` with cells of at least h/[`CELLS_PER_SUPPORT`]; non-periodic axes
@@ -111,12 +158,14 @@ impl Grid {
         }
         Self {
             origin,
+            cell,
             inv_cell: cell.recip(),
+            support: h,
             dims,
             periodic: domain.periodic,
             cell_start: vec![0; (dims.x * dims.y * dims.z) as usize + 1],
             entries: Vec::new(),
-            sorted: Vec::new(),
+            sorted: Default::default(),
             cell_of: Vec::new(),
         }
     }
@@ -124,8 +173,8 @@ impl Grid {
     /// Integer cell coordinates of `p` (may be outside `dims`).
     #[inline(always)]
     fn coords(&self, p: Vec3) -> [i32; 3] {
-        let c = ((p - self.origin) * self.inv_cell).floor();
-        [c.x as i32, c.y as i32, c.z as i32]
+        let c = (p - self.origin) * self.inv_cell;
+        [floor_i32(c.x), floor_i32(c.y), floor_i32(c.z)]
     }
 
     #[inline(always)]
@@ -175,14 +224,18 @@ impl Grid {
         let total = *self.cell_start.last().unwrap() as usize;
         self.entries.clear();
         self.entries.resize(total, 0);
-        self.sorted.clear();
-        self.sorted.resize(total, Vec3::ZERO);
+        for axis in &mut self.sorted {
+            axis.clear();
+            axis.resize(total, 0.0);
+        }
         // Fill using cell_start as a moving cursor, then shift it back.
         for (i, &c) in self.cell_of.iter().enumerate() {
             if c != OUTSIDE {
                 let slot = &mut self.cell_start[c as usize];
                 self.entries[*slot as usize] = i as u32;
-                self.sorted[*slot as usize] = points[i];
+                let k = *slot as usize;
+                let p = points[i];
+                (self.sorted[0][k], self.sorted[1][k], self.sorted[2][k]) = (p.x, p.y, p.z);
                 *slot += 1;
             }
         }
@@ -192,55 +245,113 @@ impl Grid {
         self.cell_start[0] = 0;
     }
 
-    /// Calls `f(j, x_j)` for every entry in the cells within h of `p`'s cell. The cells of one
-    /// (y, z) row are adjacent in the counting sort, so each row is one contiguous slice of
-    /// indices and positions (one slice per row instead of one lookup per cell); rows that wrap around a
-    /// periodic axis fall back to one slice per cell.
+    /// The (y, z) rows of cells that reach within h of `p`, each as an inclusive range of
+    /// linear cell indices [a, b] trimmed in x to the chord of the support sphere. The cells of
+    /// one row are adjacent in the counting sort, so a row is one contiguous slice of entries
+    /// (one lookup per row instead of one per cell). Grids made by [`Grid::new`] from the same
+    /// domain and h share their layout, so the rows serve the fluid and the boundary grid.
+    /// Returns `None` when a row would wrap around a periodic axis (use
+    /// [`Self::for_each_near`] then).
     #[inline]
-    pub fn for_each_candidate(&self, p: Vec3, mut f: impl FnMut(u32, Vec3)) {
+    pub fn stencil_rows(&self, p: Vec3, rows: &mut [(u32, u32); MAX_ROWS]) -> Option<usize> {
         const R: i32 = CELLS_PER_SUPPORT;
         const SPAN: usize = (2 * R + 1) as usize;
         let c = self.coords(p);
-        let nx = self.dims.x as i32;
-        let contiguous = if self.periodic[0] {
-            nx >= 2 * R + 1 && c[0] >= R && c[0] <= nx - 1 - R
-        } else {
-            true
-        };
-        let ny = self.dims.y as i32;
-        let nz = self.dims.z as i32;
-        if !contiguous
-            || (self.periodic[1] && ny < 2 * R + 1)
-            || (self.periodic[2] && nz < 2 * R + 1)
-        {
-            self.for_each_near(p, f);
-            return;
+        let n = [self.dims.x as i32, self.dims.y as i32, self.dims.z as i32];
+        if self.periodic[0] && !(n[0] >= 2 * R + 1 && c[0] >= R && c[0] <= n[0] - 1 - R) {
+            return None;
         }
-        let (x0, x1) = ((c[0] - R).max(0), (c[0] + R).min(nx - 1));
-        if x0 > x1 {
-            return;
+        if (self.periodic[1] && n[1] < 2 * R + 1) || (self.periodic[2] && n[2] < 2 * R + 1) {
+            return None;
         }
-        for kz in 0..SPAN as i32 {
-            for ky in 0..SPAN as i32 {
-                let (y, z) = (c[1] + ky - R, c[2] + kz - R);
-                let (Some(a), Some(b)) = (self.linear([x0, y, z]), self.linear([x1, y, z])) else {
-                    continue;
+        let (lo, hi) = ((c[0] - R).max(0), (c[0] + R).min(n[0] - 1));
+        if lo > hi {
+            return Some(0);
+        }
+        let h2 = self.support * self.support;
+        // Squared distance from p to the slab of each stencil cell along y and z (0 inside),
+        // and the wrapped (or out-of-range: -1) cell index.
+        let mut gap2 = [[0.0f32; SPAN]; 2];
+        let mut index = [[0i32; SPAN]; 2];
+        for (t, a) in [1usize, 2].into_iter().enumerate() {
+            for k in 0..SPAN {
+                let ka = c[a] + k as i32 - R;
+                let start = self.origin[a] + ka as f32 * self.cell[a];
+                let g = (start - p[a]).max(p[a] - start - self.cell[a]).max(0.0);
+                gap2[t][k] = g * g;
+                index[t][k] = if self.periodic[a] {
+                    ka.rem_euclid(n[a])
+                } else if ka < 0 || ka >= n[a] {
+                    -1
+                } else {
+                    ka
                 };
-                let (s, e) = (
-                    self.cell_start[a as usize] as usize,
-                    self.cell_start[b as usize + 1] as usize,
-                );
-                for (&j, &xj) in self.entries[s..e].iter().zip(&self.sorted[s..e]) {
-                    f(j, xj);
-                }
             }
         }
+        let mut count = 0;
+        for kz in 0..SPAN {
+            let z = index[1][kz];
+            if z < 0 {
+                continue;
+            }
+            for ky in 0..SPAN {
+                let y = index[0][ky];
+                let rest = h2 - gap2[0][ky] - gap2[1][kz];
+                if y < 0 || rest < 0.0 {
+                    continue;
+                }
+                let chord = rest.sqrt();
+                let x0 = floor_i32((p.x - chord - self.origin.x) * self.inv_cell.x).max(lo);
+                let x1 = floor_i32((p.x + chord - self.origin.x) * self.inv_cell.x).min(hi);
+                if x0 > x1 {
+                    continue;
+                }
+                let base = (z as u32 * self.dims.y + y as u32) * self.dims.x;
+                rows[count] = (base + x0 as u32, base + x1 as u32);
+                count += 1;
+            }
+        }
+        Some(count)
+    }
+
+    /// Entries of the cells `a..=b`, one contiguous slice.
+    #[inline(always)]
+    pub fn row(&self, (a, b): (u32, u32)) -> Row<'_> {
+        self.slice(
+            self.cell_start[a as usize] as usize,
+            self.cell_start[b as usize + 1] as usize,
+        )
+    }
+
+    #[inline(always)]
+    fn slice(&self, s: usize, e: usize) -> Row<'_> {
+        Row {
+            index: &self.entries[s..e],
+            x: &self.sorted[0][s..e],
+            y: &self.sorted[1][s..e],
+            z: &self.sorted[2][s..e],
+        }
+    }
+
+    /// Whether `other` has the same cells (so [`Self::stencil_rows`] serves both).
+    pub fn same_layout(&self, other: &Grid) -> bool {
+        self.origin == other.origin && self.dims == other.dims && self.cell == other.cell
     }
 
     /// Calls `f(j, x_j)` for every entry in the cells within h of `p`'s cell, cell by cell
     /// (each cell once, also when a periodic axis has fewer cells than the stencil).
     #[inline]
     pub fn for_each_near(&self, p: Vec3, mut f: impl FnMut(u32, Vec3)) {
+        self.for_each_near_slice(p, |row| {
+            for k in 0..row.index.len() {
+                f(row.index[k], Vec3::new(row.x[k], row.y[k], row.z[k]));
+            }
+        });
+    }
+
+    /// [`Self::for_each_near`] with one slice per cell.
+    #[inline]
+    fn for_each_near_slice(&self, p: Vec3, mut f: impl FnMut(Row<'_>)) {
         const R: i32 = CELLS_PER_SUPPORT;
         const SPAN: usize = (2 * R + 1) as usize;
         let c = self.coords(p);
@@ -263,8 +374,8 @@ impl Grid {
                             self.cell_start[l as usize] as usize,
                             self.cell_start[l as usize + 1] as usize,
                         );
-                        for (&j, &xj) in self.entries[s..e].iter().zip(&self.sorted[s..e]) {
-                            f(j, xj);
+                        if e > s {
+                            f(self.slice(s, e));
                         }
                     }
                 }
@@ -273,26 +384,151 @@ impl Grid {
     }
 }
 
+/// Entries of a run of adjacent cells: indices and positions (one slice per axis).
+#[derive(Clone, Copy, Debug)]
+pub struct Row<'a> {
+    pub index: &'a [u32],
+    pub x: &'a [f32],
+    pub y: &'a [f32],
+    pub z: &'a [f32],
+}
+
 /// Neighbours of one chunk of consecutive particles.
 #[derive(Clone, Debug, Default)]
 struct Chunk {
     start: usize,
     fluid_offset: Vec<u32>,
     fluid: Vec<u32>,
+    fluid_w: Vec<f32>,
     fluid_g: Vec<f32>,
     boundary_offset: Vec<u32>,
     boundary: Vec<u32>,
+    boundary_w: Vec<f32>,
     boundary_g: Vec<f32>,
+    /// Candidates of the particle being built (index, r²), kept only if inside h.
+    cand: Vec<u32>,
+    cand_r2: Vec<f32>,
 }
 
-/// The neighbours of one particle: fluid and boundary indices with g = W′(r)/r, so that
-/// ∇ᵢWᵢⱼ = g·(xᵢ − xⱼ).
+/// The neighbours of one particle: fluid and boundary indices with W(r) and g = W′(r)/r, so
+/// that ∇ᵢWᵢⱼ = g·(xᵢ − xⱼ).
 #[derive(Clone, Copy, Debug)]
 pub struct Neighbours<'a> {
     pub fluid: &'a [u32],
+    pub fluid_w: &'a [f32],
     pub fluid_g: &'a [f32],
     pub boundary: &'a [u32],
+    pub boundary_w: &'a [f32],
     pub boundary_g: &'a [f32],
+}
+
+/// Gathers the entries of `grid` within √`h2` of `xi` (except `skip`) into `cand`/`cand_r2`
+/// and returns their number; `rows` from [`Grid::stencil_rows`], or `None` to walk cell by
+/// cell.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn gather(
+    grid: &Grid,
+    rows: Option<&[(u32, u32)]>,
+    xi: Vec3,
+    skip: u32,
+    h2: f32,
+    periodic: &Periodic,
+    cand: &mut Vec<u32>,
+    cand_r2: &mut Vec<f32>,
+) -> usize {
+    let mut n = 0usize;
+    let mut take = |row: Row<'_>| {
+        let len = row.index.len();
+        if len == 0 {
+            return;
+        }
+        if cand.len() < n + len {
+            cand.resize(n + len + 256, 0);
+            cand_r2.resize(n + len + 256, 0.0);
+        }
+        let (cj, cr) = (&mut cand[n..n + len], &mut cand_r2[n..n + len]);
+        // Squared distances of the whole row first (a loop over slices that vectorises)...
+        if periodic.any {
+            for (k, r2) in cr.iter_mut().enumerate() {
+                let xj = Vec3::new(row.x[k], row.y[k], row.z[k]);
+                *r2 = periodic.delta(xi, xj).length_squared();
+            }
+        } else {
+            for (((r2, &x), &y), &z) in cr.iter_mut().zip(row.x).zip(row.y).zip(row.z) {
+                let (dx, dy, dz) = (xi.x - x, xi.y - y, xi.z - z);
+                *r2 = dx * dx + dy * dy + dz * dz;
+            }
+        }
+        n += compact(row.index, cj, cr, h2, skip);
+    };
+    match rows {
+        Some(rows) => {
+            for &r in rows {
+                take(grid.row(r));
+            }
+        }
+        None => grid.for_each_near_slice(xi, take),
+    }
+    n
+}
+
+/// ...then keeps, in front and in order, the candidates within √`h2` (except `skip`); returns
+/// how many were kept. Eight candidates at a time give a bit mask (compiled to packed
+/// compares), and only the set bits are visited, so the cost follows the ~30 neighbours kept
+/// rather than the ~220 candidates tested. Writes never pass the reads (`m ≤ k`).
+#[inline(always)]
+fn compact(js: &[u32], cj: &mut [u32], cr: &mut [f32], h2: f32, skip: u32) -> usize {
+    let len = js.len();
+    let mut m = 0usize;
+    let mut k = 0usize;
+    while k + 8 <= len {
+        let block: &[f32; 8] = cr[k..k + 8].try_into().unwrap();
+        let mut mask = 0u32;
+        for (l, &r2) in block.iter().enumerate() {
+            mask |= ((r2 < h2) as u32) << l;
+        }
+        while mask != 0 {
+            let b = k + mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let j = js[b];
+            cj[m] = j;
+            cr[m] = cr[b];
+            m += (j != skip) as usize;
+        }
+        k += 8;
+    }
+    for b in k..len {
+        let (j, r2) = (js[b], cr[b]);
+        cj[m] = j;
+        cr[m] = r2;
+        m += ((r2 < h2) & (j != skip)) as usize;
+    }
+    m
+}
+
+/// Appends the gathered candidates with their W and g: three plain loops over slices, so that
+/// the square roots and divisions vectorise.
+#[inline(always)]
+fn append(
+    kernel: &CubicSpline,
+    cand: &[u32],
+    cand_r2: &[f32],
+    idx: &mut Vec<u32>,
+    w: &mut Vec<f32>,
+    g: &mut Vec<f32>,
+) {
+    let base = idx.len();
+    let n = cand.len();
+    idx.extend_from_slice(cand);
+    w.resize(base + n, 0.0);
+    g.resize(base + n, 0.0);
+    for (w, &r2) in w[base..].iter_mut().zip(cand_r2) {
+        *w = kernel.w_inside(r2);
+    }
+    for (g, &r2) in g[base..].iter_mut().zip(cand_r2) {
+        *g = kernel.grad_scale_inside(r2);
+    }
 }
 
 /// CSR neighbour lists of all fluid particles (within the support h, self excluded).
@@ -327,6 +563,7 @@ impl NeighbourLists {
         self.chunks.resize_with(nchunks, Chunk::default);
         self.len = n;
         let h2 = kernel.support() * kernel.support();
+        debug_assert!(boundary_grid.is_none_or(|b| b.same_layout(fluid_grid)));
         self.chunks
             .par_iter_mut()
             .enumerate()
@@ -336,36 +573,59 @@ impl NeighbourLists {
                 chunk.start = start;
                 chunk.fluid_offset.clear();
                 chunk.fluid.clear();
+                chunk.fluid_w.clear();
                 chunk.fluid_g.clear();
                 chunk.boundary_offset.clear();
                 chunk.boundary.clear();
+                chunk.boundary_w.clear();
                 chunk.boundary_g.clear();
                 chunk.fluid_offset.push(0);
                 chunk.boundary_offset.push(0);
+                let mut rows = [(0u32, 0u32); MAX_ROWS];
                 for i in start..end {
                     let xi = fluid[i];
-                    fluid_grid.for_each_candidate(xi, |j, xj| {
-                        if j as usize != i {
-                            let d = periodic.delta(xi, xj);
-                            let r2 = d.length_squared();
-                            if r2 < h2 {
-                                chunk.fluid.push(j);
-                                chunk.fluid_g.push(kernel.grad_scale(r2.sqrt()));
-                            }
-                        }
-                    });
-                    chunk.fluid_offset.push(chunk.fluid.len() as u32);
+                    let c = &mut *chunk;
+                    let stencil = fluid_grid.stencil_rows(xi, &mut rows).map(|k| &rows[..k]);
+                    let m = gather(
+                        fluid_grid,
+                        stencil,
+                        xi,
+                        i as u32,
+                        h2,
+                        periodic,
+                        &mut c.cand,
+                        &mut c.cand_r2,
+                    );
+                    append(
+                        kernel,
+                        &c.cand[..m],
+                        &c.cand_r2[..m],
+                        &mut c.fluid,
+                        &mut c.fluid_w,
+                        &mut c.fluid_g,
+                    );
+                    c.fluid_offset.push(c.fluid.len() as u32);
                     if let Some(bg) = boundary_grid {
-                        bg.for_each_candidate(xi, |k, xk| {
-                            let d = periodic.delta(xi, xk);
-                            let r2 = d.length_squared();
-                            if r2 < h2 {
-                                chunk.boundary.push(k);
-                                chunk.boundary_g.push(kernel.grad_scale(r2.sqrt()));
-                            }
-                        });
+                        let m = gather(
+                            bg,
+                            stencil,
+                            xi,
+                            u32::MAX,
+                            h2,
+                            periodic,
+                            &mut c.cand,
+                            &mut c.cand_r2,
+                        );
+                        append(
+                            kernel,
+                            &c.cand[..m],
+                            &c.cand_r2[..m],
+                            &mut c.boundary,
+                            &mut c.boundary_w,
+                            &mut c.boundary_g,
+                        );
                     }
-                    chunk.boundary_offset.push(chunk.boundary.len() as u32);
+                    c.boundary_offset.push(c.boundary.len() as u32);
                 }
             });
     }
@@ -423,6 +683,32 @@ impl NeighbourLists {
             .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)))
     }
 
+    /// Number of chunks (of [`CHUNK`] particles).
+    pub fn chunk_count(&self) -> usize {
+        self.chunks.len()
+    }
+
+    /// Calls `f(i, neighbours of i, acc)` for every particle, in parallel, where `acc` is the
+    /// particle's chunk's own `stride` elements of `acc_all` (`chunk_count() × stride` long):
+    /// per-chunk sums without locks.
+    pub fn par_accumulate<T: Send>(
+        &self,
+        acc_all: &mut [T],
+        stride: usize,
+        f: impl Fn(usize, Neighbours<'_>, &mut [T]) + Sync,
+    ) {
+        debug_assert_eq!(acc_all.len(), self.chunks.len() * stride);
+        self.chunks
+            .par_iter()
+            .zip(acc_all.par_chunks_mut(stride))
+            .for_each(|(c, acc)| {
+                let n = c.fluid_offset.len() - 1;
+                for l in 0..n {
+                    f(c.start + l, c.get(l), acc);
+                }
+            });
+    }
+
     /// Neighbours of particle `i` (sequential access, for tests and diagnostics).
     pub fn of(&self, i: usize) -> Neighbours<'_> {
         self.chunks[i / CHUNK].get(i % CHUNK)
@@ -442,8 +728,10 @@ impl Chunk {
         );
         Neighbours {
             fluid: &self.fluid[fs..fe],
+            fluid_w: &self.fluid_w[fs..fe],
             fluid_g: &self.fluid_g[fs..fe],
             boundary: &self.boundary[bs..be],
+            boundary_w: &self.boundary_w[bs..be],
             boundary_g: &self.boundary_g[bs..be],
         }
     }

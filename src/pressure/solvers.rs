@@ -2,7 +2,7 @@ use bevy::math::Vec3;
 use rayon::prelude::*;
 
 use crate::density::StepGeometry;
-use crate::neighbours::{NeighbourLists, Neighbours};
+use crate::neighbours::{Image, NeighbourLists, Neighbours, Open};
 
 /// What both solvers read: geometry, boundary samples, α factors, tolerances.
 pub struct SolverInput<'a> {
@@ -36,35 +36,47 @@ pub struct SolverResult {
 
 /// Dρᵢ/Dt / ρ0 = Σⱼ V(vᵢ − vⱼ)·∇Wᵢⱼ + Σ_k V_k(vᵢ − v_k)·∇W_ik (1/s), the rate behind eq. 28.
 #[inline(always)]
-fn density_rate(inp: &SolverInput<'_>, i: usize, nb: Neighbours<'_>, v: &[Vec3]) -> f32 {
+fn density_rate<I: Image>(
+    img: I,
+    inp: &SolverInput<'_>,
+    i: usize,
+    nb: Neighbours<'_>,
+    v: &[Vec3],
+) -> f32 {
     let (xi, vi) = (inp.x[i], v[i]);
     let mut rate = 0.0f32;
     for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
         let j = j as usize;
-        rate += (vi - v[j]).dot(inp.geo.periodic.delta(xi, inp.x[j])) * g;
+        rate += (vi - v[j]).dot(img.delta(xi, inp.x[j])) * g;
     }
     rate *= inp.geo.fluid_volume;
     for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
         let b = b as usize;
-        rate += (vi - inp.vb[b]).dot(inp.geo.periodic.delta(xi, inp.xb[b])) * (g * inp.volb[b]);
+        rate += (vi - inp.vb[b]).dot(img.delta(xi, inp.xb[b])) * (g * inp.volb[b]);
     }
     rate
 }
 
 /// v_new = v − dt[Σⱼ V(κᵢ+κⱼ)∇Wᵢⱼ + Σ_k V_kκᵢ∇W_ik], eq. 29.
-fn apply_stiffness(inp: &SolverInput<'_>, kappa: &[f32], v: &[Vec3], v_new: &mut [Vec3]) {
+fn apply_stiffness<I: Image>(
+    img: I,
+    inp: &SolverInput<'_>,
+    kappa: &[f32],
+    v: &[Vec3],
+    v_new: &mut [Vec3],
+) {
     inp.lists.par_map(v_new, |i, nb| {
         let (xi, ki) = (inp.x[i], kappa[i]);
         let mut dv = Vec3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let j = j as usize;
-            dv += inp.geo.periodic.delta(xi, inp.x[j]) * ((ki + kappa[j]) * g);
+            dv += img.delta(xi, inp.x[j]) * ((ki + kappa[j]) * g);
         }
         dv *= inp.geo.fluid_volume;
         if ki != 0.0 {
             for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
                 let b = b as usize;
-                dv += inp.geo.periodic.delta(xi, inp.xb[b]) * (ki * g * inp.volb[b]);
+                dv += img.delta(xi, inp.xb[b]) * (ki * g * inp.volb[b]);
             }
         }
         v[i] - inp.dt * dv
@@ -74,7 +86,8 @@ fn apply_stiffness(inp: &SolverInput<'_>, kappa: &[f32], v: &[Vec3], v_new: &mut
 /// Shared Jacobi loop: `error(i, nb, v)` gives a particle's error (≥ 0, fraction) and
 /// `to_kappa` turns it into a stiffness increment δκ = error·αᵢ·`to_kappa`.
 #[allow(clippy::too_many_arguments)]
-fn iterate(
+fn iterate<I: Image>(
+    img: I,
     inp: &SolverInput<'_>,
     to_kappa: f32,
     error: impl Fn(usize, Neighbours<'_>, &[Vec3]) -> f32 + Sync,
@@ -88,6 +101,8 @@ fn iterate(
     v_tmp.resize(n, Vec3::ZERO);
     // Warm start (as SPlisHSPlasH): half of the last step's stiffness, only for particles
     // that are compressed now; a particle that has left the compressed region keeps none.
+    // (Deciding "compressed" by ρ > ρ0 alone, without this pass, saves a pass per solve
+    // but moved the hydrostatic pressure slope from 1.6 % to 2.6 %.)
     inp.lists.par_map(delta, |i, nb| {
         if error(i, nb, v) > 0.0 {
             0.5 * kappa[i]
@@ -96,7 +111,7 @@ fn iterate(
         }
     });
     kappa.copy_from_slice(delta);
-    apply_stiffness(inp, kappa, v, v_tmp);
+    apply_stiffness(img, inp, kappa, v, v_tmp);
     std::mem::swap(v, v_tmp);
     let mut result = SolverResult::default();
     loop {
@@ -113,7 +128,7 @@ fn iterate(
         {
             break;
         }
-        apply_stiffness(inp, delta, v, v_tmp);
+        apply_stiffness(img, inp, delta, v, v_tmp);
         std::mem::swap(v, v_tmp);
         kappa
             .par_iter_mut()
@@ -134,12 +149,28 @@ pub fn solve_density(
     delta: &mut [f32],
     v_tmp: &mut Vec<Vec3>,
 ) -> SolverResult {
+    if inp.geo.periodic.is_periodic() {
+        density_solve(inp.geo.periodic, inp, v, kappa, delta, v_tmp)
+    } else {
+        density_solve(Open, inp, v, kappa, delta, v_tmp)
+    }
+}
+
+fn density_solve<I: Image>(
+    img: I,
+    inp: &SolverInput<'_>,
+    v: &mut Vec<Vec3>,
+    kappa: &mut [f32],
+    delta: &mut [f32],
+    v_tmp: &mut Vec<Vec3>,
+) -> SolverResult {
     let inv_rho0 = 1.0 / inp.rest_density;
     let dt = inp.dt;
     iterate(
+        img,
         inp,
         1.0 / (dt * dt),
-        |i, nb, v| inp.density[i] * inv_rho0 + dt * density_rate(inp, i, nb, v) - 1.0,
+        |i, nb, v| inp.density[i] * inv_rho0 + dt * density_rate(img, inp, i, nb, v) - 1.0,
         1.0,
         v,
         kappa,
@@ -158,15 +189,31 @@ pub fn solve_divergence(
     delta: &mut [f32],
     v_tmp: &mut Vec<Vec3>,
 ) -> SolverResult {
+    if inp.geo.periodic.is_periodic() {
+        divergence_solve(inp.geo.periodic, inp, v, kappa, delta, v_tmp)
+    } else {
+        divergence_solve(Open, inp, v, kappa, delta, v_tmp)
+    }
+}
+
+fn divergence_solve<I: Image>(
+    img: I,
+    inp: &SolverInput<'_>,
+    v: &mut Vec<Vec3>,
+    kappa: &mut [f32],
+    delta: &mut [f32],
+    v_tmp: &mut Vec<Vec3>,
+) -> SolverResult {
     let dt = inp.dt;
     iterate(
+        img,
         inp,
         1.0 / dt,
         |i, nb, v| {
             if nb.fluid.len() + nb.boundary.len() < 20 {
                 0.0
             } else {
-                density_rate(inp, i, nb, v)
+                density_rate(img, inp, i, nb, v)
             }
         },
         dt,
