@@ -12,7 +12,9 @@
 //! | eq. 2–4, 10–11 (Cross viscosity) | [`viscosity`], [`fluid::CrossModel`] |
 //! | eq. 12 (free surface, no tension) | [`pressure`] (κ ≥ 0) |
 //! | eq. 13–16 (boundary Ψ, density) | [`boundary::sampling`], [`density`] |
+//! | eq. 17–21 (pairwise fluid–solid forces, body force and torque) | [`coupling`], [`coupling::loads`] |
 //! | eq. 22 (Coulomb friction) | [`boundary::friction`] |
+//! | ref. 22 (Poisson-disk sampling of colliders) | [`boundary::poisson`], [`boundary::collider`] |
 //! | eq. 23–33 (DFSPH) | [`pressure`] |
 //! | eq. 30 (positions), time step | [`integration`] |
 //!
@@ -35,6 +37,7 @@
 
 pub mod boundary;
 pub mod config;
+pub mod coupling;
 pub mod density;
 pub mod diagnostics;
 pub mod error;
@@ -49,8 +52,9 @@ pub mod solver_state;
 pub mod systems;
 pub mod viscosity;
 
-pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, StaticBoundary};
+pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, SphBoundary, StaticBoundary};
 pub use config::{Domain, SphConfig};
+pub use coupling::FluidForces;
 pub use diagnostics::{SphDiagnostics, StepStats};
 pub use error::SphError;
 pub use fluid::{CrossModel, FluidBlock, FluidBlockError, FluidMaterial, FluidParticles};
@@ -61,7 +65,7 @@ pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep};
 pub mod prelude {
     pub use crate::{
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, FluidBlock,
-        FluidBlockError, FluidMaterial, FluidParticles, SphConfig, SphDiagnostics, SphError,
-        SphFrameSystems, SphPlugin, SphSystems, StaticBoundary,
+        FluidBlockError, FluidForces, FluidMaterial, FluidParticles, SphBoundary, SphConfig,
+        SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSystems, StaticBoundary,
     };
 }

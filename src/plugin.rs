@@ -4,7 +4,7 @@
 //! |---|---|
 //! | [`SphConfig`] (default if absent), [`FluidParticles`], [`BoundarySamples`], [`SphDiagnostics`], [`SolverState`], [`SphTimeStep`] | resources |
 //! | [`SphSubstep`] with [`SphSystems`] chained | schedule |
-//! | [`SphFrameSystems::Setup`] → [`SphFrameSystems::Advance`] | sets in the chosen schedule, before rapier's `SyncBackend` |
+//! | [`SphFrameSystems::Setup`] → [`SphFrameSystems::Advance`] → [`SphFrameSystems::Handover`] | sets in the chosen schedule, before rapier's `SyncBackend` |
 
 use bevy::ecs::schedule::{InternedScheduleLabel, ScheduleLabel, SingleThreadedExecutor};
 use bevy::prelude::*;
@@ -12,6 +12,10 @@ use bevy_rapier3d::plugin::PhysicsSet;
 
 use crate::boundary::BoundarySamples;
 use crate::config::SphConfig;
+use crate::coupling::bodies::{
+    carve_fluid_from_bodies, coupling_pass, place_bodies, push_loads_to_rapier, read_body_states,
+    sync_collider_boundaries,
+};
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::FluidParticles;
 use crate::schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep, advance_fluid};
@@ -70,7 +74,12 @@ impl Plugin for SphPlugin {
         app.add_systems(
             SphSubstep,
             (
-                neighbour_search.in_set(SphSystems::NeighbourSearch),
+                (
+                    place_bodies.run_if(|b: Res<BoundarySamples>| b.any_moving()),
+                    neighbour_search,
+                )
+                    .chain()
+                    .in_set(SphSystems::NeighbourSearch),
                 density_pass.in_set(SphSystems::Density),
                 (
                     strain_rate_pass.run_if(|p: Res<FluidParticles>| p.any_shear_dependent()),
@@ -83,22 +92,37 @@ impl Plugin for SphPlugin {
                     .run_if(|b: Res<BoundarySamples>| b.any_friction())
                     .in_set(SphSystems::Friction),
                 integration_pass.in_set(SphSystems::Integration),
+                coupling_pass
+                    .run_if(|b: Res<BoundarySamples>| b.any_report())
+                    .in_set(SphSystems::Coupling),
             ),
         );
 
         app.configure_sets(
             self.schedule,
-            (SphFrameSystems::Setup, SphFrameSystems::Advance)
+            (
+                SphFrameSystems::Setup,
+                SphFrameSystems::Advance,
+                SphFrameSystems::Handover,
+            )
                 .chain()
                 .before(PhysicsSet::SyncBackend),
         );
         app.add_systems(
             self.schedule,
             (
-                (spawn_fluid_blocks, sample_static_boundaries).in_set(SphFrameSystems::Setup),
+                (
+                    spawn_fluid_blocks,
+                    sample_static_boundaries,
+                    sync_collider_boundaries,
+                    (carve_fluid_from_bodies, read_body_states),
+                )
+                    .chain()
+                    .in_set(SphFrameSystems::Setup),
                 (ApplyDeferred, advance_fluid)
                     .chain()
                     .in_set(SphFrameSystems::Advance),
+                push_loads_to_rapier.in_set(SphFrameSystems::Handover),
             ),
         );
     }

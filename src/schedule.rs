@@ -4,6 +4,7 @@
 //! |---|---|---|
 //! | [`SphFrameSystems::Setup`] | the plugin's schedule (default `FixedUpdate`) | turns new [`crate::FluidBlock`] and [`crate::StaticBoundary`] components into particles and samples |
 //! | [`SphFrameSystems::Advance`] | same, before rapier's `PhysicsSet::SyncBackend` | splits the frame time into substeps and runs [`SphSubstep`] for each |
+//! | [`SphFrameSystems::Handover`] | same | hands the frame's fluid impulse to rapier |
 //! | [`SphSystems`] | [`SphSubstep`] | the seven passes of one step, chained in this order |
 //!
 //! User code that pushes the fluid (e.g. moves a boundary) runs before `Advance`.
@@ -11,6 +12,7 @@
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
+use crate::boundary::BoundarySamples;
 use crate::config::SphConfig;
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::FluidParticles;
@@ -37,15 +39,21 @@ pub enum SphSystems {
     Friction,
     /// Position update (eq. 30), escapes and non-finite values, step statistics.
     Integration,
-    /// Fluid load on dynamic bodies (eq. 20–21); skipped when no dynamic body exists.
+    /// Fluid load on boundary bodies (eq. 20–21) and the bodies moved on to the next substep;
+    /// skipped when no body reports its load (no dynamic or kinematic body, no
+    /// [`crate::FluidForces`]).
     Coupling,
 }
 
 /// Frame-level sets in the plugin's schedule.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SphFrameSystems {
+    /// New fluid blocks and boundaries; collider sampling; body poses read.
     Setup,
+    /// The substeps.
     Advance,
+    /// The fluid's load handed to rapier (`ExternalForce`) and to [`crate::FluidForces`].
+    Handover,
 }
 
 /// The current substep's time step (s), readable by systems in [`SphSubstep`].
@@ -85,7 +93,10 @@ pub fn advance_fluid(world: &mut World) {
     let dropped = (frame - remaining).max(0.0) as f64;
     let mut substeps = 0;
     while remaining > 1e-7 && substeps < config.max_substeps {
-        let speed = world.resource::<SolverState>().max_speed;
+        let speed = world
+            .resource::<SolverState>()
+            .max_speed
+            .max(world.resource::<BoundarySamples>().max_speed());
         let nu = max_viscosity(world.resource::<FluidParticles>());
         let dt = next_substep(remaining, stable_time_step(&config, speed, nu));
         world.resource_mut::<SphTimeStep>().dt = dt;

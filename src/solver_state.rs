@@ -4,6 +4,7 @@ use bevy::math::Vec3;
 use bevy::prelude::Resource;
 
 use crate::config::{Domain, SphConfig};
+use crate::coupling::BodyLoads;
 use crate::density::StepGeometry;
 use crate::diagnostics::StepStats;
 use crate::fluid::particles::PermuteScratch;
@@ -30,6 +31,8 @@ pub struct SolverState {
     pub max_speed: f32,
     /// Figures gathered by the passes of the current step.
     pub(crate) pending: StepStats,
+    /// Pairwise reactions on boundary bodies gathered by the passes of the current step.
+    pub loads: BodyLoads,
 }
 
 impl SolverState {

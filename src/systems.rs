@@ -16,7 +16,7 @@ use crate::neighbours::z_order;
 use crate::pressure::{SolverInput, solve_density, solve_divergence};
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
-use crate::viscosity::{strain_rate, viscous_acceleration};
+use crate::viscosity::{strain_rate, viscous_acceleration, viscous_wall_loads};
 
 /// Marker: this [`StaticBoundary`] was sampled into body `index` of [`BoundarySamples`].
 #[derive(Component, Clone, Copy, Debug)]
@@ -108,6 +108,7 @@ pub fn neighbour_search(
         &geo.periodic,
     );
     st.pending = StepStats::default();
+    st.loads.begin(&boundary);
     diag.passes.neighbour_search += 1;
     diag.seconds.neighbour_search += t0.elapsed().as_secs_f64();
 }
@@ -212,7 +213,7 @@ pub fn viscosity_pass(
     time_step: Res<SphTimeStep>,
     mut particles: ResMut<FluidParticles>,
     boundary: Res<BoundarySamples>,
-    state: Res<SolverState>,
+    mut state: ResMut<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
     let t0 = Instant::now();
@@ -237,6 +238,22 @@ pub fn viscosity_pass(
         &boundary.depth,
         &mut p.accel,
     );
+    if state.loads.active {
+        // The reaction of the viscous wall term on the samples (before v is replaced).
+        let mut loads = std::mem::take(&mut state.loads);
+        viscous_wall_loads(
+            &mut loads,
+            &state.lists,
+            &geo,
+            rho0,
+            config.spacing,
+            &p.position,
+            &p.velocity,
+            &p.viscosity,
+            &boundary,
+        );
+        state.loads = loads;
+    }
     std::mem::swap(&mut p.velocity, &mut p.accel);
     diag.passes.viscosity += 1;
     diag.seconds.viscosity += t0.elapsed().as_secs_f64();
@@ -279,6 +296,24 @@ pub fn pressure_pass(
         &mut p.scratch,
         &mut st.v_tmp,
     );
+    // Eq. 17 and its reaction (eq. 19): the two solves changed vᵢ by
+    // −dt(κᵢ + κᵛᵢ)Σ_k V_k∇W_ik through the samples (both with this step's positions), so
+    // sample k carries mᵢ(κᵢ + κᵛᵢ)V_k∇W_ik.
+    {
+        let (kappa, kappa_v, x) = (&p.kappa, &p.kappa_v, &p.position);
+        let mass = rho0 * geo.fluid_volume;
+        let b = &*boundary;
+        st.loads.add_pairs(&st.lists, b, |i, nb, sink| {
+            let k = mass * (kappa[i] + kappa_v[i]);
+            if k != 0.0 {
+                for (&s, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+                    let s = s as usize;
+                    let d = geo.periodic.delta(x[i], b.position[s]);
+                    sink.add(s, d * (k * b.volume[s] * g));
+                }
+            }
+        });
+    }
     // Both solvers apply Δv = −dt Σ V(κᵢ + κⱼ)∇W in one step: the pressure is their sum.
     p.pressure
         .par_iter_mut()
@@ -295,6 +330,7 @@ pub fn pressure_pass(
 /// [`crate::SphSystems::Friction`]: eq. 22 against the kernel-weighted wall normal and wall
 /// velocity of the particle's boundary neighbours with μ > 0.
 pub fn friction_pass(
+    time_step: Res<SphTimeStep>,
     mut particles: ResMut<FluidParticles>,
     boundary: Res<BoundarySamples>,
     mut state: ResMut<SolverState>,
@@ -327,6 +363,34 @@ pub fn friction_pass(
         let vw = vw / wsum;
         vw + coulomb_friction(v[i] - vw, n.normalize(), mu / wsum)
     });
+    if st.loads.active {
+        // Reaction of the friction impulse mᵢΔvᵢ, shared among the friction samples by the
+        // same kernel weights that averaged their normals.
+        let mass = p.rest_density() * geo.fluid_volume / time_step.dt;
+        let (b, v_new) = (&*boundary, &st.v_tmp);
+        st.loads.add_pairs(&st.lists, b, |i, nb, sink| {
+            let dv = v_new[i] - v[i];
+            if dv == Vec3::ZERO {
+                return;
+            }
+            let weight = |s: usize| {
+                let body = &b.bodies[b.body[s] as usize];
+                if body.friction > 0.0 {
+                    geo.kernel
+                        .w(geo.periodic.delta(x[i], b.position[s]).length())
+                } else {
+                    0.0
+                }
+            };
+            let wsum: f32 = nb.boundary.iter().map(|&s| weight(s as usize)).sum();
+            if wsum > 0.0 {
+                for &s in nb.boundary {
+                    let s = s as usize;
+                    sink.add(s, dv * (-mass * weight(s) / wsum));
+                }
+            }
+        });
+    }
     std::mem::swap(&mut p.velocity, &mut st.v_tmp);
     diag.passes.friction += 1;
     diag.seconds.friction += t0.elapsed().as_secs_f64();

@@ -5,10 +5,15 @@
 //! | [`samples`] | [`BoundarySamples`] storage (SoA) and the bodies that own ranges of it |
 //! | [`sampling`] | lattice sampling of tanks and boxes, and the sample volumes of eq. 14–15 |
 //! | [`friction`] | the Coulomb friction boundary condition, eq. 22 |
+//! | [`collider`] | [`SphBoundary`]: bevy_rapier3d colliders sampled in their local frame |
+//! | [`poisson`] | Poisson-disk sampling of triangulated surfaces (ref. 22) |
 
+pub mod collider;
 pub mod friction;
+pub mod poisson;
 pub mod samples;
 pub mod sampling;
 
-pub use samples::{BodyKind, BoundaryBody, BoundarySamples};
+pub use collider::SphBoundary;
+pub use samples::{BodyKind, BodyMotion, BoundaryBody, BoundarySamples};
 pub use sampling::{BoundarySampling, BoundaryShape, StaticBoundary};

@@ -3,7 +3,7 @@
 
 use std::ops::Range;
 
-use bevy::math::Vec3;
+use bevy::math::{Quat, Vec3};
 use bevy::prelude::{Entity, Resource};
 
 /// How a boundary body moves.
@@ -25,9 +25,114 @@ pub struct BoundaryBody {
     pub samples: Range<usize>,
     /// Coulomb friction coefficient μ of eq. 22 (0: no friction pass for this body).
     pub friction: f32,
-    /// Force and torque of the fluid on the body in the last step (N, N·m), eq. 20–21.
+    /// Force and torque (about the centre of mass) of the fluid on the body in the last step
+    /// (N, N·m), eq. 20–21.
     pub force: Vec3,
     pub torque: Vec3,
+    /// Whether the coupling pass sums this body's load (dynamic and kinematic bodies, and any
+    /// body whose entity carries [`crate::coupling::FluidForces`]).
+    pub report: bool,
+    /// Pose and velocity of a collider body (None for [`crate::StaticBoundary`] solids).
+    pub motion: Option<BodyMotion>,
+    /// Impulse and angular impulse of the fluid since they were last handed to rapier
+    /// (N·s, N·m·s), and the simulated time they cover (s).
+    pub impulse: Vec3,
+    pub angular_impulse: Vec3,
+    pub impulse_time: f32,
+    /// This plugin's share of the body's `ExternalForce` (N, N·m), replaced every frame.
+    pub applied_force: Vec3,
+    pub applied_torque: Vec3,
+}
+
+/// Rigid motion of a collider body, as the substeps see it: the pose read from the entity's
+/// `Transform` at the start of the frame, advanced through the substeps with the body's
+/// velocity (and, for a dynamic body, with gravity and the fluid's load).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyMotion {
+    /// Pose of the body frame (the samples' local frame) in the world.
+    pub translation: Vec3,
+    pub rotation: Quat,
+    /// Linear velocity of the centre of mass and angular velocity (m/s, rad/s).
+    pub linvel: Vec3,
+    pub angvel: Vec3,
+    /// Centre of mass in the body frame (m).
+    pub local_com: Vec3,
+    /// Mass (kg; 0 while rapier has not computed it) and principal inertia (kg·m²) in the
+    /// frame `inertia_frame` (body frame).
+    pub mass: f32,
+    pub principal_inertia: Vec3,
+    pub inertia_frame: Quat,
+    /// Gravity acting on the body (m/s², rapier's gravity × gravity scale).
+    pub gravity: Vec3,
+    /// The `Transform` last read, to tell rapier's (or the game's) writes from our prediction.
+    pub read_translation: Vec3,
+    pub read_rotation: Quat,
+    /// Simulated time since that read (s).
+    pub elapsed: f32,
+}
+
+impl BodyMotion {
+    /// A body at rest at `translation`, `rotation`.
+    pub fn at(translation: Vec3, rotation: Quat) -> Self {
+        Self {
+            translation,
+            rotation,
+            linvel: Vec3::ZERO,
+            angvel: Vec3::ZERO,
+            local_com: Vec3::ZERO,
+            mass: 0.0,
+            principal_inertia: Vec3::ZERO,
+            inertia_frame: Quat::IDENTITY,
+            gravity: Vec3::ZERO,
+            read_translation: translation,
+            read_rotation: rotation,
+            elapsed: 0.0,
+        }
+    }
+
+    /// Centre of mass in the world (m).
+    pub fn world_com(&self) -> Vec3 {
+        self.translation + self.rotation * self.local_com
+    }
+
+    /// Velocity of the body at world point `p`: v + ω × (p − x_cm) (m/s).
+    #[inline]
+    pub fn point_velocity(&self, p: Vec3) -> Vec3 {
+        self.linvel + self.angvel.cross(p - self.world_com())
+    }
+
+    /// Advances the pose by `dt` with the current velocities (rotation about the centre of
+    /// mass).
+    pub fn advance(&mut self, dt: f32) {
+        let com = self.world_com();
+        let angle = self.angvel.length() * dt;
+        let turn = if angle > 0.0 {
+            Quat::from_axis_angle(self.angvel.normalize(), angle)
+        } else {
+            Quat::IDENTITY
+        };
+        self.rotation = (turn * self.rotation).normalize();
+        let new_com = com + self.linvel * dt;
+        self.translation = new_com - self.rotation * self.local_com;
+        self.elapsed += dt;
+    }
+
+    /// Applies `impulse` at the centre of mass and `angular` (about it) to the velocities
+    /// (no-op while the mass is unknown).
+    pub fn apply_impulse(&mut self, impulse: Vec3, angular: Vec3) {
+        if self.mass > 0.0 {
+            self.linvel += impulse / self.mass;
+            // World inverse inertia: R I⁻¹ Rᵀ with R the world rotation of the principal frame.
+            let r = self.rotation * self.inertia_frame;
+            let local = r.inverse() * angular;
+            let inv = Vec3::select(
+                self.principal_inertia.cmpgt(Vec3::ZERO),
+                self.principal_inertia.recip(),
+                Vec3::ZERO,
+            );
+            self.angvel += r * (local * inv);
+        }
+    }
 }
 
 /// All boundary samples in world space. Index `k` is the same sample in every array.
@@ -45,6 +150,10 @@ pub struct BoundarySamples {
     pub depth: Vec<f32>,
     /// Index into [`Self::bodies`].
     pub body: Vec<u32>,
+    /// Position and normal in the body frame (collider bodies; equal to the world values for
+    /// static solids).
+    pub local_position: Vec<Vec3>,
+    pub local_normal: Vec<Vec3>,
     pub bodies: Vec<BoundaryBody>,
     /// Set when samples were added, removed or moved: the boundary grid is rebuilt.
     pub(crate) dirty: bool,
@@ -64,9 +173,35 @@ impl BoundarySamples {
         self.bodies.iter().any(|b| b.friction > 0.0)
     }
 
-    /// Whether any body is dynamic (the coupling pass runs).
-    pub fn any_dynamic(&self) -> bool {
-        self.bodies.iter().any(|b| b.kind == BodyKind::Dynamic)
+    /// Largest speed of a moving sample (m/s), for the CFL condition.
+    pub fn max_speed(&self) -> f32 {
+        self.bodies
+            .iter()
+            .filter_map(|b| {
+                let m = b.motion?;
+                let reach = b
+                    .samples
+                    .clone()
+                    .map(|k| (self.position[k] - m.world_com()).length_squared());
+                let r = reach.fold(0.0f32, f32::max).sqrt();
+                Some(m.linvel.length() + m.angvel.length() * r)
+            })
+            .fold(0.0, f32::max)
+    }
+
+    /// Whether any body's load is summed (the coupling pass runs).
+    pub fn any_report(&self) -> bool {
+        self.bodies.iter().any(|b| b.report)
+    }
+
+    /// Whether any body moves (its samples are placed every substep).
+    pub fn any_moving(&self) -> bool {
+        self.bodies.iter().any(|b| b.kind != BodyKind::Static)
+    }
+
+    /// Index of the body sampled from `entity`.
+    pub fn body_of(&self, entity: Entity) -> Option<usize> {
+        self.bodies.iter().position(|b| b.entity == Some(entity))
     }
 
     /// Appends a body with its samples (position, normal, volume, depth); returns its index.
@@ -82,6 +217,8 @@ impl BoundarySamples {
         for (p, n, v, d) in samples {
             self.position.push(p);
             self.normal.push(n);
+            self.local_position.push(p);
+            self.local_normal.push(n);
             self.velocity.push(Vec3::ZERO);
             self.volume.push(v);
             self.depth.push(d);
@@ -94,8 +231,56 @@ impl BoundarySamples {
             friction,
             force: Vec3::ZERO,
             torque: Vec3::ZERO,
+            report: kind != BodyKind::Static,
+            motion: None,
+            impulse: Vec3::ZERO,
+            angular_impulse: Vec3::ZERO,
+            impulse_time: 0.0,
+            applied_force: Vec3::ZERO,
+            applied_torque: Vec3::ZERO,
         });
         self.dirty = true;
         body as usize
+    }
+
+    /// Removes body `index` and its samples; later bodies move down by one.
+    pub fn remove_body(&mut self, index: usize) {
+        let range = self.bodies[index].samples.clone();
+        let n = range.len();
+        self.position.drain(range.clone());
+        self.normal.drain(range.clone());
+        self.local_position.drain(range.clone());
+        self.local_normal.drain(range.clone());
+        self.velocity.drain(range.clone());
+        self.volume.drain(range.clone());
+        self.depth.drain(range.clone());
+        self.body.drain(range);
+        self.bodies.remove(index);
+        for b in &mut self.body {
+            if *b as usize > index {
+                *b -= 1;
+            }
+        }
+        for body in &mut self.bodies[index..] {
+            body.samples = body.samples.start - n..body.samples.end - n;
+        }
+        self.dirty = true;
+    }
+
+    /// Places the samples of every moving body at its current pose, with the body's velocity
+    /// at each sample's world position (v + ω × (x − x_cm)).
+    pub fn place_moving_bodies(&mut self) {
+        for body in &self.bodies {
+            let Some(m) = body.motion else { continue };
+            let r = body.samples.clone();
+            let com = m.world_com();
+            for k in r {
+                let p = m.translation + m.rotation * self.local_position[k];
+                self.position[k] = p;
+                self.normal[k] = m.rotation * self.local_normal[k];
+                self.velocity[k] = m.linvel + m.angvel.cross(p - com);
+            }
+        }
+        self.dirty = true;
     }
 }

@@ -199,20 +199,44 @@ pub fn lattice_volume(dx: f32, kernel: &CubicSpline) -> f32 {
 /// Eq. 14 over the samples themselves: V_b = 1/Σ_k W_bk, self included.
 fn surface_volumes(samples: &mut [(Vec3, Vec3, f32, f32)], domain: &Domain, kernel: &CubicSpline) {
     let pts: Vec<Vec3> = samples.iter().map(|s| s.0).collect();
-    let mut grid = Grid::new(domain, kernel.support());
-    grid.build(&pts);
-    let per = Periodic::new(domain);
-    for (i, s) in samples.iter_mut().enumerate() {
-        let mut sum = 0.0f64;
-        grid.for_each_near(pts[i], |_, xj| {
-            sum += kernel.w(per.delta(pts[i], xj).length()) as f64;
-        });
-        // Samples outside the grid see only themselves.
-        if sum == 0.0 {
-            sum = kernel.w_zero() as f64;
-        }
-        s.2 = (1.0 / sum) as f32;
+    for (s, v) in samples.iter_mut().zip(eq14_volumes(&pts, domain, kernel)) {
+        s.2 = v;
     }
+}
+
+/// Eq. 14, V_b = 1/Σ_k W(x_b − x_k) over `points` (self included), the samples of one body
+/// (m³). `domain` gives the periodic axes; points outside it see only themselves.
+pub fn eq14_volumes(points: &[Vec3], domain: &Domain, kernel: &CubicSpline) -> Vec<f32> {
+    let mut grid = Grid::new(domain, kernel.support());
+    grid.build(points);
+    let per = Periodic::new(domain);
+    points
+        .iter()
+        .map(|&p| {
+            let mut sum = 0.0f64;
+            grid.for_each_near(p, |_, xj| {
+                sum += kernel.w(per.delta(p, xj).length()) as f64;
+            });
+            if sum == 0.0 {
+                sum = kernel.w_zero() as f64;
+            }
+            (1.0 / sum) as f32
+        })
+        .collect()
+}
+
+/// Eq. 14 for the samples of a body in its own frame: the grid covers their bounding box.
+pub fn local_volumes(points: &[Vec3], kernel: &CubicSpline) -> Vec<f32> {
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for &p in points {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let pad = Vec3::splat(kernel.support());
+    eq14_volumes(points, &Domain::new(lo - pad, hi + pad), kernel)
 }
 
 #[cfg(test)]

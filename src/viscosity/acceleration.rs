@@ -1,5 +1,7 @@
 use bevy::math::Vec3;
 
+use crate::boundary::BoundarySamples;
+use crate::coupling::BodyLoads;
 use crate::density::StepGeometry;
 use crate::neighbours::NeighbourLists;
 
@@ -8,7 +10,8 @@ use super::mirror_factor;
 /// Predicted velocity v* = v + dt·(g + (1/ρ)∇·φ) (eq. 25), written to `v_star`.
 ///
 /// The viscous term is eq. 11 in the pairwise form of Morris et al. (1997) for variable
-/// viscosity, (1/ρ)∇·φᵢ ≈ Σⱼ (mⱼ/ρⱼ)(νᵢ + νⱼ) (xᵢⱼ·∇Wᵢⱼ)/(|xᵢⱼ|² + 0.01h²) vᵢⱼ, with νᵢ from
+/// viscosity, (1/ρ)∇·φᵢ ≈ Σⱼ mⱼ(μᵢ + μⱼ)/(ρᵢρⱼ) (xᵢⱼ·∇Wᵢⱼ)/(|xᵢⱼ|² + 0.01h²) vᵢⱼ with
+/// μ = ρν (symmetric in i and j, so fluid–fluid viscosity conserves momentum exactly), νᵢ from
 /// eq. 4 (φ = ρνM, eq. 2, and ∇·v = 0). Departure from the text's double sum of φ/ρ²: the
 /// double sum has a 2h stencil that decouples odd-even modes and needs stresses at boundary
 /// samples; the pairwise form has neither problem and reproduces ν∇²v to 1 % on a lattice with
@@ -40,22 +43,89 @@ pub fn viscous_acceleration(
     let mass = rest_density * geo.fluid_volume;
     let d_floor = 0.25 * spacing;
     lists.par_map(v_star, |i, nb| {
-        let (xi, vi, nui) = (x[i], v[i], nu[i]);
+        let (xi, vi, nui, rho_i) = (x[i], v[i], nu[i], density[i]);
         let mut acc = Vec3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let j = j as usize;
             let d = geo.periodic.delta(xi, x[j]);
-            let s = (nui + nu[j]) * (mass / density[j]) * g * d.length_squared()
+            let mu_sum = rho_i * nui + density[j] * nu[j];
+            let s = mu_sum * (mass / (rho_i * density[j])) * g * d.length_squared()
                 / (d.length_squared() + eta2);
             acc += (vi - v[j]) * s;
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
             let d = geo.periodic.delta(xi, xb[b]);
-            let beta = mirror_factor(d, normalb[b], depthb[b], d_floor);
-            let s = 2.0 * nui * volb[b] * g * d.length_squared() / (d.length_squared() + eta2);
-            acc += (vi - vb[b]) * (beta * s);
+            acc += wall_term(
+                d,
+                g,
+                vi - vb[b],
+                nui,
+                volb[b],
+                normalb[b],
+                depthb[b],
+                d_floor,
+                eta2,
+            );
         }
         vi + dt * (gravity + acc)
+    });
+}
+
+/// Acceleration of a fluid particle from one wall sample: 2νᵢV_k β (x·∇W)/(|x|² + η²) vᵢ_k.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn wall_term(
+    d: Vec3,
+    g: f32,
+    v_rel: Vec3,
+    nu: f32,
+    vol: f32,
+    normal: Vec3,
+    depth: f32,
+    d_floor: f32,
+    eta2: f32,
+) -> Vec3 {
+    let beta = mirror_factor(d, normal, depth, d_floor);
+    let s = 2.0 * nu * vol * g * d.length_squared() / (d.length_squared() + eta2);
+    v_rel * (beta * s)
+}
+
+/// The reaction of the viscous wall term on each sample (eq. 19 for friction from viscosity):
+/// −mᵢ times the acceleration [`viscous_acceleration`] gives particle i through sample k,
+/// with the same velocities (call it before v is replaced by v*).
+#[allow(clippy::too_many_arguments)]
+pub fn viscous_wall_loads(
+    loads: &mut BodyLoads,
+    lists: &NeighbourLists,
+    geo: &StepGeometry,
+    rest_density: f32,
+    spacing: f32,
+    x: &[Vec3],
+    v: &[Vec3],
+    nu: &[f32],
+    samples: &BoundarySamples,
+) {
+    let h = geo.kernel.support();
+    let eta2 = 0.01 * h * h;
+    let mass = rest_density * geo.fluid_volume;
+    let d_floor = 0.25 * spacing;
+    loads.add_pairs(lists, samples, |i, nb, sink| {
+        for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+            let b = b as usize;
+            let d = geo.periodic.delta(x[i], samples.position[b]);
+            let a = wall_term(
+                d,
+                g,
+                v[i] - samples.velocity[b],
+                nu[i],
+                samples.volume[b],
+                samples.normal[b],
+                samples.depth[b],
+                d_floor,
+                eta2,
+            );
+            sink.add(b, a * -mass);
+        }
     });
 }

@@ -9,7 +9,7 @@
 mod acceleration;
 mod strain_rate;
 
-pub use acceleration::viscous_acceleration;
+pub use acceleration::{viscous_acceleration, viscous_wall_loads};
 pub use strain_rate::strain_rate;
 
 use bevy::math::Vec3;

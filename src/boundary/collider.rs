@@ -1,0 +1,287 @@
+//! Boundary samples of bevy_rapier3d colliders: [`SphBoundary`] marks a collider as a fluid
+//! boundary; its surface is sampled once, in the collider's local frame, with Poisson-disk
+//! sampling at the fluid spacing (the paper's §4.1.1 and ref. 22).
+//!
+//! Shapes with a closed form of their surface (ball, capsule) get their samples projected
+//! onto it with exact normals; every other shape goes through parry's triangulation
+//! (`to_trimesh`): cuboid, cylinder, cone, convex hull, triangle mesh, height field, and the
+//! parts of a compound. Round shapes are sampled on their inner shape pushed out by the border
+//! radius along the normal. Half-spaces, segments, polylines, voxels and custom shapes cannot
+//! be sampled and give an error naming the shape.
+
+use bevy::math::{Quat, Vec3};
+use bevy::prelude::Component;
+use bevy_rapier3d::parry::shape::{Shape, TypedShape};
+
+use super::poisson::{SurfaceMesh, poisson_disk_samples};
+
+/// Marks an entity with a bevy_rapier3d `Collider` as a boundary of the fluid. The collider is
+/// sampled when this component is added and again whenever the collider changes (a new shape
+/// or a new scale); its samples follow the entity's `Transform` every substep.
+///
+/// A `RigidBody::Dynamic` receives the fluid's force and torque; a kinematic body moves the
+/// fluid and reports its load in [`crate::coupling::FluidForces`]; a fixed body (or a collider
+/// without a rigid body) acts on the fluid only, and reports its load too when it carries
+/// `FluidForces`.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct SphBoundary {
+    /// Coulomb friction coefficient μ ≥ 0 of eq. 22 (0: no friction for this body).
+    pub friction: f32,
+    /// Sample spacing relative to the fluid spacing Δ: samples are at least
+    /// `spacing_factor`·0.8·Δ apart (Poisson-disk radius; the default 1 gives ≈ 1.1 samples per
+    /// Δ², dense enough that no fluid particle passes between them).
+    pub spacing_factor: f32,
+    /// Depth of the sample layer below the collider surface, as a fraction of Δ. Fluid keeps
+    /// about a spacing from boundary samples, so samples on the surface itself would make the
+    /// body displace a layer of about Δ/2 too much (it would float too high); with the default
+    /// ½ the fluid meets the collider at its surface, as at the lattice walls of a
+    /// [`crate::StaticBoundary`]. Capped at half the body's smallest half-extent.
+    pub inset: f32,
+}
+
+impl Default for SphBoundary {
+    fn default() -> Self {
+        Self {
+            friction: 0.0,
+            spacing_factor: 1.0,
+            inset: 0.5,
+        }
+    }
+}
+
+impl SphBoundary {
+    /// A boundary with Coulomb friction μ.
+    pub fn with_friction(friction: f32) -> Self {
+        Self {
+            friction,
+            ..Default::default()
+        }
+    }
+}
+
+/// Poisson-disk radius as a fraction of the fluid spacing.
+pub const POISSON_RADIUS: f32 = 0.8;
+
+/// Candidates drawn per expected sample: enough for a maximal sampling.
+const CANDIDATES: f32 = 25.0;
+
+/// Surface samples (local position, outward unit normal) of `shape` at Poisson radius `radius`
+/// (m). Errors name what could not be sampled.
+pub fn sample_shape(shape: &dyn Shape, radius: f32) -> Result<Vec<(Vec3, Vec3)>, String> {
+    if !(radius.is_finite() && radius > 0.0) {
+        return Err(format!("sample radius must be > 0, got {radius}"));
+    }
+    // Facets of curved shapes no longer than half a radius, so that the chord error is below
+    // 1 % of the spacing for radii above a few spacings.
+    let subdiv =
+        |r: f32| ((std::f32::consts::TAU * r / (0.5 * radius)).ceil() as u32).clamp(8, 512);
+    let samples = match shape.as_typed_shape() {
+        TypedShape::Ball(b) => {
+            let n = subdiv(b.radius);
+            let s = mesh_samples(b.to_trimesh(n, n / 2 + 1), radius)?;
+            s.into_iter()
+                .map(|(p, _)| {
+                    let n = p.normalize_or(Vec3::Y);
+                    (n * b.radius, n)
+                })
+                .collect()
+        }
+        TypedShape::Capsule(c) => {
+            let n = subdiv(c.radius);
+            let s = mesh_samples(c.to_trimesh(n, n / 2 + 1), radius)?;
+            let (a, b) = (c.segment.a, c.segment.b);
+            s.into_iter()
+                .map(|(p, fallback)| {
+                    let ab = b - a;
+                    let t = if ab.length_squared() > 0.0 {
+                        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    let q = a + ab * t;
+                    let n = (p - q).try_normalize().unwrap_or(fallback);
+                    (q + n * c.radius, n)
+                })
+                .collect()
+        }
+        TypedShape::Cuboid(c) => mesh_samples(c.to_trimesh(), radius)?,
+        TypedShape::Cylinder(c) => mesh_samples(c.to_trimesh(subdiv(c.radius)), radius)?,
+        TypedShape::Cone(c) => mesh_samples(c.to_trimesh(subdiv(c.radius)), radius)?,
+        TypedShape::ConvexPolyhedron(c) => mesh_samples(c.to_trimesh(), radius)?,
+        TypedShape::TriMesh(t) => {
+            mesh_samples((t.vertices().to_vec(), t.indices().to_vec()), radius)?
+        }
+        TypedShape::HeightField(h) => mesh_samples(h.to_trimesh(), radius)?,
+        TypedShape::Compound(c) => {
+            let mut all = Vec::new();
+            for (pose, part) in c.shapes() {
+                let rot: Quat = pose.rotation;
+                for (p, n) in sample_shape(part.as_ref(), radius)? {
+                    all.push((pose.transform_point(p), rot * n));
+                }
+            }
+            all
+        }
+        TypedShape::RoundCuboid(r) => rounded(&r.inner_shape, r.border_radius, radius)?,
+        TypedShape::RoundCylinder(r) => rounded(&r.inner_shape, r.border_radius, radius)?,
+        TypedShape::RoundCone(r) => rounded(&r.inner_shape, r.border_radius, radius)?,
+        TypedShape::RoundConvexPolyhedron(r) => rounded(&r.inner_shape, r.border_radius, radius)?,
+        other => {
+            return Err(format!(
+                "{:?} has no closed surface to sample",
+                shape_name(&other)
+            ));
+        }
+    };
+    if samples.is_empty() {
+        return Err("the shape's surface has no area".into());
+    }
+    if samples
+        .iter()
+        .any(|(p, n)| !p.is_finite() || !n.is_finite())
+    {
+        return Err("sampling produced non-finite points".into());
+    }
+    Ok(samples)
+}
+
+fn shape_name(s: &TypedShape<'_>) -> &'static str {
+    match s {
+        TypedShape::HalfSpace(_) => "a half-space",
+        TypedShape::Segment(_) => "a segment",
+        TypedShape::Triangle(_) => "a single triangle",
+        TypedShape::Polyline(_) => "a polyline",
+        TypedShape::Voxels(_) => "a voxel shape",
+        TypedShape::RoundTriangle(_) => "a round triangle",
+        TypedShape::Custom(_) => "a custom shape",
+        _ => "this shape",
+    }
+}
+
+/// The inner shape's samples pushed out by the border radius along their normals.
+fn rounded(inner: &dyn Shape, border: f32, radius: f32) -> Result<Vec<(Vec3, Vec3)>, String> {
+    Ok(sample_shape(inner, radius)?
+        .into_iter()
+        .map(|(p, n)| (p + n * border, n))
+        .collect())
+}
+
+/// Poisson-disk samples of a triangulation, with the winding fixed so that normals point out
+/// (a closed mesh of negative signed volume is flipped).
+fn mesh_samples(
+    (vertices, triangles): (Vec<Vec3>, Vec<[u32; 3]>),
+    radius: f32,
+) -> Result<Vec<(Vec3, Vec3)>, String> {
+    let mut mesh = SurfaceMesh {
+        vertices,
+        triangles,
+    };
+    if mesh.signed_volume() < 0.0 {
+        for t in &mut mesh.triangles {
+            t.swap(1, 2);
+        }
+    }
+    if !(mesh.area() > 0.0) {
+        return Err("the shape's surface has no area".into());
+    }
+    Ok(poisson_disk_samples(&mesh, radius, CANDIDATES))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bevy_rapier3d::prelude::Collider;
+
+    fn check(collider: &Collider, inside: impl Fn(Vec3) -> f32, area: f32) {
+        let r = 0.05;
+        let s = sample_shape(collider.raw.as_ref(), r).unwrap();
+        for &(p, n) in &s {
+            assert!(
+                inside(p).abs() < 0.01,
+                "sample {p} off the surface by {}",
+                inside(p)
+            );
+            // The normal points out: a step along it leaves the solid.
+            assert!(
+                inside(p + n * 0.02) > 0.0 && inside(p - n * 0.02) < 0.0,
+                "normal at {p}"
+            );
+        }
+        let density = s.len() as f32 * r * r / area;
+        assert!((0.55..0.8).contains(&density), "density {density} per r²");
+    }
+
+    /// Every shape kind: samples on the surface, outward normals, Poisson density.
+    #[test]
+    fn shapes_are_sampled_on_their_surface() {
+        check(
+            &Collider::ball(0.5),
+            |p| p.length() - 0.5,
+            4.0 * std::f32::consts::PI * 0.25,
+        );
+        let box_sdf = |p: Vec3| {
+            let q = p.abs() - Vec3::new(0.4, 0.3, 0.2);
+            q.max(Vec3::ZERO).length() + q.max_element().min(0.0)
+        };
+        check(
+            &Collider::cuboid(0.4, 0.3, 0.2),
+            box_sdf,
+            8.0 * (0.12 + 0.08 + 0.06),
+        );
+        let capsule = |p: Vec3| {
+            let y = p.y.clamp(-0.3, 0.3);
+            (p - Vec3::new(0.0, y, 0.0)).length() - 0.2
+        };
+        let pi = std::f32::consts::PI;
+        check(
+            &Collider::capsule_y(0.3, 0.2),
+            capsule,
+            2.0 * pi * 0.2 * 0.6 + 4.0 * pi * 0.04,
+        );
+        let cylinder = |p: Vec3| {
+            let d = Vec3::new(
+                Vec3::new(p.x, 0.0, p.z).length() - 0.3,
+                p.y.abs() - 0.25,
+                0.0,
+            );
+            d.max(Vec3::ZERO).length() + d.x.max(d.y).min(0.0)
+        };
+        check(
+            &Collider::cylinder(0.25, 0.3),
+            cylinder,
+            2.0 * pi * 0.3 * 0.5 + 2.0 * pi * 0.09,
+        );
+        let compound = Collider::compound(vec![
+            (
+                Vec3::new(-1.0, 0.0, 0.0),
+                Quat::IDENTITY,
+                Collider::cuboid(0.4, 0.3, 0.2),
+            ),
+            (
+                Vec3::new(1.0, 0.0, 0.0),
+                Quat::IDENTITY,
+                Collider::cuboid(0.4, 0.3, 0.2),
+            ),
+        ]);
+        let two = |p: Vec3| box_sdf(p - Vec3::X).min(box_sdf(p + Vec3::X));
+        check(&compound, two, 16.0 * (0.12 + 0.08 + 0.06));
+        let hull = Collider::convex_hull(&[
+            Vec3::new(-0.4, -0.3, -0.2),
+            Vec3::new(0.4, -0.3, -0.2),
+            Vec3::new(-0.4, 0.3, -0.2),
+            Vec3::new(0.4, 0.3, -0.2),
+            Vec3::new(-0.4, -0.3, 0.2),
+            Vec3::new(0.4, -0.3, 0.2),
+            Vec3::new(-0.4, 0.3, 0.2),
+            Vec3::new(0.4, 0.3, 0.2),
+        ])
+        .unwrap();
+        check(&hull, box_sdf, 8.0 * (0.12 + 0.08 + 0.06));
+    }
+
+    #[test]
+    fn a_half_space_is_an_error() {
+        let e = sample_shape(Collider::halfspace(Vec3::Y).unwrap().raw.as_ref(), 0.05);
+        assert!(e.unwrap_err().contains("half-space"));
+    }
+}
