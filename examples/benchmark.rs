@@ -2,8 +2,13 @@
 //! particle-step, mean pressure iterations and density error, beside salva3d 0.11 (its DFSPH
 //! at its default tolerances) on the same column, tank samples and frame time, in the same run.
 //!
-//! `cargo run --release --example benchmark -- [--seconds S]` (default 0.5 s simulated per
-//! solver and size). Run it on a quiet machine; ratios are only meaningful within one run.
+//! A second table gives the cost of the rapier coupling: the same dam break with four dynamic
+//! boxes in the path of the wave.
+//!
+//! `cargo run --release --example benchmark -- [--seconds S] [--spacing M]` (default 0.5 s
+//! simulated per solver and size; `--spacing` runs one size). `BENCH_SKIP_SALVA=1` and
+//! `BENCH_SKIP_BODIES=1` leave those runs out. Run it on a quiet machine; ratios are only
+//! meaningful within one run.
 
 mod common;
 
@@ -13,6 +18,7 @@ mod dam_break;
 
 use std::time::Instant;
 
+use bevy::prelude::{App, Transform};
 use bevy_viscous_sph::prelude::*;
 use salva3d::LiquidWorld;
 use salva3d::kernel::CubicSplineKernel;
@@ -27,11 +33,35 @@ struct Row {
     density_error: f64,
 }
 
-fn run_ours(spacing: f32, seconds: f64) -> Row {
+/// Four dynamic boxes (half the density of water) on the tank floor in the path of the wave,
+/// and rapier's floor: the scene of the coupling-cost row.
+fn spawn_bodies(app: &mut App) {
+    use bevy_rapier3d::prelude::*;
+    let a = dam_break::A;
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(5.0 * a, 0.1, a),
+        Transform::from_xyz(2.5 * a, -0.1, 0.5 * a),
+    ));
+    for k in 0..4 {
+        app.world_mut().spawn((
+            RigidBody::Dynamic,
+            Collider::cuboid(0.15, 0.15, 0.15),
+            ColliderMassProperties::Density(500.0),
+            SphBoundary::default(),
+            Transform::from_xyz((1.8 + 0.8 * k as f32) * a, 0.16, 0.5 * a),
+        ));
+    }
+}
+
+fn run_ours(spacing: f32, seconds: f64, bodies: bool) -> Row {
     let (config, boundary, column) = dam_break::dam_break_scene(spacing);
     let mut app = common::headless_app(config);
     app.world_mut().spawn(boundary);
     app.world_mut().spawn(column);
+    if bodies {
+        spawn_bodies(&mut app);
+    }
     while app.world().resource::<FluidParticles>().is_empty() {
         app.update();
     }
@@ -53,13 +83,18 @@ fn run_ours(spacing: f32, seconds: f64) -> Row {
         d.avg_divergence_iterations()
     );
     eprintln!(
-        "  per pass (µs per particle-step): neighbours {:.3}, density {:.3}, divergence {:.3}, viscosity {:.3}, pressure {:.3}, integration {:.3}",
+        "  per pass (µs per particle-step): neighbours {:.3}, density {:.3}, divergence {:.3}, viscosity {:.3}, pressure {:.3}, integration {:.3}{}",
         per(t.neighbour_search),
         per(t.density),
         per(t.divergence_solve),
         per(t.viscosity),
         per(t.pressure_solve),
-        per(t.integration)
+        per(t.integration),
+        if bodies {
+            " (with 4 dynamic boxes)"
+        } else {
+            ""
+        }
     );
     Row {
         particles: app.world().resource::<FluidParticles>().len(),
@@ -137,8 +172,17 @@ fn main() {
     // iteration on our own figures).
     let skip_salva = std::env::var_os("BENCH_SKIP_SALVA").is_some();
     let spacings = flags.spacing.map_or(vec![0.05f32, 0.0375], |s| vec![s]);
+    let mut coupling = Vec::new();
     for spacing in spacings {
-        let ours = run_ours(spacing, flags.seconds);
+        let ours = run_ours(spacing, flags.seconds, false);
+        if std::env::var_os("BENCH_SKIP_BODIES").is_none() {
+            let with = run_ours(spacing, flags.seconds, true);
+            coupling.push((
+                ours.particles,
+                ours.us_per_particle_step,
+                with.us_per_particle_step,
+            ));
+        }
         let dt = (flags.seconds / ours.steps.max(1) as f64) as f32;
         if skip_salva {
             print_ours(&ours);
@@ -163,5 +207,18 @@ fn main() {
             },
             salva.us_per_particle_step / ours.us_per_particle_step
         );
+    }
+    if !coupling.is_empty() {
+        println!();
+        println!(
+            "| particles | µs per particle-step, no bodies | with 4 dynamic boxes | coupling cost |"
+        );
+        println!("|---|---|---|---|");
+        for (n, without, with) in coupling {
+            println!(
+                "| {n} | {without:.2} | {with:.2} | {:+.0} % |",
+                (with / without - 1.0) * 100.0
+            );
+        }
     }
 }

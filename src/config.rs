@@ -75,6 +75,9 @@ pub struct SphConfig {
     pub min_pressure_iterations: u32,
     pub max_pressure_iterations: u32,
     pub max_divergence_iterations: u32,
+    /// Numerical speed of sound c_s (m/s) of the boundary artificial viscosity (eq. 18),
+    /// used only by bodies with [`crate::SphBoundary::artificial_viscosity`] > 0.
+    pub sound_speed: f32,
     /// Steps between z-order re-sorts of the particle arrays.
     pub sort_interval: u32,
 }
@@ -99,6 +102,7 @@ impl Default for SphConfig {
             max_pressure_iterations: 100,
             max_divergence_iterations: 100,
             sort_interval: 16,
+            sound_speed: 20.0,
         }
     }
 }
@@ -146,6 +150,7 @@ impl SphConfig {
                 "too many grid cells for this spacing (at most 5e7): shrink the domain or coarsen the spacing",
             ));
         }
+        positive("sound_speed", self.sound_speed)?;
         positive("cfl", self.cfl)?;
         if self.cfl > 2.0 {
             return Err(SphError::param("cfl", self.cfl as f64, "must be <= 2"));

@@ -38,6 +38,8 @@ pub struct PassCounts {
     pub friction: u64,
     pub integration: u64,
     pub coupling: u64,
+    /// Boundary artificial viscosity (eq. 18).
+    pub artificial_viscosity: u64,
 }
 
 /// Wall time spent in each pass since start (s), for profiling.

@@ -84,6 +84,8 @@ impl Plugin for SphPlugin {
                 (
                     strain_rate_pass.run_if(|p: Res<FluidParticles>| p.any_shear_dependent()),
                     viscosity_pass,
+                    artificial_viscosity_pass
+                        .run_if(|b: Res<BoundarySamples>| b.any_artificial_viscosity()),
                 )
                     .chain()
                     .in_set(SphSystems::Viscosity),

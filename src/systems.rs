@@ -5,6 +5,7 @@ use std::time::Instant;
 use bevy::prelude::*;
 use rayon::prelude::*;
 
+use crate::boundary::artificial_viscosity::boundary_artificial_viscosity;
 use crate::boundary::friction::coulomb_friction;
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
 use crate::config::SphConfig;
@@ -256,6 +257,40 @@ pub fn viscosity_pass(
     }
     std::mem::swap(&mut p.velocity, &mut p.accel);
     diag.passes.viscosity += 1;
+    diag.seconds.viscosity += t0.elapsed().as_secs_f64();
+}
+
+/// [`crate::SphSystems::Viscosity`], last: boundary friction from artificial viscosity
+/// (eq. 18) on v*; runs only when a body has δ > 0.
+pub fn artificial_viscosity_pass(
+    config: Res<SphConfig>,
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let t0 = Instant::now();
+    let st = &mut *state;
+    let geo = st.geometry();
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    st.v_tmp.resize(p.len(), Vec3::ZERO);
+    boundary_artificial_viscosity(
+        &st.lists,
+        &geo,
+        rho0,
+        config.sound_speed,
+        time_step.dt,
+        &p.position,
+        &p.velocity,
+        &p.density,
+        &boundary,
+        &mut st.v_tmp,
+        &mut st.loads,
+    );
+    std::mem::swap(&mut p.velocity, &mut st.v_tmp);
+    diag.passes.artificial_viscosity += 1;
     diag.seconds.viscosity += t0.elapsed().as_secs_f64();
 }
 

@@ -112,8 +112,15 @@ fn light_box_floats_at_the_archimedes_draft() {
     let t = w.get::<Transform>(body).unwrap();
     let v = w.get::<Velocity>(body).unwrap();
     let p = w.resource::<FluidParticles>();
-    let level = surface_level(p);
-    let draft = level - (t.translation.y - half.y);
+    let bottom = t.translation.y - half.y;
+    // Draft from the liquid's volume (N·Δ³ at the rest density) and the tank's area:
+    // level = (N·Δ³ + A_box·draft)/A_tank, with level = bottom + draft.
+    let (a_tank, a_box) = (0.96 * 0.96, 4.0 * half.x * half.z);
+    let volume = p.len() as f32 * DX * DX * DX;
+    let draft = (volume / a_tank - bottom) / (1.0 - a_box / a_tank);
+    // The same from the free surface seen near the walls (reported only: the top layer of
+    // a resting SPH liquid sits a fraction of a spacing low).
+    let draft_surface = surface_level(p) - bottom;
     let expected = 2.0 * half.y * density / RHO;
     let err = (draft - expected).abs() / expected;
     let box_mass = density * 8.0 * half.x * half.y * half.z;
@@ -121,7 +128,7 @@ fn light_box_floats_at_the_archimedes_draft() {
     let load = w.get::<FluidForces>(tank).unwrap().force;
     let load_err = (load.y + weight).abs() / weight;
     println!(
-        "floating box: draft {draft:.4} m (Archimedes {expected:.4} m, error {:.2} %), speed {:.2e} m/s, tilt {:.2e} rad; tank load {:.1} N vs weight {weight:.1} N (error {:.2} %)",
+        "floating box: draft {draft:.4} m (Archimedes {expected:.4} m, error {:.2} %; from the surface {draft_surface:.4} m), speed {:.2e} m/s, tilt {:.2e} rad; tank load {:.1} N vs weight {weight:.1} N (error {:.2} %)",
         err * 100.0,
         v.linear.length(),
         t.rotation.angle_between(Quat::IDENTITY),
@@ -148,11 +155,17 @@ fn heavy_box_sinks_to_the_floor() {
     run_frames(&mut app, 120);
     let t = app.world().get::<Transform>(body).unwrap();
     let bottom = t.translation.y - half.y;
-    println!("heavy box: bottom at {bottom:.4} m after 3 s");
+    let v = app.world().get::<Velocity>(body).unwrap().linear.length();
+    println!(
+        "heavy box: bottom at {bottom:.4} m ({:.2} Δ) after 3 s, speed {v:.2e} m/s",
+        bottom / DX
+    );
+    // A film of one particle layer stays under the box (the resolution limit).
     assert!(
-        bottom < 0.02,
+        bottom < DX,
         "the box did not reach the floor: bottom at {bottom}"
     );
+    assert!(v < 0.01, "the box is still moving at {v} m/s");
     assert_clean(&app);
 }
 
@@ -266,129 +279,222 @@ fn spinning_cylinder_drags_the_liquid() {
     assert_clean(&app);
 }
 
+/// A light ball (0.3 ρ0) thrown into the liquid at 10 m/s: the coupling stays stable, no
+/// particle centre ends more than Δ/4 inside it, and it comes back up to float.
 #[test]
-#[ignore]
-fn debug_floating() {
-    let (mut app, _tank) = tank_app(0.42);
-    let half = Vec3::new(0.24, 0.12, 0.24);
-    let body = spawn_box(&mut app, half, 0.5 * RHO, 0.42 - 0.12 + 0.01);
-    for _ in 0..4 {
-        app.update();
-        let w = app.world();
-        println!(
-            "pre: n {} y {:.5} v {:?} sim {}",
-            w.resource::<FluidParticles>().len(),
-            w.get::<Transform>(body).unwrap().translation.y,
-            w.get::<Velocity>(body).map(|v| v.linear),
-            common::diagnostics(&app).simulated_seconds
-        );
-    }
-    for f in 0..40 {
-        app.update();
-        let d = common::diagnostics(&app);
-        let w = app.world();
-        let t = w.get::<Transform>(body).unwrap();
-        let v = w.get::<Velocity>(body).unwrap();
-        let ff = w.get::<FluidForces>(body).unwrap();
-        let mp = w.get::<ReadMassProperties>(body).unwrap().get().mass;
-        let sb = w.resource::<BoundarySamples>();
-        let bm = sb
-            .bodies
-            .iter()
-            .find(|b| b.entity == Some(body))
-            .unwrap()
-            .motion
-            .unwrap();
-        println!(
-            "frame {f}: steps {} box y {:.5} v {:.4} pred y {:.5} v {:.4} F {:.1} W {:.1} imp {:?} rot {:?} angvel {:?} com {:?}",
-            d.steps,
-            t.translation.y,
-            v.linear.y,
-            bm.translation.y,
-            bm.linvel.y,
-            ff.force.y,
-            mp * 9.81,
-            w.get::<ExternalForce>(body).unwrap(),
-            t.rotation,
-            v.angular,
-            w.get::<ReadMassProperties>(body)
-                .unwrap()
-                .get()
-                .local_center_of_mass
-        );
-    }
-}
-
-#[test]
-#[ignore]
-fn debug_rapier_alone() {
-    let (mut app, _tank) = tank_app(0.12);
-    let body = app
+fn light_fast_ball_stays_stable() {
+    let (mut app, _) = tank_app(0.36);
+    let r = 0.09;
+    let ball = app
         .world_mut()
         .spawn((
             RigidBody::Dynamic,
-            Collider::cuboid(0.1, 0.1, 0.1),
-            Velocity::default(),
-            ExternalImpulse::default(),
-            Transform::from_xyz(0.48, 0.6, 0.48),
+            Collider::ball(r),
+            ColliderMassProperties::Density(0.3 * RHO),
+            SphBoundary::default(),
+            Velocity::linear(Vec3::new(0.0, -10.0, 0.0)),
+            Transform::from_xyz(0.48, 0.36 + r + 0.02, 0.48),
         ))
         .id();
-    if std::env::var_os("WITH_SPH").is_some() {
-        app.world_mut()
-            .entity_mut(body)
-            .insert(SphBoundary::default());
-    }
     start(&mut app);
-    for f in 0..10 {
+    let mut deepest = f32::MAX;
+    for _ in 0..80 {
         app.update();
-        let w = app.world();
-        let t = w.get::<Transform>(body).unwrap();
-        let v = w.get::<Velocity>(body).unwrap();
-        let sb = w.resource::<BoundarySamples>();
-        let pred = sb
-            .bodies
-            .iter()
-            .find(|b| b.entity == Some(body))
-            .and_then(|b| b.motion)
-            .map(|m| (m.translation.y, m.linvel.y));
-        println!(
-            "frame {f}: y {:.5} v {:.5} pred {pred:?} imp {:?}",
-            t.translation.y,
-            v.linear.y,
-            w.get::<ExternalForce>(body).unwrap().force
-        );
+        let y = app.world().get::<Transform>(ball).unwrap().translation.y;
+        deepest = deepest.min(y);
     }
+    let w = app.world();
+    let c = w.get::<Transform>(ball).unwrap().translation;
+    let pos = &w.resource::<FluidParticles>().position;
+    let inside = pos.iter().filter(|x| x.distance(c) < r).count();
+    let nearest = pos.iter().map(|x| x.distance(c)).fold(f32::MAX, f32::min) - r;
+    println!(
+        "fast light ball: deepest centre {deepest:.3} m, centre after 2 s {:.3} m, {inside} particles inside, nearest particle {nearest:.4} m from the surface",
+        c.y
+    );
+    // A particle is a blob of one spacing: its centre may touch the surface, not sink in.
+    assert!(
+        nearest > -0.25 * DX,
+        "liquid {nearest} m inside the ball ({inside} particles)"
+    );
+    assert!(deepest < 0.3, "the ball did not enter the liquid");
+    assert!(c.y > 0.3, "the light ball did not come back up: {}", c.y);
+    assert_clean(&app);
 }
 
+/// A jet at 10 m/s against a fixed plate thinner than the particle spacing: nothing passes.
 #[test]
-#[ignore]
-fn debug_rapier_impulse() {
-    let (mut app, _tank) = tank_app(0.12);
-    let body = app
+fn jet_does_not_pass_a_thin_wall() {
+    let size = Vec3::new(1.2, 0.6, 0.6);
+    let config = SphConfig {
+        spacing: DX,
+        gravity: Vec3::ZERO,
+        domain: Domain::new(Vec3::ZERO, size),
+        ..default()
+    };
+    let mut app = rapier_app(config);
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, size));
+    // Plate normal to x, 1 cm thick (a third of the spacing), at x = 0.8.
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(0.005, 0.3, 0.3),
+        SphBoundary::default(),
+        Transform::from_xyz(0.8, 0.3, 0.3),
+    ));
+    let mut jet = FluidBlock::new(
+        Vec3::new(0.1, 0.15, 0.15),
+        Vec3::new(0.4, 0.45, 0.45),
+        FluidMaterial::water(),
+    );
+    jet.velocity = Vec3::new(10.0, 0.0, 0.0);
+    app.world_mut().spawn(jet);
+    start(&mut app);
+    run_frames(&mut app, 8);
+    let p = particles(&app);
+    let beyond = p.position.iter().filter(|x| x.x > 0.8).count();
+    let max_x = p.position.iter().map(|x| x.x).fold(f32::MIN, f32::max);
+    println!(
+        "jet at 10 m/s: {beyond} particles beyond the plate, largest x {max_x:.3} m (plate at 0.8 m)"
+    );
+    assert_eq!(beyond, 0, "particles passed the plate");
+    assert_clean(&app);
+}
+
+/// Friction (the paper's experiment 2): liquid sliding down an incline (gravity tilted 30°)
+/// moves slower over a floor with μ = 0.6 than over one with μ = 0.
+#[test]
+fn friction_slows_liquid_on_an_incline() {
+    let slide = |mu: f32| {
+        let size = Vec3::new(1.2, 0.4, 0.3);
+        let angle = 30f32.to_radians();
+        let config = SphConfig {
+            spacing: DX,
+            gravity: Vec3::new(angle.sin(), -angle.cos(), 0.0) * 9.81,
+            domain: Domain::new(Vec3::ZERO, size),
+            ..default()
+        };
+        let mut app = rapier_app(config);
+        app.world_mut()
+            .spawn(StaticBoundary::tank(Vec3::ZERO, size).with_friction(mu));
+        app.world_mut().spawn(FluidBlock::new(
+            Vec3::ZERO,
+            Vec3::new(0.3, 0.12, 0.3),
+            FluidMaterial::water(),
+        ));
+        start(&mut app);
+        run_frames(&mut app, 10);
+        let p = particles(&app);
+        p.velocity.iter().map(|v| v.x).sum::<f32>() / p.len() as f32
+    };
+    let (free, rough) = (slide(0.0), slide(0.6));
+    println!(
+        "incline: mean speed after 0.25 s {free:.3} m/s with μ = 0, {rough:.3} m/s with μ = 0.6"
+    );
+    assert!(
+        rough < 0.8 * free,
+        "friction does not slow the liquid: {rough} vs {free}"
+    );
+}
+
+/// Bodies added, rescaled and removed at run time get, change and lose their samples; a shape
+/// that cannot be sampled (a half-space) is skipped with a warning, never a panic.
+#[test]
+fn bodies_added_rescaled_and_removed_at_run_time() {
+    let (mut app, _) = tank_app(0.15);
+    start(&mut app);
+    let count = |app: &App| {
+        let s = app.world().resource::<BoundarySamples>();
+        (s.len(), s.bodies.len())
+    };
+    let (n0, b0) = count(&app);
+    let ball = app
         .world_mut()
         .spawn((
-            RigidBody::Dynamic,
-            Collider::cuboid(0.1, 0.1, 0.1),
-            ColliderMassProperties::Density(500.0),
-            Velocity::default(),
-            ExternalImpulse::default(),
-            ReadMassProperties::default(),
+            RigidBody::Fixed,
+            Collider::ball(0.1),
+            SphBoundary::default(),
             Transform::from_xyz(0.48, 0.6, 0.48),
         ))
         .id();
-    app.add_systems(
-        FixedUpdate,
-        |mut q: Query<(&mut ExternalImpulse, &ReadMassProperties)>| {
-            for (mut i, m) in &mut q {
-                i.impulse += Vec3::Y * (m.get().mass * 9.81 * FRAME as f32);
-            }
-        },
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::halfspace(Vec3::Y).unwrap(),
+        SphBoundary::default(),
+    ));
+    run_frames(&mut app, 2);
+    let (n1, b1) = count(&app);
+    app.world_mut().entity_mut(ball).insert(Collider::ball(0.2));
+    run_frames(&mut app, 2);
+    let (n2, b2) = count(&app);
+    app.world_mut().entity_mut(ball).despawn();
+    run_frames(&mut app, 2);
+    let (n3, b3) = count(&app);
+    println!(
+        "run-time bodies: samples {n0} → {n1} (ball r = 0.1) → {n2} (r = 0.2, ratio {:.2}) → {n3} (removed)",
+        (n2 - n0) as f32 / (n1 - n0) as f32
     );
-    for f in 0..8 {
-        app.update();
-        let w = app.world();
-        let t = w.get::<Transform>(body).unwrap();
-        let v = w.get::<Velocity>(body).unwrap();
-        println!("frame {f}: y {:.5} v {:.5}", t.translation.y, v.linear.y);
-    }
+    assert_eq!(
+        (b1, b2, b3),
+        (b0 + 1, b0 + 1, b0),
+        "bodies: the half-space must be skipped"
+    );
+    let ratio = (n2 - n0) as f32 / (n1 - n0) as f32;
+    // Samples on the surface ∝ r², on the inset surface ∝ (r − Δ/2)².
+    let expected = ((0.2 - 0.5 * DX) / (0.1 - 0.5 * DX)).powi(2);
+    assert!(
+        (ratio / expected - 1.0).abs() < 0.15,
+        "ratio {ratio} vs {expected}"
+    );
+    assert_eq!(n3, n0);
+    assert_clean(&app);
+}
+
+/// Eq. 18: a floor collider with boundary artificial viscosity δ > 0 slows liquid sliding
+/// down an incline, and the pass runs only then.
+#[test]
+fn artificial_viscosity_slows_sliding_liquid() {
+    let slide = |delta: f32| {
+        let size = Vec3::new(1.2, 0.4, 0.3);
+        let angle = 30f32.to_radians();
+        let config = SphConfig {
+            spacing: DX,
+            gravity: Vec3::new(angle.sin(), -angle.cos(), 0.0) * 9.81,
+            domain: Domain::new(Vec3::new(0.0, -0.1, 0.0), size),
+            ..default()
+        };
+        let mut app = rapier_app(config);
+        // Tank walls at the sides; the floor is a collider with the boundary friction.
+        app.world_mut()
+            .spawn(StaticBoundary::tank(Vec3::new(0.0, -0.1, 0.0), size));
+        app.world_mut().spawn((
+            RigidBody::Fixed,
+            Collider::cuboid(0.6, 0.05, 0.15),
+            SphBoundary {
+                artificial_viscosity: delta,
+                ..default()
+            },
+            Transform::from_xyz(0.6, -0.05, 0.15),
+        ));
+        app.world_mut().spawn(FluidBlock::new(
+            Vec3::ZERO,
+            Vec3::new(0.3, 0.12, 0.3),
+            FluidMaterial::water(),
+        ));
+        start(&mut app);
+        run_frames(&mut app, 10);
+        let p = particles(&app);
+        let d = common::diagnostics(&app);
+        (
+            p.velocity.iter().map(|v| v.x).sum::<f32>() / p.len() as f32,
+            d.passes.artificial_viscosity,
+        )
+    };
+    let ((free, runs0), (damped, runs1)) = (slide(0.0), slide(0.5));
+    println!(
+        "artificial viscosity: mean speed after 0.25 s {free:.3} m/s with δ = 0, {damped:.3} m/s with δ = 0.5"
+    );
+    assert_eq!(runs0, 0, "the eq. 18 pass ran without δ");
+    assert!(runs1 > 0);
+    assert!(damped < 0.9 * free, "no effect: {damped} vs {free}");
 }

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
+use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode, Velocity};
 use bevy_viscous_sph::prelude::*;
 
 /// `--headless`, `--seconds S`, `--spacing M`, `--report PATH`, `--screenshot PATH`.
@@ -91,6 +92,67 @@ pub struct Report {
     pub nan_count: u64,
     pub escaped_particles: u64,
     pub error: Option<String>,
+    /// Boundary bodies with a `Name` (examples with rigid bodies).
+    pub bodies: Vec<BodyReport>,
+}
+
+/// One rigid body in the report: pose, velocity and the fluid's load on it (SI units).
+#[derive(serde::Serialize, Debug, Clone)]
+pub struct BodyReport {
+    pub name: String,
+    pub position: [f32; 3],
+    /// Quaternion (x, y, z, w).
+    pub rotation: [f32; 4],
+    pub linear_velocity: [f32; 3],
+    pub angular_velocity: [f32; 3],
+    pub fluid_force: [f32; 3],
+    pub fluid_torque: [f32; 3],
+}
+
+/// The bodies that go into the report.
+pub type BodyQuery<'w, 's> = Query<
+    'w,
+    's,
+    (
+        &'static Name,
+        &'static Transform,
+        Option<&'static Velocity>,
+        &'static FluidForces,
+    ),
+    With<SphBoundary>,
+>;
+
+pub fn body_reports<'a>(
+    bodies: impl Iterator<
+        Item = (
+            &'a Name,
+            &'a Transform,
+            Option<&'a Velocity>,
+            &'a FluidForces,
+        ),
+    >,
+) -> Vec<BodyReport> {
+    bodies
+        .map(|(name, t, v, f)| BodyReport {
+            name: name.to_string(),
+            position: t.translation.to_array(),
+            rotation: t.rotation.to_array(),
+            linear_velocity: v.map_or([0.0; 3], |v| v.linear.to_array()),
+            angular_velocity: v.map_or([0.0; 3], |v| v.angular.to_array()),
+            fluid_force: f.force.to_array(),
+            fluid_torque: f.torque.to_array(),
+        })
+        .collect()
+}
+
+/// Rapier in the fixed schedule at the examples' fixed step, so that the fluid's load is
+/// handed over exactly (see the coupling scheme in `bevy_viscous_sph::coupling`).
+pub fn add_rapier(app: &mut App) {
+    app.insert_resource(TimestepMode::Fixed {
+        dt: FRAME as f32,
+        substeps: 1,
+    })
+    .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule());
 }
 
 impl Report {
@@ -119,20 +181,28 @@ impl Report {
             nan_count: d.nan_count,
             escaped_particles: d.escaped,
             error: d.error.as_ref().map(|e| e.to_string()),
+            bodies: Vec::new(),
         }
     }
 }
 
-pub fn report(app: &App, example: &str, wall: f64) -> Report {
+pub fn report(app: &mut App, example: &str, wall: f64) -> Report {
+    let mut q = app
+        .world_mut()
+        .query_filtered::<(&Name, &Transform, Option<&Velocity>, &FluidForces), With<SphBoundary>>(
+        );
+    let bodies = body_reports(q.iter(app.world()));
     let w = app.world();
-    Report::new(
+    let mut r = Report::new(
         example,
         w.resource::<FluidParticles>(),
         w.resource::<BoundarySamples>(),
         w.resource::<SphConfig>(),
         w.resource::<SphDiagnostics>(),
         wall,
-    )
+    );
+    r.bodies = bodies;
+    r
 }
 
 pub fn write_report(path: &Option<PathBuf>, r: &Report) {
@@ -155,8 +225,9 @@ pub fn headless_app(config: SphConfig) -> App {
     app.add_plugins((MinimalPlugins, TransformPlugin))
         .insert_resource(config)
         .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .add_plugins(SphPlugin::default());
+        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
+    add_rapier(&mut app);
+    app.add_plugins(SphPlugin::default());
     app
 }
 
@@ -195,7 +266,7 @@ pub fn run_headless(mut app: App, example: &str, flags: &Flags) {
             break;
         }
     }
-    let r = report(&app, example, start.elapsed().as_secs_f64());
+    let r = report(&mut app, example, start.elapsed().as_secs_f64());
     write_report(&flags.report, &r);
     if r.error.is_some() {
         std::process::exit(2);
@@ -262,60 +333,65 @@ pub mod window {
             example: example.into(),
             shot_frame: None,
             frames_after: 0,
-        })
-        .add_plugins(SphPlugin::default())
-        .add_systems(
-            Startup,
-            move |mut commands: Commands,
-                  mut meshes: ResMut<Assets<Mesh>>,
-                  mut mats: ResMut<Assets<StandardMaterial>>| {
-                let palette = (0..8)
-                    .map(|k| {
-                        let t = k as f32 / 7.0;
-                        mats.add(StandardMaterial {
-                            base_color: Color::srgb(0.1 + 0.9 * t, 0.35 + 0.4 * t, 0.9 - 0.6 * t),
-                            perceptual_roughness: 0.3,
-                            ..default()
+        });
+        add_rapier(&mut app);
+        app.add_plugins(SphPlugin::default())
+            .add_systems(
+                Startup,
+                move |mut commands: Commands,
+                      mut meshes: ResMut<Assets<Mesh>>,
+                      mut mats: ResMut<Assets<StandardMaterial>>| {
+                    let palette = (0..8)
+                        .map(|k| {
+                            let t = k as f32 / 7.0;
+                            mats.add(StandardMaterial {
+                                base_color: Color::srgb(
+                                    0.1 + 0.9 * t,
+                                    0.35 + 0.4 * t,
+                                    0.9 - 0.6 * t,
+                                ),
+                                perceptual_roughness: 0.3,
+                                ..default()
+                            })
                         })
-                    })
-                    .collect();
-                commands.insert_resource(Palette(palette, meshes.add(Sphere::new(0.5))));
-                commands.spawn((
-                    Camera3d::default(),
-                    Transform::default(),
-                    Orbit {
-                        focus,
-                        radius,
-                        yaw: -0.6,
-                        pitch: 0.45,
-                    },
-                ));
-                commands.spawn((
-                    DirectionalLight {
-                        illuminance: 9000.0,
-                        shadow_maps_enabled: false,
+                        .collect();
+                    commands.insert_resource(Palette(palette, meshes.add(Sphere::new(0.5))));
+                    commands.spawn((
+                        Camera3d::default(),
+                        Transform::default(),
+                        Orbit {
+                            focus,
+                            radius,
+                            yaw: -0.6,
+                            pitch: 0.45,
+                        },
+                    ));
+                    commands.spawn((
+                        DirectionalLight {
+                            illuminance: 9000.0,
+                            shadow_maps_enabled: false,
+                            ..default()
+                        },
+                        Transform::from_xyz(3.0, 8.0, 5.0).looking_at(Vec3::ZERO, Vec3::Y),
+                    ));
+                    commands.insert_resource(GlobalAmbientLight {
+                        brightness: 400.0,
                         ..default()
-                    },
-                    Transform::from_xyz(3.0, 8.0, 5.0).looking_at(Vec3::ZERO, Vec3::Y),
-                ));
-                commands.insert_resource(GlobalAmbientLight {
-                    brightness: 400.0,
-                    ..default()
-                });
-                // Floor under the domain.
-                commands.spawn((
-                    Mesh3d(meshes.add(Plane3d::default().mesh().size(1.0, 1.0))),
-                    MeshMaterial3d(mats.add(StandardMaterial {
-                        base_color: Color::srgb(0.25, 0.26, 0.28),
-                        perceptual_roughness: 0.9,
-                        ..default()
-                    })),
-                    Transform::from_translation(Vec3::new(floor.x, floor_y, floor.z))
-                        .with_scale(Vec3::new(floor_size.x, 1.0, floor_size.z)),
-                ));
-            },
-        )
-        .add_systems(Update, (orbit_camera, sync_particles, finish));
+                    });
+                    // Floor under the domain.
+                    commands.spawn((
+                        Mesh3d(meshes.add(Plane3d::default().mesh().size(1.0, 1.0))),
+                        MeshMaterial3d(mats.add(StandardMaterial {
+                            base_color: Color::srgb(0.25, 0.26, 0.28),
+                            perceptual_roughness: 0.9,
+                            ..default()
+                        })),
+                        Transform::from_translation(Vec3::new(floor.x, floor_y, floor.z))
+                            .with_scale(Vec3::new(floor_size.x, 1.0, floor_size.z)),
+                    ));
+                },
+            )
+            .add_systems(Update, (orbit_camera, sync_particles, finish));
         app
     }
 
@@ -388,6 +464,7 @@ pub mod window {
         particles: Res<FluidParticles>,
         samples: Res<BoundarySamples>,
         config: Res<SphConfig>,
+        bodies: BodyQuery,
         mut exit: MessageWriter<AppExit>,
     ) {
         if diag.simulated_seconds < flags.seconds - 1e-9 && diag.error.is_none() {
@@ -400,7 +477,7 @@ pub mod window {
                     .observe(save_to_disk(path.clone()));
             }
             state.shot_frame = Some(0);
-            let r = Report::new(
+            let mut r = Report::new(
                 &state.example,
                 &particles,
                 &samples,
@@ -408,6 +485,7 @@ pub mod window {
                 &diag,
                 state.start.elapsed().as_secs_f64(),
             );
+            r.bodies = body_reports(bodies.iter());
             write_report(&flags.report, &r);
             return;
         }

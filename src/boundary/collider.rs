@@ -27,6 +27,9 @@ use super::poisson::{SurfaceMesh, poisson_disk_samples};
 pub struct SphBoundary {
     /// Coulomb friction coefficient μ ≥ 0 of eq. 22 (0: no friction for this body).
     pub friction: f32,
+    /// Artificial-viscosity coefficient δ ≥ 0 of the boundary friction of eq. 18 (Akinci et
+    /// al. 2012), on top of the fluid's own viscosity at the wall; 0 (default) leaves it out.
+    pub artificial_viscosity: f32,
     /// Sample spacing relative to the fluid spacing Δ: samples are at least
     /// `spacing_factor`·0.8·Δ apart (Poisson-disk radius; the default 1 gives ≈ 1.1 samples per
     /// Δ², dense enough that no fluid particle passes between them).
@@ -43,6 +46,7 @@ impl Default for SphBoundary {
     fn default() -> Self {
         Self {
             friction: 0.0,
+            artificial_viscosity: 0.0,
             spacing_factor: 1.0,
             inset: 0.5,
         }

@@ -25,6 +25,8 @@ pub struct BoundaryBody {
     pub samples: Range<usize>,
     /// Coulomb friction coefficient μ of eq. 22 (0: no friction pass for this body).
     pub friction: f32,
+    /// Artificial-viscosity coefficient δ of eq. 18 (0: none for this body).
+    pub artificial_viscosity: f32,
     /// Force and torque (about the centre of mass) of the fluid on the body in the last step
     /// (N, N·m), eq. 20–21.
     pub force: Vec3,
@@ -39,6 +41,10 @@ pub struct BoundaryBody {
     pub impulse: Vec3,
     pub angular_impulse: Vec3,
     pub impulse_time: f32,
+    /// What is handed to rapier for these substeps (N·s, N·m·s): the fluid's impulse, or for
+    /// a dynamic body its added-mass-stabilised share (see [`crate::coupling`]).
+    pub handed_impulse: Vec3,
+    pub handed_angular_impulse: Vec3,
     /// This plugin's share of the body's `ExternalForce` (N, N·m), replaced every frame.
     pub applied_force: Vec3,
     pub applied_torque: Vec3,
@@ -64,6 +70,8 @@ pub struct BodyMotion {
     pub inertia_frame: Quat,
     /// Gravity acting on the body (m/s², rapier's gravity × gravity scale).
     pub gravity: Vec3,
+    /// Volume of the collider (m³), for the artificial added mass of light bodies.
+    pub volume: f32,
     /// The `Transform` last read, to tell rapier's (or the game's) writes from our prediction.
     pub read_translation: Vec3,
     pub read_rotation: Quat,
@@ -84,6 +92,7 @@ impl BodyMotion {
             principal_inertia: Vec3::ZERO,
             inertia_frame: Quat::IDENTITY,
             gravity: Vec3::ZERO,
+            volume: 0.0,
             read_translation: translation,
             read_rotation: rotation,
             elapsed: 0.0,
@@ -189,6 +198,11 @@ impl BoundarySamples {
             .fold(0.0, f32::max)
     }
 
+    /// Whether any body has artificial viscosity δ > 0 (the eq. 18 pass runs).
+    pub fn any_artificial_viscosity(&self) -> bool {
+        self.bodies.iter().any(|b| b.artificial_viscosity > 0.0)
+    }
+
     /// Whether any body's load is summed (the coupling pass runs).
     pub fn any_report(&self) -> bool {
         self.bodies.iter().any(|b| b.report)
@@ -229,6 +243,7 @@ impl BoundarySamples {
             kind,
             samples: start..self.position.len(),
             friction,
+            artificial_viscosity: 0.0,
             force: Vec3::ZERO,
             torque: Vec3::ZERO,
             report: kind != BodyKind::Static,
@@ -236,6 +251,8 @@ impl BoundarySamples {
             impulse: Vec3::ZERO,
             angular_impulse: Vec3::ZERO,
             impulse_time: 0.0,
+            handed_impulse: Vec3::ZERO,
+            handed_angular_impulse: Vec3::ZERO,
             applied_force: Vec3::ZERO,
             applied_torque: Vec3::ZERO,
         });

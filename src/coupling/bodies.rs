@@ -3,8 +3,8 @@
 use bevy::math::{Quat, Vec3};
 use bevy::prelude::*;
 use bevy_rapier3d::prelude::{
-    Collider, ExternalForce, GravityScale, RapierConfiguration, ReadMassProperties, RigidBody,
-    Velocity,
+    Collider, ColliderMassProperties, ExternalForce, GravityScale, RapierConfiguration,
+    ReadMassProperties, RigidBody, Velocity,
 };
 
 use rayon::prelude::*;
@@ -55,6 +55,7 @@ pub fn sync_collider_boundaries(
             Option<&RigidBody>,
             Option<&Transform>,
             Option<&SampledCollider>,
+            Option<&ColliderMassProperties>,
             (
                 Has<FluidForces>,
                 Has<ExternalForce>,
@@ -77,7 +78,7 @@ pub fn sync_collider_boundaries(
         return;
     }
     let kernel = CubicSpline::new(config.support_radius());
-    for (entity, boundary, collider, body, transform, sampled, has) in &changed {
+    for (entity, boundary, collider, body, transform, sampled, mass_props, has) in &changed {
         let key = SampledCollider {
             shape: std::sync::Arc::as_ptr(&collider.raw.0) as *const () as usize,
             scale: collider.scale(),
@@ -88,11 +89,12 @@ pub fn sync_collider_boundaries(
         if !(boundary.friction.is_finite() && boundary.friction >= 0.0)
             || !(boundary.spacing_factor.is_finite() && boundary.spacing_factor > 0.0)
             || !(boundary.inset.is_finite() && boundary.inset >= 0.0)
+            || !(boundary.artificial_viscosity.is_finite() && boundary.artificial_viscosity >= 0.0)
         {
             let e = crate::error::SphError::InvalidParameter {
                 field: "SphBoundary",
                 value: boundary.friction as f64,
-                requirement: "friction ≥ 0, spacing_factor > 0 and inset ≥ 0",
+                requirement: "friction ≥ 0, artificial_viscosity ≥ 0, spacing_factor > 0, inset ≥ 0",
             };
             warn!("bevy_viscous_sph: boundary {entity}: {e}");
             diag.error = Some(e);
@@ -136,8 +138,26 @@ pub fn sync_collider_boundaries(
         );
         let t = transform.copied().unwrap_or_default();
         let b = &mut samples.bodies[index];
-        b.motion = Some(crate::boundary::BodyMotion::at(t.translation, t.rotation));
+        let mut motion = crate::boundary::BodyMotion::at(t.translation, t.rotation);
+        motion.volume = collider.raw.mass_properties(1.0).mass();
+        // Rapier's ReadMassProperties reads 0 until its first step: start from the same
+        // figures computed here, so that the first frame already feels the fluid.
+        let props = match mass_props.copied().unwrap_or_default() {
+            ColliderMassProperties::Density(d) => Some(collider.raw.mass_properties(d)),
+            ColliderMassProperties::Mass(m) if motion.volume > 0.0 => {
+                Some(collider.raw.mass_properties(m / motion.volume))
+            }
+            _ => None,
+        };
+        if let Some(p) = props {
+            motion.mass = p.mass();
+            motion.local_com = p.local_com;
+            motion.principal_inertia = p.principal_inertia();
+            motion.inertia_frame = p.principal_inertia_local_frame;
+        }
+        b.motion = Some(motion);
         b.report = kind != BodyKind::Static || has_forces;
+        b.artificial_viscosity = boundary.artificial_viscosity;
         samples.place_moving_bodies();
         let mut e = commands.entity(entity);
         e.insert(key);
@@ -265,11 +285,13 @@ pub fn place_bodies(mut samples: ResMut<BoundarySamples>) {
 /// gravity and the fluid's load (symplectic Euler).
 pub fn coupling_pass(
     time_step: Res<SphTimeStep>,
+    particles: Res<FluidParticles>,
     mut samples: ResMut<BoundarySamples>,
     state: Res<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
     let dt = time_step.dt;
+    let rho0 = particles.rest_density();
     let loads = &state.loads;
     for (b, body) in samples.bodies.iter_mut().enumerate() {
         let (f, t) = (
@@ -281,24 +303,41 @@ pub fn coupling_pass(
         body.impulse += f * dt;
         body.angular_impulse += t * dt;
         body.impulse_time += dt;
+        let (mut handed, mut handed_angular) = (f * dt, t * dt);
         if let Some(m) = body.motion.as_mut() {
             match body.kind {
                 BodyKind::Dynamic => {
+                    // Artificial added mass m_a = ½ρ0V: the substep's velocity change uses
+                    // m + m_a, m(Δv) = m/(m + m_a)·(F + mg)dt. This keeps light bodies stable
+                    // where the explicit exchange would overshoot (the fluid layer that a
+                    // substep accelerates can outweigh a light body); at rest (F = −mg) it
+                    // changes nothing.
+                    let w = if m.mass > 0.0 {
+                        m.mass / (m.mass + 0.5 * rho0 * m.volume)
+                    } else {
+                        1.0
+                    };
+                    let weight = m.gravity * (m.mass * dt);
+                    handed = (handed + weight) * w - weight;
+                    handed_angular *= w;
                     m.linvel += m.gravity * dt;
-                    m.apply_impulse(f * dt, t * dt);
+                    m.apply_impulse(handed, handed_angular);
                     m.advance(dt);
                 }
                 BodyKind::Kinematic => m.advance(dt),
                 BodyKind::Static => {}
             }
         }
+        body.handed_impulse += handed;
+        body.handed_angular_impulse += handed_angular;
     }
     diag.passes.coupling += 1;
 }
 
 /// After the frame's substeps: sets each dynamic body's share of `ExternalForce` to the
-/// frame's average fluid load (impulse ÷ simulated time), which rapier integrates over its
-/// step like gravity, and writes the same average into [`FluidForces`]. Only this plugin's
+/// frame's average handed-over load (impulse ÷ simulated time; the added-mass-stabilised
+/// share, see [`coupling_pass`]), which rapier integrates over its step like gravity, and
+/// writes the fluid's average load into [`FluidForces`]. Only this plugin's
 /// share is replaced: a force the game adds to `ExternalForce` is kept.
 pub fn push_loads_to_rapier(
     mut samples: ResMut<BoundarySamples>,
@@ -318,6 +357,8 @@ pub fn push_loads_to_rapier(
             if body.kind == BodyKind::Dynamic
                 && let Some(mut ext) = external
             {
+                let force = body.handed_impulse / body.impulse_time;
+                let torque = body.handed_angular_impulse / body.impulse_time;
                 ext.force += force - body.applied_force;
                 ext.torque += torque - body.applied_torque;
                 body.applied_force = force;
@@ -326,6 +367,8 @@ pub fn push_loads_to_rapier(
         }
         body.impulse = Vec3::ZERO;
         body.angular_impulse = Vec3::ZERO;
+        body.handed_impulse = Vec3::ZERO;
+        body.handed_angular_impulse = Vec3::ZERO;
         body.impulse_time = 0.0;
     }
 }
