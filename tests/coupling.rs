@@ -440,8 +440,8 @@ fn bodies_added_rescaled_and_removed_at_run_time() {
         "bodies: the half-space must be skipped"
     );
     let ratio = (n2 - n0) as f32 / (n1 - n0) as f32;
-    // Samples on the surface ∝ r², on the inset surface ∝ (r − Δ/2)².
-    let expected = ((0.2 - 0.5 * DX) / (0.1 - 0.5 * DX)).powi(2);
+    // Samples are drawn on the collider surface (then moved in): their number ∝ r².
+    let expected = 4.0;
     assert!(
         (ratio / expected - 1.0).abs() < 0.15,
         "ratio {ratio} vs {expected}"
@@ -497,4 +497,49 @@ fn artificial_viscosity_slows_sliding_liquid() {
     assert_eq!(runs0, 0, "the eq. 18 pass ran without δ");
     assert!(runs1 > 0);
     assert!(damped < 0.9 * free, "no effect: {damped} vs {free}");
+}
+
+/// Liquid resting on a rotating plate (kinematic, μ = 1) co-rotates with it.
+#[test]
+fn liquid_on_a_rotating_plate_co_rotates() {
+    let size = Vec3::new(0.96, 0.5, 0.96);
+    let config = SphConfig {
+        spacing: DX,
+        domain: Domain::new(Vec3::ZERO, size),
+        ..default()
+    };
+    let mut app = rapier_app(config);
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, size));
+    let omega = 2.0;
+    app.world_mut().spawn((
+        RigidBody::KinematicVelocityBased,
+        Collider::cylinder(0.02, 0.4),
+        Velocity::angular(Vec3::new(0.0, omega, 0.0)),
+        SphBoundary::with_friction(1.0),
+        Transform::from_xyz(0.48, 0.1, 0.48),
+    ));
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::new(0.33, 0.125, 0.33),
+        Vec3::new(0.63, 0.2, 0.63),
+        FluidMaterial::newtonian(RHO, NU),
+    ));
+    start(&mut app);
+    run_frames(&mut app, 40);
+    let p = particles(&app);
+    let (mut spin, mut count) = (0.0f32, 0);
+    for (x, v) in p.position.iter().zip(&p.velocity) {
+        let r = Vec3::new(x.x - 0.48, 0.0, x.z - 0.48);
+        if r.length() > 0.05 && r.length() < 0.35 && x.y > 0.12 {
+            spin += r.cross(*v).y / r.length_squared();
+            count += 1;
+        }
+    }
+    let spin = spin / count.max(1) as f32;
+    println!(
+        "rotating plate: liquid on it turns at {spin:.2} rad/s (plate {omega} rad/s, {count} particles)"
+    );
+    assert!(count > 100, "the liquid left the plate");
+    assert!(spin > 0.5 * omega, "the liquid does not co-rotate: {spin}");
+    assert_clean(&app);
 }
