@@ -361,31 +361,42 @@ fn jet_does_not_pass_a_thin_wall() {
     assert_clean(&app);
 }
 
-/// Friction (the paper's experiment 2): liquid sliding down an incline (gravity tilted 30°)
-/// moves slower over a floor with μ = 0.6 than over one with μ = 0.
+/// Liquid (a 0.3 × 0.12 × 0.3 m block of water) released on a 30° incline (gravity tilted)
+/// in a 1.2 × 0.4 × 0.3 m channel whose floor `floor` spawns; returns the mean downhill
+/// speed after 0.25 s and the number of eq. 18 passes that ran.
+fn incline_speed(floor: impl FnOnce(&mut App, Vec3)) -> (f32, u64) {
+    let size = Vec3::new(1.2, 0.4, 0.3);
+    let angle = 30f32.to_radians();
+    let config = SphConfig {
+        spacing: DX,
+        gravity: Vec3::new(angle.sin(), -angle.cos(), 0.0) * 9.81,
+        domain: Domain::new(Vec3::new(0.0, -0.1, 0.0), size),
+        ..default()
+    };
+    let mut app = rapier_app(config);
+    floor(&mut app, size);
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(0.3, 0.12, 0.3),
+        FluidMaterial::water(),
+    ));
+    start(&mut app);
+    run_frames(&mut app, 10);
+    let p = particles(&app);
+    let speed = p.velocity.iter().map(|v| v.x).sum::<f32>() / p.len() as f32;
+    (speed, common::diagnostics(&app).passes.artificial_viscosity)
+}
+
+/// Friction (the paper's experiment 2): liquid sliding down an incline moves slower over a
+/// floor with μ = 0.6 than over one with μ = 0.
 #[test]
 fn friction_slows_liquid_on_an_incline() {
     let slide = |mu: f32| {
-        let size = Vec3::new(1.2, 0.4, 0.3);
-        let angle = 30f32.to_radians();
-        let config = SphConfig {
-            spacing: DX,
-            gravity: Vec3::new(angle.sin(), -angle.cos(), 0.0) * 9.81,
-            domain: Domain::new(Vec3::ZERO, size),
-            ..default()
-        };
-        let mut app = rapier_app(config);
-        app.world_mut()
-            .spawn(StaticBoundary::tank(Vec3::ZERO, size).with_friction(mu));
-        app.world_mut().spawn(FluidBlock::new(
-            Vec3::ZERO,
-            Vec3::new(0.3, 0.12, 0.3),
-            FluidMaterial::water(),
-        ));
-        start(&mut app);
-        run_frames(&mut app, 10);
-        let p = particles(&app);
-        p.velocity.iter().map(|v| v.x).sum::<f32>() / p.len() as f32
+        incline_speed(|app, size| {
+            app.world_mut()
+                .spawn(StaticBoundary::tank(Vec3::ZERO, size).with_friction(mu));
+        })
+        .0
     };
     let (free, rough) = (slide(0.0), slide(0.6));
     println!(
@@ -455,40 +466,20 @@ fn bodies_added_rescaled_and_removed_at_run_time() {
 #[test]
 fn artificial_viscosity_slows_sliding_liquid() {
     let slide = |delta: f32| {
-        let size = Vec3::new(1.2, 0.4, 0.3);
-        let angle = 30f32.to_radians();
-        let config = SphConfig {
-            spacing: DX,
-            gravity: Vec3::new(angle.sin(), -angle.cos(), 0.0) * 9.81,
-            domain: Domain::new(Vec3::new(0.0, -0.1, 0.0), size),
-            ..default()
-        };
-        let mut app = rapier_app(config);
-        // Tank walls at the sides; the floor is a collider with the boundary friction.
-        app.world_mut()
-            .spawn(StaticBoundary::tank(Vec3::new(0.0, -0.1, 0.0), size));
-        app.world_mut().spawn((
-            RigidBody::Fixed,
-            Collider::cuboid(0.6, 0.05, 0.15),
-            SphBoundary {
-                artificial_viscosity: delta,
-                ..default()
-            },
-            Transform::from_xyz(0.6, -0.05, 0.15),
-        ));
-        app.world_mut().spawn(FluidBlock::new(
-            Vec3::ZERO,
-            Vec3::new(0.3, 0.12, 0.3),
-            FluidMaterial::water(),
-        ));
-        start(&mut app);
-        run_frames(&mut app, 10);
-        let p = particles(&app);
-        let d = common::diagnostics(&app);
-        (
-            p.velocity.iter().map(|v| v.x).sum::<f32>() / p.len() as f32,
-            d.passes.artificial_viscosity,
-        )
+        incline_speed(|app, size| {
+            // Tank walls at the sides (its floor lies below the collider floor).
+            app.world_mut()
+                .spawn(StaticBoundary::tank(Vec3::new(0.0, -0.1, 0.0), size));
+            app.world_mut().spawn((
+                RigidBody::Fixed,
+                Collider::cuboid(0.6, 0.05, 0.15),
+                SphBoundary {
+                    artificial_viscosity: delta,
+                    ..default()
+                },
+                Transform::from_xyz(0.6, -0.05, 0.15),
+            ));
+        })
     };
     let ((free, runs0), (damped, runs1)) = (slide(0.0), slide(0.5));
     println!(
