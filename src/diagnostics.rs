@@ -40,6 +40,8 @@ pub struct PassCounts {
     pub coupling: u64,
     /// Boundary artificial viscosity (eq. 18).
     pub artificial_viscosity: u64,
+    /// Adhesion at boundaries (negative-pressure attraction kept).
+    pub adhesion: u64,
 }
 
 /// Wall time spent in each pass since start (s), for profiling.

@@ -5,6 +5,7 @@ use std::time::Instant;
 use bevy::prelude::*;
 use rayon::prelude::*;
 
+use crate::boundary::adhesion::boundary_adhesion;
 use crate::boundary::artificial_viscosity::boundary_artificial_viscosity;
 use crate::boundary::friction::coulomb_friction;
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
@@ -348,6 +349,24 @@ pub fn pressure_pass(
                 }
             }
         });
+    }
+    if boundary.any_adhesion() {
+        st.v_tmp.resize(p.len(), Vec3::ZERO);
+        boundary_adhesion(
+            &st.lists,
+            &geo,
+            rho0,
+            time_step.dt,
+            &p.position,
+            &p.density,
+            &p.factor,
+            &boundary,
+            &p.velocity,
+            &mut st.v_tmp,
+            &mut st.loads,
+        );
+        std::mem::swap(&mut p.velocity, &mut st.v_tmp);
+        diag.passes.adhesion += 1;
     }
     // Both solvers apply Δv = −dt Σ V(κᵢ + κⱼ)∇W in one step: the pressure is their sum.
     p.pressure

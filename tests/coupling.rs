@@ -534,3 +534,115 @@ fn liquid_on_a_rotating_plate_co_rotates() {
     assert!(spin > 0.5 * omega, "the liquid does not co-rotate: {spin}");
     assert_clean(&app);
 }
+
+/// Adhesion (the remark on eq. 17): liquid hanging under a ceiling plate with adhesion 1
+/// stays partly attached, without adhesion it all falls; the pass runs only with adhesion.
+#[test]
+fn adhesion_holds_liquid_under_a_plate() {
+    let hang = |adhesion: f32| {
+        let size = Vec3::new(0.6, 0.6, 0.3);
+        let config = SphConfig {
+            spacing: DX,
+            domain: Domain::new(Vec3::ZERO, size),
+            ..default()
+        };
+        let mut app = rapier_app(config);
+        app.world_mut()
+            .spawn(StaticBoundary::tank(Vec3::ZERO, size));
+        // Plate from y = 0.45 to 0.51 across the tank; liquid just below it.
+        app.world_mut().spawn((
+            RigidBody::Fixed,
+            Collider::cuboid(0.3, 0.03, 0.15),
+            SphBoundary {
+                adhesion,
+                ..default()
+            },
+            Transform::from_xyz(0.3, 0.48, 0.15),
+        ));
+        app.world_mut().spawn(FluidBlock::new(
+            Vec3::new(0.0, 0.39, 0.0),
+            Vec3::new(0.6, 0.45, 0.3),
+            FluidMaterial::water(),
+        ));
+        start(&mut app);
+        run_frames(&mut app, 8);
+        let p = particles(&app);
+        let attached = p.position.iter().filter(|x| x.y > 0.45 - 2.0 * DX).count();
+        (attached, common::diagnostics(&app).passes.adhesion, p.len())
+    };
+    let ((free, runs0, n), (held, runs1, _)) = (hang(0.0), hang(1.0));
+    println!(
+        "adhesion: {held} of {n} particles within 2Δ of the plate after 0.2 s with adhesion, {free} without"
+    );
+    assert_eq!(runs0, 0);
+    assert!(runs1 > 0);
+    assert!(
+        free < n / 100,
+        "without adhesion the liquid should fall: {free} of {n}"
+    );
+    assert!(
+        held > n / 20,
+        "adhesion does not hold the liquid: {held} of {n}"
+    );
+}
+
+/// The handover holds with rapier in another timestep mode: rapier stepping every frame
+/// (1/60 s, `TimestepMode::Variable` in `PostUpdate`) while the fluid runs in `FixedUpdate`
+/// at 1/40 s (0 or 1 fluid step per frame). The light box still floats at its draft (5 %).
+#[test]
+fn floating_draft_with_rapier_variable_timestep() {
+    let size = Vec3::new(0.96, 0.9, 0.96);
+    let config = SphConfig {
+        spacing: DX,
+        domain: Domain::new(Vec3::ZERO, size),
+        ..default()
+    };
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin))
+        .insert_resource(config)
+        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+            1.0 / 60.0,
+        )))
+        .insert_resource(TimestepMode::Variable {
+            max_dt: 1.0 / 30.0,
+            time_scale: 1.0,
+            substeps: 1,
+        })
+        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default())
+        .add_plugins(SphPlugin::default());
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, size));
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(2.0, 0.1, 2.0),
+        Transform::from_xyz(0.48, -0.1, 0.48),
+    ));
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(size.x, 0.42, size.z),
+        FluidMaterial::newtonian(RHO, NU),
+    ));
+    let half = Vec3::new(0.24, 0.12, 0.24);
+    let body = spawn_box(&mut app, half, 0.5 * RHO, 0.42 - 0.12 + 0.01);
+    start(&mut app);
+    while common::diagnostics(&app).simulated_seconds < 4.0 {
+        app.update();
+    }
+    let w = app.world();
+    let t = w.get::<Transform>(body).unwrap();
+    let v = w.get::<Velocity>(body).unwrap();
+    let p = w.resource::<FluidParticles>();
+    let bottom = t.translation.y - half.y;
+    let (a_tank, a_box) = (0.96 * 0.96, 4.0 * half.x * half.z);
+    let draft = (p.len() as f32 * DX * DX * DX / a_tank - bottom) / (1.0 - a_box / a_tank);
+    let err = (draft - 0.12).abs() / 0.12;
+    println!(
+        "variable rapier step: draft {draft:.4} m (Archimedes 0.1200 m, error {:.2} %), speed {:.2e} m/s",
+        err * 100.0,
+        v.linear.length()
+    );
+    assert!(err < 0.05, "draft error {:.2} %", err * 100.0);
+    assert!(v.linear.length() < 0.02);
+    assert_clean(&app);
+}

@@ -30,6 +30,10 @@ pub struct SphBoundary {
     /// Artificial-viscosity coefficient δ ≥ 0 of the boundary friction of eq. 18 (Akinci et
     /// al. 2012), on top of the fluid's own viscosity at the wall; 0 (default) leaves it out.
     pub artificial_viscosity: f32,
+    /// Adhesion a ∈ [0, 1]: the fraction of the attraction of negative pressure that this
+    /// body keeps (the paper's remark on eq. 17). 0 (default) drops it, as eq. 12 does at the
+    /// free surface; 1 lets under-dense liquid beside the body pull itself onto it.
+    pub adhesion: f32,
     /// Sample spacing relative to the fluid spacing Δ: samples are at least
     /// `spacing_factor`·0.8·Δ apart (Poisson-disk radius; the default 1 gives ≈ 1.1 samples per
     /// Δ², dense enough that no fluid particle passes between them).
@@ -47,6 +51,7 @@ impl Default for SphBoundary {
         Self {
             friction: 0.0,
             artificial_viscosity: 0.0,
+            adhesion: 0.0,
             spacing_factor: 1.0,
             inset: 0.5,
         }
@@ -54,6 +59,48 @@ impl Default for SphBoundary {
 }
 
 impl SphBoundary {
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), crate::SphError> {
+        let checks: [(&'static str, f32, bool, &'static str); 5] = [
+            (
+                "SphBoundary::friction",
+                self.friction,
+                self.friction >= 0.0,
+                "must be >= 0",
+            ),
+            (
+                "SphBoundary::artificial_viscosity",
+                self.artificial_viscosity,
+                self.artificial_viscosity >= 0.0,
+                "must be >= 0",
+            ),
+            (
+                "SphBoundary::adhesion",
+                self.adhesion,
+                (0.0..=1.0).contains(&self.adhesion),
+                "must be in [0, 1]",
+            ),
+            (
+                "SphBoundary::spacing_factor",
+                self.spacing_factor,
+                self.spacing_factor > 0.0,
+                "must be > 0",
+            ),
+            (
+                "SphBoundary::inset",
+                self.inset,
+                self.inset >= 0.0,
+                "must be >= 0",
+            ),
+        ];
+        for (field, value, ok, requirement) in checks {
+            if !(ok && value.is_finite()) {
+                return Err(crate::SphError::param(field, value as f64, requirement));
+            }
+        }
+        Ok(())
+    }
+
     /// A boundary with Coulomb friction μ.
     pub fn with_friction(friction: f32) -> Self {
         Self {

@@ -5,10 +5,12 @@
 //! | [`samples`] | [`BoundarySamples`] storage (SoA) and the bodies that own ranges of it |
 //! | [`sampling`] | lattice sampling of tanks and boxes, and the sample volumes of eq. 14–15 |
 //! | [`friction`] | the Coulomb friction boundary condition, eq. 22 |
+//! | [`adhesion`] | the attraction of negative pressure kept at adhesive solids (remark on eq. 17) |
 //! | [`artificial_viscosity`] | boundary friction from artificial viscosity, eq. 18 (Akinci 2012) |
 //! | [`collider`] | [`SphBoundary`]: bevy_rapier3d colliders sampled in their local frame |
 //! | [`poisson`] | Poisson-disk sampling of triangulated surfaces (ref. 22) |
 
+pub mod adhesion;
 pub mod artificial_viscosity;
 pub mod collider;
 pub mod friction;

@@ -27,6 +27,8 @@ pub struct BoundaryBody {
     pub friction: f32,
     /// Artificial-viscosity coefficient δ of eq. 18 (0: none for this body).
     pub artificial_viscosity: f32,
+    /// Fraction of the negative-pressure attraction kept at this body (0: none).
+    pub adhesion: f32,
     /// Force and torque (about the centre of mass) of the fluid on the body in the last step
     /// (N, N·m), eq. 20–21.
     pub force: Vec3,
@@ -203,6 +205,11 @@ impl BoundarySamples {
         self.bodies.iter().any(|b| b.artificial_viscosity > 0.0)
     }
 
+    /// Whether any body keeps adhesion (the adhesion pass runs).
+    pub fn any_adhesion(&self) -> bool {
+        self.bodies.iter().any(|b| b.adhesion > 0.0)
+    }
+
     /// Whether any body's load is summed (the coupling pass runs).
     pub fn any_report(&self) -> bool {
         self.bodies.iter().any(|b| b.report)
@@ -244,6 +251,7 @@ impl BoundarySamples {
             samples: start..self.position.len(),
             friction,
             artificial_viscosity: 0.0,
+            adhesion: 0.0,
             force: Vec3::ZERO,
             torque: Vec3::ZERO,
             report: kind != BodyKind::Static,

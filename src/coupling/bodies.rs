@@ -86,16 +86,7 @@ pub fn sync_collider_boundaries(
         if sampled == Some(&key) && samples.body_of(entity).is_some() {
             continue;
         }
-        if !(boundary.friction.is_finite() && boundary.friction >= 0.0)
-            || !(boundary.spacing_factor.is_finite() && boundary.spacing_factor > 0.0)
-            || !(boundary.inset.is_finite() && boundary.inset >= 0.0)
-            || !(boundary.artificial_viscosity.is_finite() && boundary.artificial_viscosity >= 0.0)
-        {
-            let e = crate::error::SphError::InvalidParameter {
-                field: "SphBoundary",
-                value: boundary.friction as f64,
-                requirement: "friction ≥ 0, artificial_viscosity ≥ 0, spacing_factor > 0, inset ≥ 0",
-            };
+        if let Err(e) = boundary.validate() {
             warn!("bevy_viscous_sph: boundary {entity}: {e}");
             diag.error = Some(e);
             continue;
@@ -158,6 +149,7 @@ pub fn sync_collider_boundaries(
         b.motion = Some(motion);
         b.report = kind != BodyKind::Static || has_forces;
         b.artificial_viscosity = boundary.artificial_viscosity;
+        b.adhesion = boundary.adhesion;
         samples.place_moving_bodies();
         let mut e = commands.entity(entity);
         e.insert(key);
