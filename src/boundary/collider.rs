@@ -246,18 +246,20 @@ mod tests {
     fn check(collider: &Collider, inside: impl Fn(Vec3) -> f32, area: f32) {
         let r = 0.05;
         let s = sample_shape(collider.raw.as_ref(), r).unwrap();
+        let mut wrong = 0;
         for &(p, n) in &s {
             assert!(
                 inside(p).abs() < 0.01,
                 "sample {p} off the surface by {}",
                 inside(p)
             );
-            // The normal points out: a step along it leaves the solid.
-            assert!(
-                inside(p + n * 0.02) > 0.0 && inside(p - n * 0.02) < 0.0,
-                "normal at {p}"
-            );
+            // The normal points out: a step along it leaves the solid (a step inward can
+            // cross an acute edge, so a few samples right at edges may fail).
+            if !(inside(p + n * 0.005) > 0.0 && inside(p - n * 0.005) < 0.0) {
+                wrong += 1;
+            }
         }
+        assert!(wrong * 50 <= s.len(), "{wrong} of {} normals do not point out", s.len());
         let density = s.len() as f32 * r * r / area;
         assert!((0.55..0.8).contains(&density), "density {density} per r²");
     }
@@ -328,6 +330,23 @@ mod tests {
         ])
         .unwrap();
         check(&hull, box_sdf, 8.0 * (0.12 + 0.08 + 0.06));
+        // A triangle mesh (the box's triangulation), sampled as given.
+        let (v, i) =
+            bevy_rapier3d::parry::shape::Cuboid::new(Vec3::new(0.4, 0.3, 0.2)).to_trimesh();
+        let mesh = Collider::trimesh(v, i).unwrap();
+        check(&mesh, box_sdf, 8.0 * (0.12 + 0.08 + 0.06));
+        // Cone along y: apex at +h, base of radius R at −h.
+        let (h, rr) = (0.3f32, 0.25f32);
+        let cone = |p: Vec3| {
+            // Distance to the cone's side and base, signed (negative inside).
+            let q = Vec3::new(Vec3::new(p.x, 0.0, p.z).length(), p.y, 0.0);
+            let side_n = Vec3::new(2.0 * h, rr, 0.0).normalize();
+            let side = (q - Vec3::new(0.0, h, 0.0)).dot(side_n);
+            let base = -h - q.y;
+            side.max(base)
+        };
+        let slant = (rr * rr + 4.0 * h * h).sqrt();
+        check(&Collider::cone(h, rr), cone, pi * rr * slant + pi * rr * rr);
     }
 
     #[test]
