@@ -28,6 +28,22 @@ fn rapier_app(config: SphConfig) -> App {
     app
 }
 
+/// A rapier app with a closed tank `0..size` (spacing DX, `gravity`).
+fn tank_only(size: Vec3, gravity: Vec3) -> App {
+    let config = SphConfig {
+        spacing: DX,
+        gravity,
+        domain: Domain::new(Vec3::ZERO, size),
+        ..default()
+    };
+    let mut app = rapier_app(config);
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, size));
+    app
+}
+
+const G: Vec3 = Vec3::new(0.0, -9.81, 0.0);
+
 fn run_frames(app: &mut App, n: usize) {
     for _ in 0..n {
         app.update();
@@ -43,19 +59,16 @@ const NU: f32 = 0.01;
 /// fixed rapier ground for bodies to rest on.
 fn tank_app(depth: f32) -> (App, Entity) {
     let size = Vec3::new(0.96, 0.9, 0.96);
-    let config = SphConfig {
-        spacing: DX,
-        domain: Domain::new(Vec3::ZERO, size),
-        ..default()
-    };
-    let mut app = rapier_app(config);
+    let mut app = tank_only(size, G);
+    // The tank reports its load.
     let tank = app
         .world_mut()
-        .spawn((
-            StaticBoundary::tank(Vec3::ZERO, size),
-            FluidForces::default(),
-        ))
-        .id();
+        .query_filtered::<Entity, With<StaticBoundary>>()
+        .single(app.world())
+        .unwrap();
+    app.world_mut()
+        .entity_mut(tank)
+        .insert(FluidForces::default());
     app.world_mut().spawn((
         RigidBody::Fixed,
         Collider::cuboid(2.0, 0.1, 2.0),
@@ -325,16 +338,7 @@ fn light_fast_ball_stays_stable() {
 /// A jet at 10 m/s against a fixed plate thinner than the particle spacing: nothing passes.
 #[test]
 fn jet_does_not_pass_a_thin_wall() {
-    let size = Vec3::new(1.2, 0.6, 0.6);
-    let config = SphConfig {
-        spacing: DX,
-        gravity: Vec3::ZERO,
-        domain: Domain::new(Vec3::ZERO, size),
-        ..default()
-    };
-    let mut app = rapier_app(config);
-    app.world_mut()
-        .spawn(StaticBoundary::tank(Vec3::ZERO, size));
+    let mut app = tank_only(Vec3::new(1.2, 0.6, 0.6), Vec3::ZERO);
     // Plate normal to x, 1 cm thick (a third of the spacing), at x = 0.8.
     app.world_mut().spawn((
         RigidBody::Fixed,
@@ -493,15 +497,7 @@ fn artificial_viscosity_slows_sliding_liquid() {
 /// Liquid resting on a rotating plate (kinematic, μ = 1) co-rotates with it.
 #[test]
 fn liquid_on_a_rotating_plate_co_rotates() {
-    let size = Vec3::new(0.96, 0.5, 0.96);
-    let config = SphConfig {
-        spacing: DX,
-        domain: Domain::new(Vec3::ZERO, size),
-        ..default()
-    };
-    let mut app = rapier_app(config);
-    app.world_mut()
-        .spawn(StaticBoundary::tank(Vec3::ZERO, size));
+    let mut app = tank_only(Vec3::new(0.96, 0.5, 0.96), G);
     let omega = 2.0;
     app.world_mut().spawn((
         RigidBody::KinematicVelocityBased,
@@ -540,15 +536,7 @@ fn liquid_on_a_rotating_plate_co_rotates() {
 #[test]
 fn adhesion_holds_liquid_under_a_plate() {
     let hang = |adhesion: f32| {
-        let size = Vec3::new(0.6, 0.6, 0.3);
-        let config = SphConfig {
-            spacing: DX,
-            domain: Domain::new(Vec3::ZERO, size),
-            ..default()
-        };
-        let mut app = rapier_app(config);
-        app.world_mut()
-            .spawn(StaticBoundary::tank(Vec3::ZERO, size));
+        let mut app = tank_only(Vec3::new(0.6, 0.6, 0.3), G);
         // Plate from y = 0.45 to 0.51 across the tank; liquid just below it.
         app.world_mut().spawn((
             RigidBody::Fixed,

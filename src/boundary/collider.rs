@@ -259,7 +259,11 @@ mod tests {
                 wrong += 1;
             }
         }
-        assert!(wrong * 50 <= s.len(), "{wrong} of {} normals do not point out", s.len());
+        assert!(
+            wrong * 50 <= s.len(),
+            "{wrong} of {} normals do not point out",
+            s.len()
+        );
         let density = s.len() as f32 * r * r / area;
         assert!((0.55..0.8).contains(&density), "density {density} per r²");
     }
