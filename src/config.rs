@@ -68,8 +68,8 @@ pub struct SphConfig {
     /// Both solvers also stop only once the largest per-particle error is below
     /// `max_error_factor` × their tolerance. The paper and SPlisHSPlasH stop on the mean
     /// alone; the default 100 (a 10 % cap per particle at θ = 0.1 %) only catches isolated
-    /// outliers. A smaller factor (e.g. 10) tightens the worst particle at about 1.5 more
-    /// iterations per step in the dam break.
+    /// outliers. A smaller factor (e.g. 10) tightens the worst particle at about 1.3 more
+    /// iterations per step in the dam break (measured 5.17 against 3.83).
     pub max_error_factor: f32,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,

@@ -586,44 +586,15 @@ impl NeighbourLists {
                     let xi = fluid[i];
                     let c = &mut *chunk;
                     let stencil = fluid_grid.stencil_rows(xi, &mut rows).map(|k| &rows[..k]);
-                    let m = gather(
-                        fluid_grid,
-                        stencil,
-                        xi,
-                        i as u32,
-                        h2,
-                        periodic,
-                        &mut c.cand,
-                        &mut c.cand_r2,
-                    );
-                    append(
-                        kernel,
-                        &c.cand[..m],
-                        &c.cand_r2[..m],
-                        &mut c.fluid,
-                        &mut c.fluid_w,
-                        &mut c.fluid_g,
-                    );
+                    let (cand, r2) = (&mut c.cand, &mut c.cand_r2);
+                    let mut collect = |grid: &Grid, skip: u32, out: (&mut Vec<u32>, &mut Vec<f32>, &mut Vec<f32>)| {
+                        let m = gather(grid, stencil, xi, skip, h2, periodic, cand, r2);
+                        append(kernel, &cand[..m], &r2[..m], out.0, out.1, out.2);
+                    };
+                    collect(fluid_grid, i as u32, (&mut c.fluid, &mut c.fluid_w, &mut c.fluid_g));
                     c.fluid_offset.push(c.fluid.len() as u32);
                     if let Some(bg) = boundary_grid {
-                        let m = gather(
-                            bg,
-                            stencil,
-                            xi,
-                            u32::MAX,
-                            h2,
-                            periodic,
-                            &mut c.cand,
-                            &mut c.cand_r2,
-                        );
-                        append(
-                            kernel,
-                            &c.cand[..m],
-                            &c.cand_r2[..m],
-                            &mut c.boundary,
-                            &mut c.boundary_w,
-                            &mut c.boundary_g,
-                        );
+                        collect(bg, u32::MAX, (&mut c.boundary, &mut c.boundary_w, &mut c.boundary_g));
                     }
                     c.boundary_offset.push(c.boundary.len() as u32);
                 }

@@ -394,17 +394,14 @@ pub fn friction_pass(
     let st = &mut *state;
     let geo = st.geometry();
     let p = &mut *particles;
-    let (x, v) = (&p.position, &p.velocity);
+    let v = &p.velocity;
     st.v_tmp.resize(v.len(), Vec3::ZERO);
     st.lists.par_map(&mut st.v_tmp, |i, nb| {
         let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
-        for &b in nb.boundary {
+        for (&b, &w) in nb.boundary.iter().zip(nb.boundary_w) {
             let b = b as usize;
             let m = boundary.bodies[boundary.body[b] as usize].friction;
             if m > 0.0 {
-                let w = geo
-                    .kernel
-                    .w(geo.periodic.delta(x[i], boundary.position[b]).length());
                 n += boundary.normal[b] * w;
                 vw += boundary.velocity[b] * w;
                 mu += m * w;
@@ -427,20 +424,20 @@ pub fn friction_pass(
             if dv == Vec3::ZERO {
                 return;
             }
-            let weight = |s: usize| {
-                let body = &b.bodies[b.body[s] as usize];
-                if body.friction > 0.0 {
-                    geo.kernel
-                        .w(geo.periodic.delta(x[i], b.position[s]).length())
+            // The kernel weights W_ik stored in the lists, of friction samples only.
+            let weight = |s: usize, w: f32| {
+                if b.bodies[b.body[s] as usize].friction > 0.0 {
+                    w
                 } else {
                     0.0
                 }
             };
-            let wsum: f32 = nb.boundary.iter().map(|&s| weight(s as usize)).sum();
+            let pairs = || nb.boundary.iter().zip(nb.boundary_w);
+            let wsum: f32 = pairs().map(|(&s, &w)| weight(s as usize, w)).sum();
             if wsum > 0.0 {
-                for &s in nb.boundary {
+                for (&s, &w) in pairs() {
                     let s = s as usize;
-                    sink.add(s, dv * (-mass * weight(s) / wsum));
+                    sink.add(s, dv * (-mass * weight(s, w) / wsum));
                 }
             }
         });

@@ -384,7 +384,6 @@ pub fn carve_fluid_from_bodies(
     let gap = 0.5 * config.spacing;
     keep.clear();
     keep.resize(particles.len(), true);
-    let mut removed = 0usize;
     for (collider, t) in &colliders {
         let inv = t.rotation.inverse();
         let shape = collider.raw.as_ref();
@@ -404,7 +403,7 @@ pub fn carve_fluid_from_bodies(
                 }
             });
     }
-    removed += keep.iter().filter(|k| !**k).count();
+    let removed = keep.iter().filter(|k| !**k).count();
     if removed > 0 {
         particles.retain(&keep);
         info!("bevy_viscous_sph: removed {removed} fluid particles inside collider boundaries");
