@@ -44,9 +44,13 @@ pub mod error;
 pub mod fluid;
 pub mod integration;
 pub mod kernel;
+pub mod kinematic;
 pub mod neighbours;
 pub mod plugin;
 pub mod pressure;
+pub mod probes;
+pub mod reference;
+pub mod scene;
 pub mod schedule;
 pub mod solver_state;
 pub mod systems;
@@ -57,7 +61,12 @@ pub use config::{Domain, SphConfig};
 pub use coupling::FluidForces;
 pub use diagnostics::{SphDiagnostics, StepStats};
 pub use error::SphError;
-pub use fluid::{CrossModel, FluidBlock, FluidBlockError, FluidMaterial, FluidParticles};
+pub use fluid::{
+    CrossModel, FluidBlock, FluidBlockError, FluidEmitter, FluidMaterial, FluidParticles,
+};
+pub use kinematic::{KinematicMotion, Motion};
+pub use probes::{Probe, ProbeRecorder, ProbeSeries};
+pub use scene::{SceneError, SceneFile};
 pub use plugin::SphPlugin;
 pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep};
 
@@ -65,7 +74,9 @@ pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep};
 pub mod prelude {
     pub use crate::{
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, FluidBlock,
-        FluidBlockError, FluidForces, FluidMaterial, FluidParticles, SphBoundary, SphConfig,
-        SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSystems, StaticBoundary,
+        FluidBlockError, FluidEmitter, FluidForces, FluidMaterial, FluidParticles,
+        KinematicMotion, Motion, Probe, ProbeRecorder, SceneError, SceneFile, SphBoundary,
+        SphConfig, SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSystems,
+        StaticBoundary,
     };
 }

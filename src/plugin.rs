@@ -18,6 +18,9 @@ use crate::coupling::bodies::{
 };
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::FluidParticles;
+use crate::fluid::emitter::run_emitters;
+use crate::kinematic::drive_kinematic_bodies;
+use crate::probes::record_probes;
 use crate::schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep, advance_fluid};
 use crate::solver_state::SolverState;
 use crate::systems::*;
@@ -114,9 +117,11 @@ impl Plugin for SphPlugin {
             self.schedule,
             (
                 (
+                    run_emitters,
                     spawn_fluid_blocks,
                     sample_static_boundaries,
                     sync_collider_boundaries,
+                    drive_kinematic_bodies,
                     (carve_fluid_from_bodies, read_body_states),
                 )
                     .chain()
@@ -124,7 +129,7 @@ impl Plugin for SphPlugin {
                 (ApplyDeferred, advance_fluid)
                     .chain()
                     .in_set(SphFrameSystems::Advance),
-                push_loads_to_rapier.in_set(SphFrameSystems::Handover),
+                (push_loads_to_rapier, record_probes).in_set(SphFrameSystems::Handover),
             ),
         );
     }

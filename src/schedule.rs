@@ -87,6 +87,9 @@ pub fn advance_fluid(world: &mut World) {
         return;
     }
     if world.resource::<FluidParticles>().is_empty() {
+        // Nothing to step, but the scene's clock runs on (emitters and motions follow it).
+        world.resource_mut::<SphDiagnostics>().simulated_seconds +=
+            frame.min(config.max_frame_time) as f64;
         return;
     }
     let mut remaining = frame.min(config.max_frame_time);

@@ -66,6 +66,8 @@ pub fn sample_static_boundaries(
         match boundary.sample(&config) {
             Ok(s) => {
                 let index = samples.add_body(Some(entity), BodyKind::Static, boundary.friction, s);
+                let range = samples.bodies[index].samples.clone();
+                samples.velocity[range].fill(boundary.surface_velocity);
                 commands.entity(entity).insert(BoundarySampled { index });
             }
             Err(e) => {

@@ -10,23 +10,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::*;
 use bevy_viscous_sph::prelude::*;
-use common::{FRAME, assert_clean, particles, start};
-
-/// Headless app with rapier stepping in the fixed schedule at the same step as the fluid.
-fn rapier_app(config: SphConfig) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin))
-        .insert_resource(config)
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .insert_resource(TimestepMode::Fixed {
-            dt: FRAME as f32,
-            substeps: 1,
-        })
-        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-        .add_plugins(SphPlugin::default());
-    app
-}
+use common::{FRAME, assert_clean, build_app_with_rapier, particles, start};
 
 /// A rapier app with a closed tank `0..size` (spacing DX, `gravity`).
 fn tank_only(size: Vec3, gravity: Vec3) -> App {
@@ -36,7 +20,7 @@ fn tank_only(size: Vec3, gravity: Vec3) -> App {
         domain: Domain::new(Vec3::ZERO, size),
         ..default()
     };
-    let mut app = rapier_app(config);
+    let mut app = build_app_with_rapier(config);
     app.world_mut()
         .spawn(StaticBoundary::tank(Vec3::ZERO, size));
     app
@@ -377,7 +361,7 @@ fn incline_speed(floor: impl FnOnce(&mut App, Vec3)) -> (f32, u64) {
         domain: Domain::new(Vec3::new(0.0, -0.1, 0.0), size),
         ..default()
     };
-    let mut app = rapier_app(config);
+    let mut app = build_app_with_rapier(config);
     floor(&mut app, size);
     app.world_mut().spawn(FluidBlock::new(
         Vec3::ZERO,

@@ -9,26 +9,49 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode, Velocity};
 use bevy_viscous_sph::prelude::*;
+use bevy_viscous_sph::probes::ProbeSeries;
 
-/// `--headless`, `--seconds S`, `--spacing M`, `--report PATH`, `--screenshot PATH`.
+/// `--headless`, `--seconds S`, `--spacing M`, `--report PATH`, `--screenshot PATH`, and for
+/// the examples that take them, `--export DIR` and positional arguments (a scene file).
 #[derive(Clone, Debug, Resource)]
 pub struct Flags {
     pub headless: bool,
+    /// `--seconds`, or the example's default.
     pub seconds: f64,
+    /// Whether `--seconds` was given.
+    pub seconds_given: bool,
     pub spacing: Option<f32>,
     pub report: Option<PathBuf>,
     pub screenshot: Option<PathBuf>,
+    pub export: Option<PathBuf>,
+    pub positional: Vec<String>,
 }
 
 impl Flags {
-    /// Parses `std::env::args`; `default_seconds` applies without `--seconds`.
+    /// Parses `std::env::args`; `default_seconds` applies without `--seconds`. Positional
+    /// arguments and `--export` are refused (see [`Self::parse_with_extras`]).
     pub fn parse(default_seconds: f64) -> Result<Self, String> {
+        let f = Self::parse_with_extras(default_seconds)?;
+        if let Some(p) = f.positional.first() {
+            return Err(format!("unexpected argument {p}"));
+        }
+        if f.export.is_some() {
+            return Err("this example does not take --export".into());
+        }
+        Ok(f)
+    }
+
+    /// Like [`Self::parse`], also accepting positional arguments and `--export DIR`.
+    pub fn parse_with_extras(default_seconds: f64) -> Result<Self, String> {
         let mut f = Flags {
             headless: false,
             seconds: default_seconds,
+            seconds_given: false,
             spacing: None,
             report: None,
             screenshot: None,
+            export: None,
+            positional: Vec::new(),
         };
         let mut args = std::env::args().skip(1);
         while let Some(a) = args.next() {
@@ -38,7 +61,8 @@ impl Flags {
                 "--seconds" => {
                     f.seconds = value("--seconds")?
                         .parse()
-                        .map_err(|e| format!("--seconds: {e}"))?
+                        .map_err(|e| format!("--seconds: {e}"))?;
+                    f.seconds_given = true;
                 }
                 "--spacing" => {
                     f.spacing = Some(
@@ -49,13 +73,15 @@ impl Flags {
                 }
                 "--report" => f.report = Some(value("--report")?.into()),
                 "--screenshot" => f.screenshot = Some(value("--screenshot")?.into()),
+                "--export" => f.export = Some(value("--export")?.into()),
                 "--help" | "-h" => {
                     return Err(
-                        "flags: --headless --seconds S --spacing M --report PATH --screenshot PATH"
+                        "flags: --headless --seconds S --spacing M --report PATH --screenshot PATH [--export DIR] [FILE]"
                             .into(),
                     );
                 }
-                other => return Err(format!("unknown flag {other}")),
+                other if other.starts_with("--") => return Err(format!("unknown flag {other}")),
+                other => f.positional.push(other.to_string()),
             }
         }
         if !(f.seconds.is_finite() && f.seconds > 0.0) {
@@ -94,6 +120,8 @@ pub struct Report {
     pub error: Option<String>,
     /// Boundary bodies with a `Name` (examples with rigid bodies).
     pub bodies: Vec<BodyReport>,
+    /// Probe time series (scenes with probes).
+    pub probes: Vec<ProbeSeries>,
 }
 
 /// One rigid body in the report: pose, velocity and the fluid's load on it (SI units).
@@ -182,6 +210,7 @@ impl Report {
             escaped_particles: d.escaped,
             error: d.error.as_ref().map(|e| e.to_string()),
             bodies: Vec::new(),
+            probes: Vec::new(),
         }
     }
 }
@@ -202,6 +231,10 @@ pub fn report(app: &mut App, example: &str, wall: f64) -> Report {
         wall,
     );
     r.bodies = bodies;
+    r.probes = w
+        .get_resource::<ProbeRecorder>()
+        .map(|p| p.series.clone())
+        .unwrap_or_default();
     r
 }
 

@@ -44,6 +44,10 @@ pub struct StaticBoundary {
     pub sampling: BoundarySampling,
     /// Coulomb friction coefficient μ ≥ 0 (eq. 22); 0 turns the friction pass off.
     pub friction: f32,
+    /// Velocity of the solid's surface (m/s) while the solid itself stays in place, as a
+    /// conveyor belt: the wall terms (viscosity, friction, divergence) see it. Meant to be
+    /// tangential (a sliding plate in Couette flow); zero for a still wall.
+    pub surface_velocity: Vec3,
 }
 
 impl StaticBoundary {
@@ -53,6 +57,7 @@ impl StaticBoundary {
             shape: BoundaryShape::Tank { min, max },
             sampling: BoundarySampling::Lattice { layers: 2 },
             friction: 0.0,
+            surface_velocity: Vec3::ZERO,
         }
     }
 
@@ -62,6 +67,7 @@ impl StaticBoundary {
             shape: BoundaryShape::Cuboid { min, max },
             sampling: BoundarySampling::Lattice { layers: 2 },
             friction: 0.0,
+            surface_velocity: Vec3::ZERO,
         }
     }
 
@@ -75,9 +81,21 @@ impl StaticBoundary {
         self
     }
 
+    /// The surface slides at `v` (m/s), see [`Self::surface_velocity`].
+    pub fn with_surface_velocity(mut self, v: Vec3) -> Self {
+        self.surface_velocity = v;
+        self
+    }
+
     /// Samples (position, normal into the fluid, volume, depth) at the config's spacing.
     pub fn sample(&self, config: &SphConfig) -> Result<Vec<(Vec3, Vec3, f32, f32)>, SphError> {
         crate::error::non_negative("boundary.friction", self.friction)?;
+        if !self.surface_velocity.is_finite() {
+            return Err(SphError::InvalidScene(format!(
+                "boundary.surface_velocity must be finite, got {}",
+                self.surface_velocity
+            )));
+        }
         let layers = match self.sampling {
             BoundarySampling::Surface => 1,
             BoundarySampling::Lattice { layers } if layers >= 2 => layers as i32,

@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
+use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode};
 use bevy_viscous_sph::prelude::*;
 
 /// Fixed step of the test apps (s). The fluid substeps inside it as its time step needs.
@@ -17,6 +18,22 @@ pub fn build_app(config: SphConfig) -> App {
         .insert_resource(config)
         .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
         .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
+        .add_plugins(SphPlugin::default());
+    app
+}
+
+/// Like [`build_app`], with rapier stepping in the fixed schedule at the same step as the fluid.
+pub fn build_app_with_rapier(config: SphConfig) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin))
+        .insert_resource(config)
+        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
+        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
+        .insert_resource(TimestepMode::Fixed {
+            dt: FRAME as f32,
+            substeps: 1,
+        })
+        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
         .add_plugins(SphPlugin::default());
     app
 }

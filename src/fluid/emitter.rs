@@ -1,0 +1,107 @@
+//! [`FluidEmitter`]: a source that pours fluid, one lattice layer at a time.
+
+use bevy::math::Vec3;
+use bevy::prelude::*;
+
+use super::block::FluidBlock;
+use super::material::FluidMaterial;
+use crate::config::SphConfig;
+use crate::diagnostics::SphDiagnostics;
+use crate::error::SphError;
+
+/// Pours fluid through the axis-aligned box `min..max` (m) at `velocity` (m/s): whenever the
+/// last layer has moved on by one spacing Δ, a new [`FluidBlock`] one layer thick is spawned
+/// at the box's upstream face, from simulated time `start` to `stop` (s). The velocity must
+/// point along one axis of the box (the layer is normal to it); the box's other two extents
+/// give the cross-section of the stream.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct FluidEmitter {
+    pub min: Vec3,
+    pub max: Vec3,
+    pub velocity: Vec3,
+    pub material: FluidMaterial,
+    pub start: f64,
+    pub stop: f64,
+}
+
+/// Progress of an emitter: simulated time of its last layer (s).
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct EmitterState {
+    pub last: Option<f64>,
+    pub layers: u32,
+}
+
+impl FluidEmitter {
+    /// The emitter's flow axis (index of the velocity's only non-zero component).
+    pub fn axis(&self) -> Result<usize, SphError> {
+        let v = self.velocity;
+        if !v.is_finite() || !self.min.is_finite() || !self.max.is_finite() {
+            return Err(SphError::InvalidScene(
+                "fluid emitter: min, max and velocity must be finite".into(),
+            ));
+        }
+        let nonzero: Vec<usize> = (0..3).filter(|&a| v[a] != 0.0).collect();
+        if nonzero.len() != 1 {
+            return Err(SphError::InvalidScene(format!(
+                "fluid emitter: velocity {v} must be non-zero along exactly one axis"
+            )));
+        }
+        if !(self.stop > self.start) {
+            return Err(SphError::InvalidScene(format!(
+                "fluid emitter: stop {} must be after start {}",
+                self.stop, self.start
+            )));
+        }
+        Ok(nonzero[0])
+    }
+
+    /// The one-layer block emitted now, at spacing `dx`.
+    fn layer(&self, axis: usize, dx: f32) -> FluidBlock {
+        let (mut min, mut max) = (self.min, self.max);
+        if self.velocity[axis] > 0.0 {
+            max[axis] = min[axis] + dx;
+        } else {
+            min[axis] = max[axis] - dx;
+        }
+        FluidBlock {
+            velocity: self.velocity,
+            ..FluidBlock::new(min, max, self.material)
+        }
+    }
+}
+
+/// Spawns the due layers of every [`FluidEmitter`].
+pub fn run_emitters(
+    mut commands: Commands,
+    config: Res<SphConfig>,
+    mut diag: ResMut<SphDiagnostics>,
+    mut emitters: Query<(Entity, &FluidEmitter, Option<&mut EmitterState>)>,
+) {
+    let t = diag.simulated_seconds;
+    for (entity, e, state) in &mut emitters {
+        let Some(mut state) = state else {
+            match e.axis() {
+                Ok(_) => {
+                    commands.entity(entity).insert(EmitterState::default());
+                }
+                Err(err) => {
+                    error!("bevy_viscous_sph: emitter {entity}: {err}");
+                    commands.entity(entity).remove::<FluidEmitter>();
+                    diag.error = Some(err);
+                }
+            }
+            continue;
+        };
+        let Ok(axis) = e.axis() else { continue };
+        if t < e.start || t > e.stop {
+            continue;
+        }
+        let period = (config.spacing / e.velocity[axis].abs()) as f64;
+        if state.last.is_some_and(|last| t < last + period) {
+            continue;
+        }
+        state.last = Some(state.last.map_or(t, |last| last + period).max(t - period));
+        state.layers += 1;
+        commands.spawn(e.layer(axis, config.spacing));
+    }
+}

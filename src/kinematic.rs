@@ -1,0 +1,136 @@
+//! [`KinematicMotion`]: a prescribed motion for a kinematic rapier body (a spoon stirring, a
+//! paddle, a moving plate), as scene files describe them.
+
+use bevy::prelude::*;
+use bevy_rapier3d::prelude::Velocity;
+
+use crate::diagnostics::SphDiagnostics;
+
+/// How a kinematic body moves, from its pose when the motion starts (t = 0).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Motion {
+    /// Rigid rotation about the axis through `center` (m) along `axis`, at `speed` rad/s
+    /// (right-handed). A body off the axis travels on a circle and turns with it.
+    Rotate { center: Vec3, axis: Vec3, speed: f32 },
+    /// Translation through the waypoints (time s, position m), linear between them; the body
+    /// rests at the last one, or starts over when `repeat`.
+    Path { points: Vec<(f32, Vec3)>, repeat: bool },
+}
+
+/// Drives a `RigidBody::KinematicVelocityBased` body along its [`Motion`]: each frame the
+/// velocity is set so that the body reaches the pose the motion prescribes at the frame's
+/// end (so errors do not accumulate).
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct KinematicMotion {
+    pub motion: Motion,
+    /// Pose at t = 0 (taken from the `Transform` at the first frame).
+    pub origin: Option<Transform>,
+}
+
+impl KinematicMotion {
+    pub fn new(motion: Motion) -> Self {
+        Self {
+            motion,
+            origin: None,
+        }
+    }
+
+    /// Checks the motion's parameters; the message names the bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        match &self.motion {
+            Motion::Rotate {
+                center,
+                axis,
+                speed,
+            } => {
+                if !(center.is_finite() && axis.is_finite() && speed.is_finite()) {
+                    return Err("motion Rotate: center, axis and speed must be finite".into());
+                }
+                if axis.length_squared() < 1e-12 {
+                    return Err("motion Rotate: axis must be non-zero".into());
+                }
+            }
+            Motion::Path { points, .. } => {
+                if points.is_empty() {
+                    return Err("motion Path: needs at least one point".into());
+                }
+                if points.iter().any(|(t, p)| !t.is_finite() || !p.is_finite()) {
+                    return Err("motion Path: times and positions must be finite".into());
+                }
+                if points.windows(2).any(|w| w[1].0 <= w[0].0) {
+                    return Err("motion Path: times must increase".into());
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The pose at time `t` (s) from `origin`.
+    pub fn pose(&self, origin: &Transform, t: f32) -> Transform {
+        match &self.motion {
+            Motion::Rotate {
+                center,
+                axis,
+                speed,
+            } => {
+                let q = Quat::from_axis_angle(axis.normalize(), speed * t);
+                Transform {
+                    translation: *center + q * (origin.translation - *center),
+                    rotation: q * origin.rotation,
+                    scale: origin.scale,
+                }
+            }
+            Motion::Path { points, repeat } => {
+                let (t0, t1) = (points[0].0, points[points.len() - 1].0);
+                let mut s = t;
+                if *repeat && t1 > t0 && s > t1 {
+                    s = t0 + (s - t0).rem_euclid(t1 - t0);
+                }
+                let p = if s <= t0 {
+                    points[0].1
+                } else if s >= t1 {
+                    points[points.len() - 1].1
+                } else {
+                    let k = points.windows(2).position(|w| s <= w[1].0).unwrap_or(0);
+                    let ((ta, pa), (tb, pb)) = (points[k], points[k + 1]);
+                    pa.lerp(pb, (s - ta) / (tb - ta))
+                };
+                Transform {
+                    translation: p,
+                    ..*origin
+                }
+            }
+        }
+    }
+}
+
+/// Sets each kinematic body's `Velocity` for the coming frame of length `Time::delta`.
+pub fn drive_kinematic_bodies(
+    time: Res<Time>,
+    diag: Res<SphDiagnostics>,
+    mut bodies: Query<(&mut KinematicMotion, &Transform, &mut Velocity)>,
+) {
+    let dt = time.delta_secs();
+    if dt <= 0.0 {
+        return;
+    }
+    let t = diag.simulated_seconds as f32;
+    for (mut km, transform, mut vel) in &mut bodies {
+        if km.validate().is_err() {
+            continue;
+        }
+        let origin = *km.origin.get_or_insert(*transform);
+        let target = km.pose(&origin, t + dt);
+        vel.linear = (target.translation - transform.translation) / dt;
+        let mut d = target.rotation * transform.rotation.inverse();
+        if d.w < 0.0 {
+            d = -d;
+        }
+        let (axis, angle) = d.to_axis_angle();
+        vel.angular = if angle.is_finite() && angle.abs() > 1e-9 {
+            axis * (angle / dt)
+        } else {
+            Vec3::ZERO
+        };
+    }
+}

@@ -1,0 +1,260 @@
+//! Scenes as data: a RON file ([`SceneFile`]) describing fluid, solids, gravity, domain,
+//! solver settings, duration and probes; [`SceneFile::parse`] reads it (errors give the line,
+//! column and field), [`SceneFile::apply`] puts it into an `App`.
+//!
+//! Every field is listed in the README with a complete example (`assets/scenes/dam_break.ron`).
+//! Vectors are `(x, y, z)` in metres, velocities in m/s, times in seconds, viscosities in m²/s.
+
+mod load;
+mod spawn;
+
+pub use load::SceneError;
+
+use serde::{Deserialize, Serialize};
+
+use crate::probes::Probe;
+use load::{checked, checked_list, finite3, non_negative, positive, positive_f64, positive_opt, unit_interval};
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Scene", deny_unknown_fields)]
+pub struct SceneFile {
+    /// Shown in reports.
+    #[serde(default)]
+    pub name: String,
+    /// Simulated seconds a full run lasts.
+    #[serde(deserialize_with = "positive_f64")]
+    pub duration: f64,
+    /// m/s², default (0, −9.81, 0).
+    #[serde(default = "default_gravity", deserialize_with = "finite3")]
+    pub gravity: [f32; 3],
+    #[serde(deserialize_with = "checked")]
+    pub domain: SceneDomain,
+    #[serde(default)]
+    pub solver: SceneSolver,
+    #[serde(default, deserialize_with = "checked_list")]
+    pub fluids: Vec<SceneFluid>,
+    #[serde(default, deserialize_with = "checked_list")]
+    pub bodies: Vec<SceneBody>,
+    #[serde(default, deserialize_with = "checked")]
+    pub probes: SceneProbes,
+}
+
+fn default_gravity() -> [f32; 3] {
+    [0.0, -9.81, 0.0]
+}
+
+/// The simulation box; particles leaving it are removed and counted as escaped.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDomain {
+    #[serde(deserialize_with = "finite3")]
+    pub min: [f32; 3],
+    #[serde(deserialize_with = "finite3")]
+    pub max: [f32; 3],
+    /// Periodic axes (x, y, z), default none.
+    #[serde(default)]
+    pub periodic: [bool; 3],
+}
+
+/// Solver settings; every field is optional and defaults to [`crate::SphConfig::default`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SceneSolver {
+    /// Particle spacing Δ (m); `--spacing` of the runner overrides it.
+    #[serde(deserialize_with = "positive_opt")]
+    pub spacing: Option<f32>,
+    /// CFL factor λ (dt ≤ λΔ/v_max).
+    #[serde(deserialize_with = "positive_opt")]
+    pub cfl: Option<f32>,
+    /// Density tolerance θ (mean density error, fraction).
+    #[serde(deserialize_with = "positive_opt")]
+    pub density_tolerance: Option<f32>,
+    /// Divergence solve tolerance (fraction); `divergence_solver: Some(false)` turns it off.
+    #[serde(deserialize_with = "positive_opt")]
+    pub divergence_tolerance: Option<f32>,
+    pub divergence_solver: Option<bool>,
+    /// Largest time step (s).
+    #[serde(deserialize_with = "positive_opt")]
+    pub max_dt: Option<f32>,
+    /// Most substeps per frame.
+    pub max_substeps: Option<u32>,
+    /// Viscous limit factor C of the explicit step (dt ≤ C·h²/ν_max).
+    #[serde(deserialize_with = "positive_opt")]
+    pub viscous_dt_factor: Option<f32>,
+    /// How viscosity is integrated.
+    pub viscosity: Option<ViscosityMethod>,
+}
+
+/// Viscosity integration. Only the explicit step exists so far (the implicit solve of the
+/// stiff-cases work will add `Implicit` and `Auto`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ViscosityMethod {
+    #[default]
+    Explicit,
+}
+
+/// Rheology of a fluid (eq. 2–4).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum SceneMaterial {
+    /// Constant kinematic viscosity `nu` (m²/s), rest density `density` (kg/m³).
+    Newtonian {
+        #[serde(deserialize_with = "positive")]
+        density: f32,
+        nu: f32,
+    },
+    /// Cross model ν = ν∞ + (ν0 − ν∞)/(1 + (I·M)ⁿ); `i` is I (s), `n` is n.
+    Cross {
+        #[serde(deserialize_with = "positive")]
+        density: f32,
+        nu0: f32,
+        nu_inf: f32,
+        i: f32,
+        n: f32,
+    },
+}
+
+/// Fluid in the scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum SceneFluid {
+    /// A box of fluid on the cubic lattice, `min..max`, with an initial velocity.
+    Block {
+        #[serde(deserialize_with = "finite3")]
+        min: [f32; 3],
+        #[serde(deserialize_with = "finite3")]
+        max: [f32; 3],
+        #[serde(deserialize_with = "checked")]
+        material: SceneMaterial,
+        #[serde(default, deserialize_with = "finite3")]
+        velocity: [f32; 3],
+    },
+    /// A stream poured through the box `min..max` at `velocity` (along one axis) from
+    /// `start` to `stop` (s).
+    Emitter {
+        #[serde(deserialize_with = "finite3")]
+        min: [f32; 3],
+        #[serde(deserialize_with = "finite3")]
+        max: [f32; 3],
+        #[serde(deserialize_with = "checked")]
+        material: SceneMaterial,
+        #[serde(deserialize_with = "finite3")]
+        velocity: [f32; 3],
+        #[serde(default)]
+        start: f64,
+        stop: f64,
+    },
+}
+
+/// A solid in the scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneBody {
+    /// Name in reports and `Body` probes.
+    #[serde(default)]
+    pub name: String,
+    pub shape: SceneShape,
+    /// Position of the body's origin (the shape's centre), m.
+    #[serde(default, deserialize_with = "finite3")]
+    pub position: [f32; 3],
+    /// Orientation: rotation by `angle` degrees about `axis`.
+    #[serde(default)]
+    pub rotation: Option<SceneRotation>,
+    #[serde(default)]
+    pub body: SceneBodyType,
+    /// Coulomb friction μ (eq. 22).
+    #[serde(default, deserialize_with = "non_negative")]
+    pub friction: f32,
+    /// Artificial viscosity δ (eq. 18).
+    #[serde(default, deserialize_with = "non_negative")]
+    pub artificial_viscosity: f32,
+    /// Adhesion a ∈ [0, 1].
+    #[serde(default, deserialize_with = "unit_interval")]
+    pub adhesion: f32,
+    /// Prescribed motion of a `Kinematic` body.
+    #[serde(default)]
+    pub motion: Option<SceneMotion>,
+}
+
+/// Shapes. `Tank` is a closed container (static only, axis-aligned, lattice walls that give
+/// the exact rest density at the walls); a `Cuboid` that is static and not rotated is
+/// sampled the same way; everything else becomes a rapier collider sampled by Poisson disks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum SceneShape {
+    /// Container whose inside is `min..max` (world frame; `position` and `rotation` unused).
+    Tank { min: [f32; 3], max: [f32; 3] },
+    Cuboid { half_extents: [f32; 3] },
+    Ball { radius: f32 },
+    /// Along the body's y axis.
+    Cylinder { half_height: f32, radius: f32 },
+    /// Along the body's y axis.
+    Capsule { half_height: f32, radius: f32 },
+    /// Triangle mesh from a Wavefront OBJ file (path relative to the scene file), scaled.
+    Mesh {
+        path: String,
+        #[serde(default = "one")]
+        scale: f32,
+    },
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneRotation {
+    pub axis: [f32; 3],
+    /// Degrees.
+    pub angle: f32,
+}
+
+/// How the body moves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum SceneBodyType {
+    /// Fixed in place.
+    #[default]
+    Static,
+    /// Moved by its `motion` (or at rest without one); pushes the fluid, reports its load.
+    Kinematic,
+    /// Moved by rapier under gravity, contacts and the fluid's load; `density` in kg/m³.
+    Dynamic { density: f32 },
+}
+
+/// Prescribed motion of a kinematic body, see [`crate::kinematic::Motion`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum SceneMotion {
+    /// Rotation about the axis through `center` at `speed` rad/s.
+    Rotate {
+        center: [f32; 3],
+        axis: [f32; 3],
+        speed: f32,
+    },
+    /// Waypoints `(time, (x, y, z))`, linear between them; `repeat` starts over at the end.
+    Path {
+        points: Vec<(f32, [f32; 3])>,
+        #[serde(default)]
+        repeat: bool,
+    },
+}
+
+/// Probes and their sampling interval (s of simulated time).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SceneProbes {
+    pub interval: f64,
+    pub list: Vec<Probe>,
+}
+
+impl Default for SceneProbes {
+    fn default() -> Self {
+        Self {
+            interval: 0.05,
+            list: Vec::new(),
+        }
+    }
+}

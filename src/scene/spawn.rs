@@ -1,0 +1,303 @@
+//! Turning a [`SceneFile`] into a running scene: the [`SphConfig`], fluid blocks and emitters,
+//! static lattice solids, rapier bodies with [`SphBoundary`], kinematic motions and probes.
+
+use std::path::Path;
+
+use bevy::prelude::*;
+use bevy_rapier3d::prelude::{Collider, ColliderMassProperties, RigidBody, Velocity};
+
+use super::*;
+use crate::config::{Domain, SphConfig};
+use crate::coupling::FluidForces;
+use crate::error::SphError;
+use crate::fluid::{FluidBlock, FluidEmitter, FluidMaterial};
+use crate::kinematic::{KinematicMotion, Motion};
+use crate::probes::ProbeRecorder;
+use crate::{BoundaryShape, SphBoundary, StaticBoundary};
+
+impl SceneMaterial {
+    pub fn to_material(&self) -> FluidMaterial {
+        match *self {
+            SceneMaterial::Newtonian { density, nu } => FluidMaterial::newtonian(density, nu),
+            SceneMaterial::Cross {
+                density,
+                nu0,
+                nu_inf,
+                i,
+                n,
+            } => FluidMaterial::cross(density, nu0, nu_inf, i, n),
+        }
+    }
+}
+
+impl SceneFluid {
+    /// The emitter of an `Emitter` entry (its checks included).
+    pub fn to_emitter(&self) -> Result<FluidEmitter, SphError> {
+        match self {
+            SceneFluid::Emitter {
+                min,
+                max,
+                material,
+                velocity,
+                start,
+                stop,
+            } => {
+                let e = FluidEmitter {
+                    min: Vec3::from(*min),
+                    max: Vec3::from(*max),
+                    velocity: Vec3::from(*velocity),
+                    material: material.to_material(),
+                    start: *start,
+                    stop: *stop,
+                };
+                e.axis()?;
+                Ok(e)
+            }
+            SceneFluid::Block { .. } => Err(SphError::InvalidScene("not an emitter".into())),
+        }
+    }
+}
+
+impl SceneMotion {
+    pub fn to_motion(&self) -> Motion {
+        match self {
+            SceneMotion::Rotate {
+                center,
+                axis,
+                speed,
+            } => Motion::Rotate {
+                center: Vec3::from(*center),
+                axis: Vec3::from(*axis),
+                speed: *speed,
+            },
+            SceneMotion::Path { points, repeat } => Motion::Path {
+                points: points.iter().map(|(t, p)| (*t, Vec3::from(*p))).collect(),
+                repeat: *repeat,
+            },
+        }
+    }
+}
+
+impl SceneFile {
+    /// The solver configuration, with `spacing` (m) in place of the file's when given.
+    pub fn config(&self, spacing: Option<f32>) -> SphConfig {
+        let d = SphConfig::default();
+        let s = &self.solver;
+        SphConfig {
+            spacing: spacing.or(s.spacing).unwrap_or(d.spacing),
+            gravity: Vec3::from(self.gravity),
+            domain: Domain {
+                min: Vec3::from(self.domain.min),
+                max: Vec3::from(self.domain.max),
+                periodic: self.domain.periodic,
+            },
+            cfl: s.cfl.unwrap_or(d.cfl),
+            density_tolerance: s.density_tolerance.unwrap_or(d.density_tolerance),
+            divergence_tolerance: s.divergence_tolerance.unwrap_or(d.divergence_tolerance),
+            divergence_solver: s.divergence_solver.unwrap_or(d.divergence_solver),
+            max_dt: s.max_dt.unwrap_or(d.max_dt),
+            max_substeps: s.max_substeps.unwrap_or(d.max_substeps),
+            viscous_dt_factor: s.viscous_dt_factor.unwrap_or(d.viscous_dt_factor),
+            ..d
+        }
+    }
+
+    /// Inserts the config and the probes and spawns every fluid and body into `app`;
+    /// `dir` is where relative paths (meshes) start. The app needs [`crate::SphPlugin`], and
+    /// `RapierPhysicsPlugin` for kinematic and dynamic bodies. Errors name the entry.
+    pub fn apply(&self, app: &mut App, dir: &Path, spacing: Option<f32>) -> Result<(), SceneError> {
+        let config = self.config(spacing);
+        config
+            .validate()
+            .map_err(|e| SceneError::at("solver", e.to_string()))?;
+        let world = app.world_mut();
+        world.insert_resource(config);
+        world.insert_resource(ProbeRecorder::new(
+            self.probes.interval,
+            self.probes.list.clone(),
+        ));
+        for (k, f) in self.fluids.iter().enumerate() {
+            match f {
+                SceneFluid::Block {
+                    min,
+                    max,
+                    material,
+                    velocity,
+                } => {
+                    world.spawn(FluidBlock {
+                        velocity: Vec3::from(*velocity),
+                        ..FluidBlock::new(Vec3::from(*min), Vec3::from(*max), material.to_material())
+                    });
+                }
+                SceneFluid::Emitter { .. } => {
+                    let e = f
+                        .to_emitter()
+                        .map_err(|e| SceneError::at(format!("fluids[{k}]"), e.to_string()))?;
+                    world.spawn(e);
+                }
+            }
+        }
+        for (k, b) in self.bodies.iter().enumerate() {
+            spawn_body(world, b, dir)
+                .map_err(|m| SceneError::at(format!("bodies[{k}]"), m))?;
+        }
+        Ok(())
+    }
+}
+
+fn spawn_body(world: &mut World, b: &SceneBody, dir: &Path) -> Result<(), String> {
+    let rotation = b.rotation.map_or(Quat::IDENTITY, |r| {
+        Quat::from_axis_angle(Vec3::from(r.axis).normalize(), r.angle.to_radians())
+    });
+    let position = Vec3::from(b.position);
+    let name = Name::new(if b.name.is_empty() {
+        "body".to_string()
+    } else {
+        b.name.clone()
+    });
+    // Axis-aligned static boxes get lattice walls (exact rest density beside them).
+    let lattice = match b.shape {
+        SceneShape::Tank { min, max } => Some(StaticBoundary::tank(Vec3::from(min), Vec3::from(max))),
+        SceneShape::Cuboid { half_extents }
+            if b.body == SceneBodyType::Static && rotation == Quat::IDENTITY =>
+        {
+            let h = Vec3::from(half_extents);
+            Some(StaticBoundary::cuboid(position - h, position + h))
+        }
+        _ => None,
+    };
+    if let Some(s) = lattice {
+        if b.artificial_viscosity > 0.0 || b.adhesion > 0.0 {
+            return Err(
+                "a Tank or an axis-aligned static Cuboid takes friction only (give it a small rotation to sample it as a collider)"
+                    .into(),
+            );
+        }
+        // Rapier sees the same solid, so that bodies rest on it (the fluid sees the lattice).
+        for (centre, half) in contact_boxes(&s.shape) {
+            world.spawn((
+                RigidBody::Fixed,
+                Collider::cuboid(half.x, half.y, half.z),
+                Transform::from_translation(centre),
+            ));
+        }
+        world.spawn((name, s.with_friction(b.friction)));
+        return Ok(());
+    }
+    let collider = match &b.shape {
+        SceneShape::Cuboid { half_extents: h } => Collider::cuboid(h[0], h[1], h[2]),
+        SceneShape::Ball { radius } => Collider::ball(*radius),
+        SceneShape::Cylinder {
+            half_height,
+            radius,
+        } => Collider::cylinder(*half_height, *radius),
+        SceneShape::Capsule {
+            half_height,
+            radius,
+        } => Collider::capsule_y(*half_height, *radius),
+        SceneShape::Mesh { path, scale } => {
+            let (v, i) = read_obj(&dir.join(path), *scale)?;
+            Collider::trimesh(v, i).map_err(|e| format!("mesh {path}: {e}"))?
+        }
+        SceneShape::Tank { .. } => unreachable!("handled above"),
+    };
+    let boundary = SphBoundary {
+        friction: b.friction,
+        artificial_viscosity: b.artificial_viscosity,
+        adhesion: b.adhesion,
+        ..default()
+    };
+    let transform = Transform::from_translation(position).with_rotation(rotation);
+    let mut e = world.spawn((name, collider, boundary, transform, FluidForces::default()));
+    match b.body {
+        SceneBodyType::Static => {
+            e.insert(RigidBody::Fixed);
+        }
+        SceneBodyType::Kinematic => {
+            e.insert((RigidBody::KinematicVelocityBased, Velocity::default()));
+            if let Some(m) = &b.motion {
+                e.insert(KinematicMotion::new(m.to_motion()));
+            }
+        }
+        SceneBodyType::Dynamic { density } => {
+            e.insert((
+                RigidBody::Dynamic,
+                Velocity::default(),
+                ColliderMassProperties::Density(density),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Rapier boxes (centre, half extents) for a lattice solid: the solid itself, or for a tank
+/// its six walls, each as thick as a fifth of the tank's largest side.
+fn contact_boxes(shape: &BoundaryShape) -> Vec<(Vec3, Vec3)> {
+    match *shape {
+        BoundaryShape::Cuboid { min, max } => vec![(0.5 * (min + max), 0.5 * (max - min))],
+        BoundaryShape::Tank { min, max } => {
+            let size = max - min;
+            let t = 0.2 * size.max_element();
+            let centre = 0.5 * (min + max);
+            let mut out = Vec::new();
+            for a in 0..3 {
+                let mut half = 0.5 * size + Vec3::splat(t);
+                half[a] = 0.5 * t;
+                for side in [-1.0f32, 1.0] {
+                    let mut c = centre;
+                    c[a] += side * (0.5 * size[a] + 0.5 * t);
+                    out.push((c, half));
+                }
+            }
+            out
+        }
+    }
+}
+
+/// Vertices (scaled) and triangles of a Wavefront OBJ file: `v x y z` and `f a b c …`
+/// lines (polygons fanned into triangles, `a/t/n` forms and negative indices accepted).
+pub fn read_obj(path: &Path, scale: f32) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), String> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let (mut v, mut f) = (Vec::new(), Vec::new());
+    for (n, line) in text.lines().enumerate() {
+        let bad = |what: &str| format!("{}:{}: {what}", path.display(), n + 1);
+        let mut it = line.split_whitespace();
+        match it.next() {
+            Some("v") => {
+                let c: Vec<f32> = it
+                    .take(3)
+                    .map(|s| s.parse::<f32>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| bad("bad vertex"))?;
+                if c.len() != 3 || c.iter().any(|x| !x.is_finite()) {
+                    return Err(bad("a vertex needs three finite coordinates"));
+                }
+                v.push(Vec3::new(c[0], c[1], c[2]) * scale);
+            }
+            Some("f") => {
+                let idx: Vec<u32> = it
+                    .map(|s| {
+                        let k: i64 = s.split('/').next().unwrap_or("").parse().map_err(|_| bad("bad face index"))?;
+                        let k = if k < 0 { v.len() as i64 + k } else { k - 1 };
+                        if k < 0 || k >= v.len() as i64 {
+                            return Err(bad("face index out of range"));
+                        }
+                        Ok(k as u32)
+                    })
+                    .collect::<Result<_, _>>()?;
+                if idx.len() < 3 {
+                    return Err(bad("a face needs three vertices"));
+                }
+                for k in 1..idx.len() - 1 {
+                    f.push([idx[0], idx[k], idx[k + 1]]);
+                }
+            }
+            _ => {}
+        }
+    }
+    if f.is_empty() {
+        return Err(format!("{}: no triangle", path.display()));
+    }
+    Ok((v, f))
+}

@@ -1,0 +1,288 @@
+//! Scene files: every shipped file loads, bad files give the line and the field, probes read
+//! known values, kinematic motions follow their path, emitters pour at their rate, and the
+//! paper's experiments 1–3 run.
+
+mod common;
+
+use std::path::Path;
+
+use bevy::prelude::*;
+use bevy_viscous_sph::prelude::*;
+use bevy_viscous_sph::scene::SceneFile;
+use common::*;
+
+/// A headless app with rapier (in the fixed schedule) and the plugin, like the scene runner.
+fn scene_app(scene: &SceneFile, spacing: Option<f32>) -> App {
+    let mut app = build_app_with_rapier(scene.config(spacing));
+    scene
+        .apply(&mut app, Path::new("assets/scenes"), spacing)
+        .expect("scene applies");
+    app
+}
+
+fn scene_files() -> Vec<std::path::PathBuf> {
+    let mut files: Vec<_> = std::fs::read_dir("assets/scenes")
+        .expect("assets/scenes exists")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn every_shipped_scene_loads_and_spawns() {
+    let files = scene_files();
+    assert!(files.len() >= 7, "expected the example and the paper's scenes: {files:?}");
+    for f in files {
+        let (scene, _) = SceneFile::load(&f).unwrap_or_else(|e| panic!("{e}"));
+        let mut app = scene_app(&scene, None);
+        for _ in 0..3 {
+            app.update();
+        }
+        let d = diagnostics(&app);
+        assert!(d.error.is_none(), "{}: {:?}", f.display(), d.error);
+    }
+}
+
+const VALID: &str = r#"Scene(
+    duration: 1.0,
+    domain: (min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0)),
+    fluids: [
+        Block(
+            min: (0.0, 0.0, 0.0),
+            max: (0.5, 0.5, 0.5),
+            material: Newtonian(density: 1000.0, nu: 1e-6),
+        ),
+    ],
+    bodies: [
+        (name: "tank", shape: Tank(min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0))),
+    ],
+)"#;
+
+/// Replaces `from` (which must occur once) in the valid file and parses the result.
+fn parse_with(from: &str, to: &str) -> bevy_viscous_sph::SceneError {
+    assert_eq!(VALID.matches(from).count(), 1, "{from}");
+    SceneFile::parse(&VALID.replace(from, to)).expect_err("the file is bad")
+}
+
+#[test]
+fn bad_files_name_the_line_and_the_field() {
+    SceneFile::parse(VALID).expect("the base file is valid");
+    // (replace, with, line, field, words in the message)
+    let cases: [(&str, &str, usize, &str, &str); 8] = [
+        ("duration: 1.0", "duration: \"long\"", 2, "duration", "float"),
+        ("duration: 1.0", "duration: -1.0", 2, "duration", "> 0"),
+        ("nu: 1e-6", "nu: -1e-6", 8, "fluids[0].Block.material", "nu0"),
+        (
+            "Newtonian(density: 1000.0, nu: 1e-6)",
+            "Cross(density: 1000.0, nu0: 1.0, nu_inf: 2.0, i: 1.0, n: 0.5)",
+            8,
+            "fluids[0].Block.material",
+            "nu_inf",
+        ),
+        ("max: (0.5, 0.5, 0.5)", "max: (0.5, -0.5, 0.5)", 9, "fluids[0]", "exceed"),
+        ("(name: \"tank\",", "(name: \"tank\", colour: 3,", 12, "bodies[0].colour", "colour"),
+        (
+            "shape: Tank(min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0))",
+            "shape: Tank(min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0)), body: Dynamic(density: 1.0)",
+            12,
+            "bodies[0]",
+            "Static",
+        ),
+        ("max: (1.0, 1.0, 1.0)),\n", "max: (1.0, 1.0, NaN)),\n", 3, "domain.max", "finite"),
+    ];
+    for (from, to, line, field, words) in cases {
+        let e = parse_with(from, to);
+        println!("{e}");
+        assert_eq!(e.line, Some(line), "{e}");
+        assert_eq!(e.field, field, "{e}");
+        assert!(e.message.contains(words), "`{words}` not in: {e}");
+    }
+    let e = SceneFile::parse("Scene(duration: 1.0)").unwrap_err();
+    assert!(e.message.contains("domain"), "{e}");
+    let e = SceneFile::parse(&format!("{VALID} extra")).unwrap_err();
+    assert_eq!(e.line, Some(16), "{e}");
+}
+
+/// Hydrostatic column (ν = 0.05 m²/s, Δ = 0.05 m, 1 m deep), averaged over 3–5 s at rest
+/// (after the start lattice has settled, as in the hydrostatic test): the pressure
+/// probes 0.4 m apart differ by ρ0·g·0.4 within 5 % (two interpolated points; the fit over
+/// all particles in the hydrostatic test holds 2 %) and the one at depth 0.5 m reads
+/// ρ0·g·0.5 within 10 %, the
+/// height probe 1.0 m within Δ, the front probe the far wall (x = 0.5 m) within Δ/2, the
+/// velocity profile < 1 % of √(gH).
+#[test]
+fn probes_read_the_hydrostatic_column() {
+    let text = r#"Scene(
+        duration: 5.0,
+        domain: (min: (0.0, 0.0, 0.0), max: (0.5, 1.5, 0.5)),
+        fluids: [Block(min: (0.0, 0.0, 0.0), max: (0.5, 1.0, 0.5),
+                       material: Newtonian(density: 1000.0, nu: 0.05))],
+        bodies: [(name: "tank", shape: Tank(min: (0.0, 0.0, 0.0), max: (0.5, 1.5, 0.5)))],
+        probes: (interval: 0.25, list: [
+            Pressure(name: "p", at: (0.25, 0.5, 0.25)),
+            Pressure(name: "p_low", at: (0.25, 0.3, 0.25)),
+            Pressure(name: "p_high", at: (0.25, 0.7, 0.25)),
+            Height(name: "h", at: (0.25, 0.0, 0.25)),
+            Front(name: "front", origin: (0.0, 0.0, 0.0), direction: (1.0, 0.0, 0.0)),
+            VelocityProfile(name: "u", from: (0.25, 0.1, 0.25), to: (0.25, 0.9, 0.25), points: 5),
+        ]),
+    )"#;
+    let scene = SceneFile::parse(text).unwrap();
+    let mut app = scene_app(&scene, None);
+    start(&mut app);
+    run_until(&mut app, scene.duration);
+    assert_clean(&app);
+    let rec = app.world().resource::<ProbeRecorder>();
+    // Mean of the samples from t = 3 s on.
+    let last = |name: &str| {
+        let s = rec.series(name).unwrap();
+        assert!(s.times.len() >= 20, "{name}: {} samples", s.times.len());
+        let rows: Vec<&Vec<f32>> = s
+            .times
+            .iter()
+            .zip(&s.values)
+            .filter(|(t, _)| **t >= 3.0 - 1e-6)
+            .map(|(_, v)| v)
+            .collect();
+        (0..rows[0].len())
+            .map(|k| rows.iter().map(|r| r[k]).sum::<f32>() / rows.len() as f32)
+            .collect::<Vec<f32>>()
+    };
+    let p = last("p")[0];
+    let p_ref = 1000.0 * 9.81 * 0.5;
+    let dp = last("p_low")[0] - last("p_high")[0];
+    let dp_ref = 1000.0 * 9.81 * 0.4;
+    println!(
+        "pressure {p:.1} Pa (ρgh = {p_ref:.1}), difference {dp:.1} Pa (ρgΔy = {dp_ref:.1}), height {:?}, front {:?}",
+        last("h"),
+        last("front")
+    );
+    assert!((dp - dp_ref).abs() < 0.05 * dp_ref, "pressure difference {dp} vs {dp_ref}");
+    assert!((p - p_ref).abs() < 0.1 * p_ref, "pressure {p} vs {p_ref}");
+    assert!((last("h")[0] - 1.0).abs() < 0.05, "height {:?}", last("h"));
+    assert!((last("front")[0] - 0.5).abs() < 0.025, "front {:?}", last("front"));
+    let u = last("u");
+    assert_eq!(u.len(), 15);
+    let umax = u.iter().map(|c| c.abs()).fold(0.0f32, f32::max);
+    assert!(umax < 0.01 * (9.81f32).sqrt(), "velocity {u:?}");
+}
+
+/// A fully periodic block moving at (1, 0.5, 0) m/s without gravity: every point of the
+/// velocity profile reads that velocity to 1e-4 (Shepard interpolation is exact for a constant
+/// field).
+#[test]
+fn velocity_probe_reads_a_uniform_flow_exactly() {
+    let text = r#"Scene(
+        duration: 0.1,
+        gravity: (0.0, 0.0, 0.0),
+        domain: (min: (0.0, 0.0, 0.0), max: (0.4, 0.4, 0.4), periodic: (true, true, true)),
+        fluids: [Block(min: (0.0, 0.0, 0.0), max: (0.4, 0.4, 0.4),
+                       material: Newtonian(density: 1000.0, nu: 1e-3), velocity: (1.0, 0.5, 0.0))],
+        probes: (interval: 0.05, list: [
+            VelocityProfile(name: "u", from: (0.03, 0.07, 0.11), to: (0.37, 0.31, 0.29), points: 7),
+        ]),
+    )"#;
+    let scene = SceneFile::parse(text).unwrap();
+    let mut app = scene_app(&scene, Some(0.04));
+    start(&mut app);
+    run_until(&mut app, scene.duration);
+    assert_clean(&app);
+    let rec = app.world().resource::<ProbeRecorder>();
+    let u = rec.series("u").unwrap().values.last().unwrap().clone();
+    for c in u.chunks(3) {
+        let err = (Vec3::new(c[0], c[1], c[2]) - Vec3::new(1.0, 0.5, 0.0)).length();
+        assert!(err < 1e-4, "{c:?}");
+    }
+}
+
+/// A kinematic ball on a `Rotate` motion (0.5 m off the axis, 2 rad/s) and one on a `Path`
+/// end where the motion prescribes after 1 s, within 1 mm; the `Body` probe records them.
+#[test]
+fn kinematic_motions_follow_their_prescription() {
+    let text = r#"Scene(
+        duration: 1.0,
+        gravity: (0.0, 0.0, 0.0),
+        domain: (min: (-2.0, -2.0, -2.0), max: (2.0, 2.0, 2.0)),
+        fluids: [Block(min: (-2.0, -2.0, -2.0), max: (-1.8, -1.8, -1.8),
+                       material: Newtonian(density: 1000.0, nu: 1e-6))],
+        bodies: [
+            (name: "rotor", shape: Ball(radius: 0.1), position: (0.5, 0.0, 0.0), body: Kinematic,
+             motion: Rotate(center: (0.0, 0.0, 0.0), axis: (0.0, 1.0, 0.0), speed: 2.0)),
+            (name: "slider", shape: Cuboid(half_extents: (0.1, 0.1, 0.1)), body: Kinematic,
+             motion: Path(points: [(0.0, (0.0, 1.0, 0.0)), (0.5, (1.0, 1.0, 0.0)), (2.0, (1.0, 1.0, 1.5))])),
+        ],
+        probes: (interval: 0.1, list: [Body(name: "rotor")]),
+    )"#;
+    let scene = SceneFile::parse(text).unwrap();
+    let mut app = scene_app(&scene, Some(0.1));
+    start(&mut app);
+    run_until(&mut app, 1.0);
+    let t = diagnostics(&app).simulated_seconds as f32;
+    let mut q = app.world_mut().query::<(&Name, &Transform)>();
+    for (name, tr) in q.iter(app.world()) {
+        let expected = match name.as_str() {
+            "rotor" => Quat::from_rotation_y(2.0 * t) * Vec3::new(0.5, 0.0, 0.0),
+            "slider" => Vec3::new(1.0, 1.0, 1.5 * (t - 0.5) / 1.5),
+            _ => continue,
+        };
+        let err = (tr.translation - expected).length();
+        println!("{name}: {} vs {expected} ({err:.2e} m)", tr.translation);
+        assert!(err < 1e-3, "{name}: {} vs {expected}", tr.translation);
+    }
+    let rec = app.world().resource::<ProbeRecorder>();
+    let samples = rec.series("rotor").unwrap().times.len();
+    println!("{samples} body samples");
+    assert!(samples >= 9, "{samples} body samples");
+}
+
+/// An emitter 0.2 × 0.2 m at Δ = 0.05 m (16 particles a layer) pouring at 1 m/s without
+/// gravity for 0.5 s lays a layer every 0.05 s: 10 layers (±1), 160 particles (±16).
+#[test]
+fn emitter_pours_at_its_rate() {
+    let text = r#"Scene(
+        duration: 0.6,
+        gravity: (0.0, 0.0, 0.0),
+        domain: (min: (0.0, 0.0, 0.0), max: (1.0, 2.0, 1.0)),
+        fluids: [Emitter(min: (0.4, 1.5, 0.4), max: (0.6, 1.6, 0.6),
+                         material: Newtonian(density: 1000.0, nu: 1e-3),
+                         velocity: (0.0, -1.0, 0.0), start: 0.0, stop: 0.5)],
+    )"#;
+    let scene = SceneFile::parse(text).unwrap();
+    let mut app = scene_app(&scene, Some(0.05));
+    run_until(&mut app, 0.6);
+    assert_clean(&app);
+    let n = particles(&app).len();
+    println!("{n} particles poured");
+    assert!((144..=176).contains(&n), "{n} particles");
+}
+
+/// The paper's experiments 1–3 (Table 1) run a short while at their own resolution without
+/// a non-finite value, an escaped particle or an error.
+#[test]
+fn paper_experiments_run() {
+    for (file, seconds) in [
+        ("exp1_pour_newtonian.ron", 0.1),
+        ("exp1_pour_cross.ron", 0.1),
+        ("exp2_slanted_board.ron", 0.05),
+        ("exp2_slanted_board_friction.ron", 0.05),
+        ("exp3_drop_newtonian.ron", 0.1),
+        ("exp3_drop_cross.ron", 0.1),
+        ("exp3_drop_cross_friction.ron", 0.1),
+    ] {
+        let (scene, dir) = SceneFile::load(Path::new("assets/scenes").join(file)).unwrap();
+        let mut app = build_app_with_rapier(scene.config(None));
+        scene.apply(&mut app, &dir, None).unwrap();
+        run_until(&mut app, seconds);
+        let d = diagnostics(&app);
+        let n = particles(&app).len();
+        println!(
+            "{file}: {n} particles, {} steps, mean density error {:.3} %",
+            d.steps,
+            d.avg_density_error() * 100.0
+        );
+        assert!(n > 0, "{file}: no fluid");
+        assert_clean(&app);
+    }
+}
