@@ -102,7 +102,7 @@ fn bad_files_name_the_line_and_the_field() {
     let e = SceneFile::parse("Scene(duration: 1.0)").unwrap_err();
     assert!(e.message.contains("domain"), "{e}");
     let e = SceneFile::parse(&format!("{VALID} extra")).unwrap_err();
-    assert_eq!(e.line, Some(16), "{e}");
+    assert_eq!(e.line, Some(14), "{e}");
 }
 
 /// Hydrostatic column (ν = 0.05 m²/s, Δ = 0.05 m, 1 m deep), averaged over 3–5 s at rest
