@@ -11,10 +11,17 @@ use crate::diagnostics::SphDiagnostics;
 pub enum Motion {
     /// Rigid rotation about the axis through `center` (m) along `axis`, at `speed` rad/s
     /// (right-handed). A body off the axis travels on a circle and turns with it.
-    Rotate { center: Vec3, axis: Vec3, speed: f32 },
+    Rotate {
+        center: Vec3,
+        axis: Vec3,
+        speed: f32,
+    },
     /// Translation through the waypoints (time s, position m), linear between them; the body
     /// rests at the last one, or starts over when `repeat`.
-    Path { points: Vec<(f32, Vec3)>, repeat: bool },
+    Path {
+        points: Vec<(f32, Vec3)>,
+        repeat: bool,
+    },
 }
 
 /// Drives a `RigidBody::KinematicVelocityBased` body along its [`Motion`]: each frame the

@@ -65,18 +65,17 @@ pub use fluid::{
     CrossModel, FluidBlock, FluidBlockError, FluidEmitter, FluidMaterial, FluidParticles,
 };
 pub use kinematic::{KinematicMotion, Motion};
+pub use plugin::SphPlugin;
 pub use probes::{Probe, ProbeRecorder, ProbeSeries};
 pub use scene::{SceneError, SceneFile};
-pub use plugin::SphPlugin;
 pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep};
 
 /// Everything a game needs to add fluid.
 pub mod prelude {
     pub use crate::{
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, FluidBlock,
-        FluidBlockError, FluidEmitter, FluidForces, FluidMaterial, FluidParticles,
-        KinematicMotion, Motion, Probe, ProbeRecorder, SceneError, SceneFile, SphBoundary,
-        SphConfig, SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSystems,
-        StaticBoundary,
+        FluidBlockError, FluidEmitter, FluidForces, FluidMaterial, FluidParticles, KinematicMotion,
+        Motion, Probe, ProbeRecorder, SceneError, SceneFile, SphBoundary, SphConfig,
+        SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSystems, StaticBoundary,
     };
 }

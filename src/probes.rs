@@ -195,8 +195,12 @@ pub fn sample_probe(
                 .collect()
         }
         Probe::Pressure { at, .. } => {
-            vec![interpolate(particles, config, Vec3::from(*at), |j| [particles.pressure[j]])
-                .unwrap_or([0.0])[0]]
+            vec![
+                interpolate(particles, config, Vec3::from(*at), |j| {
+                    [particles.pressure[j]]
+                })
+                .unwrap_or([0.0])[0],
+            ]
         }
         Probe::Height { at, .. } => {
             let up = -config.gravity.normalize_or(Vec3::NEG_Y);
@@ -222,7 +226,11 @@ pub fn sample_probe(
                 .iter()
                 .map(|x| (*x - o).dot(d))
                 .fold(f32::NEG_INFINITY, f32::max);
-            vec![if front.is_finite() { front + 0.5 * dx } else { 0.0 }]
+            vec![if front.is_finite() {
+                front + 0.5 * dx
+            } else {
+                0.0
+            }]
         }
         Probe::Body { name } => match body(name) {
             Some((t, f)) => [
@@ -263,7 +271,11 @@ pub fn record_probes(
             .values
             .push(sample_probe(probe, &particles, &config, body));
     }
-    let step = if rec.interval > 0.0 { rec.interval } else { 0.0 };
+    let step = if rec.interval > 0.0 {
+        rec.interval
+    } else {
+        0.0
+    };
     rec.next = if step > 0.0 {
         (rec.next + step).max(t + 0.5 * step)
     } else {

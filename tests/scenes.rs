@@ -33,7 +33,10 @@ fn scene_files() -> Vec<std::path::PathBuf> {
 #[test]
 fn every_shipped_scene_loads_and_spawns() {
     let files = scene_files();
-    assert!(files.len() >= 7, "expected the example and the paper's scenes: {files:?}");
+    assert!(
+        files.len() >= 7,
+        "expected the example and the paper's scenes: {files:?}"
+    );
     for f in files {
         let (scene, _) = SceneFile::load(&f).unwrap_or_else(|e| panic!("{e}"));
         let mut app = scene_app(&scene, None);
@@ -71,9 +74,21 @@ fn bad_files_name_the_line_and_the_field() {
     SceneFile::parse(VALID).expect("the base file is valid");
     // (replace, with, line, field, words in the message)
     let cases: [(&str, &str, usize, &str, &str); 8] = [
-        ("duration: 1.0", "duration: \"long\"", 2, "duration", "float"),
+        (
+            "duration: 1.0",
+            "duration: \"long\"",
+            2,
+            "duration",
+            "float",
+        ),
         ("duration: 1.0", "duration: -1.0", 2, "duration", "> 0"),
-        ("nu: 1e-6", "nu: -1e-6", 8, "fluids[0].Block.material", "nu0"),
+        (
+            "nu: 1e-6",
+            "nu: -1e-6",
+            8,
+            "fluids[0].Block.material",
+            "nu0",
+        ),
         (
             "Newtonian(density: 1000.0, nu: 1e-6)",
             "Cross(density: 1000.0, nu0: 1.0, nu_inf: 2.0, i: 1.0, n: 0.5)",
@@ -81,8 +96,20 @@ fn bad_files_name_the_line_and_the_field() {
             "fluids[0].Block.material",
             "nu_inf",
         ),
-        ("max: (0.5, 0.5, 0.5)", "max: (0.5, -0.5, 0.5)", 9, "fluids[0]", "exceed"),
-        ("(name: \"tank\",", "(name: \"tank\", colour: 3,", 12, "bodies[0].colour", "colour"),
+        (
+            "max: (0.5, 0.5, 0.5)",
+            "max: (0.5, -0.5, 0.5)",
+            9,
+            "fluids[0]",
+            "exceed",
+        ),
+        (
+            "(name: \"tank\",",
+            "(name: \"tank\", colour: 3,",
+            12,
+            "bodies[0].colour",
+            "colour",
+        ),
         (
             "shape: Tank(min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0))",
             "shape: Tank(min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0)), body: Dynamic(density: 1.0)",
@@ -90,7 +117,13 @@ fn bad_files_name_the_line_and_the_field() {
             "bodies[0]",
             "Static",
         ),
-        ("max: (1.0, 1.0, 1.0)),\n", "max: (1.0, 1.0, NaN)),\n", 3, "domain.max", "finite"),
+        (
+            "max: (1.0, 1.0, 1.0)),\n",
+            "max: (1.0, 1.0, NaN)),\n",
+            3,
+            "domain.max",
+            "finite",
+        ),
     ];
     for (from, to, line, field, words) in cases {
         let e = parse_with(from, to);
@@ -159,10 +192,17 @@ fn probes_read_the_hydrostatic_column() {
         last("h"),
         last("front")
     );
-    assert!((dp - dp_ref).abs() < 0.05 * dp_ref, "pressure difference {dp} vs {dp_ref}");
+    assert!(
+        (dp - dp_ref).abs() < 0.05 * dp_ref,
+        "pressure difference {dp} vs {dp_ref}"
+    );
     assert!((p - p_ref).abs() < 0.1 * p_ref, "pressure {p} vs {p_ref}");
     assert!((last("h")[0] - 1.0).abs() < 0.05, "height {:?}", last("h"));
-    assert!((last("front")[0] - 0.5).abs() < 0.025, "front {:?}", last("front"));
+    assert!(
+        (last("front")[0] - 0.5).abs() < 0.025,
+        "front {:?}",
+        last("front")
+    );
     let u = last("u");
     assert_eq!(u.len(), 15);
     let umax = u.iter().map(|c| c.abs()).fold(0.0f32, f32::max);

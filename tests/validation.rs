@@ -24,9 +24,18 @@ fn quick_validation_suite() {
     assert_eq!(cases.len(), TOLERANCES.len());
     for (case, (name, tol)) in cases.iter().zip(TOLERANCES) {
         assert_eq!(case.name, name);
-        assert!(case.points.len() >= 3, "{name}: {} resolutions", case.points.len());
+        assert!(
+            case.points.len() >= 3,
+            "{name}: {} resolutions",
+            case.points.len()
+        );
         for p in &case.points {
-            assert!(p.error.is_finite(), "{name} at {}: error {}", p.resolution, p.error);
+            assert!(
+                p.error.is_finite(),
+                "{name} at {}: error {}",
+                p.resolution,
+                p.error
+            );
             assert!(p.wall_seconds > 0.0 && p.particles > 0);
         }
         let finest = case.points.last().unwrap();
@@ -38,12 +47,19 @@ fn quick_validation_suite() {
             tol * 100.0
         );
     }
-    let dir = std::env::temp_dir().join(format!("bevy_viscous_sph_validation_{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "bevy_viscous_sph_validation_{}",
+        std::process::id()
+    ));
     report::write_outputs(&dir, &cases).expect("outputs written");
     let table = std::fs::read_to_string(dir.join("validation.md")).unwrap();
-    assert_eq!(table.lines().count(), 2 + cases.iter().map(|c| c.points.len()).sum::<usize>());
+    assert_eq!(
+        table.lines().count(),
+        2 + cases.iter().map(|c| c.points.len()).sum::<usize>()
+    );
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("validation.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("validation.json")).unwrap())
+            .unwrap();
     assert_eq!(json.as_array().unwrap().len(), cases.len());
     for c in &cases {
         let png = dir.join(format!("{}.png", report::slug(&c.name)));

@@ -97,6 +97,12 @@ fn finish(app: &App, resolution: String, error: f64, start: Instant) -> Point {
 
 /// Runs every case.
 pub fn run_all(mode: Mode, log: impl Fn(&str)) -> Vec<Case> {
+    run_cases(mode, None, log)
+}
+
+/// Runs the cases whose key (`hydrostatic`, `poiseuille`, `couette`, `power_law`, `cross`,
+/// `dam_break`, `floating`) is `only`, or all.
+pub fn run_cases(mode: Mode, only: Option<&str>, log: impl Fn(&str)) -> Vec<Case> {
     let cases: [(&str, fn(Mode, &dyn Fn(&str)) -> Case); 7] = [
         ("hydrostatic", hydrostatic),
         ("poiseuille", poiseuille_newtonian),
@@ -108,6 +114,7 @@ pub fn run_all(mode: Mode, log: impl Fn(&str)) -> Vec<Case> {
     ];
     cases
         .iter()
+        .filter(|(name, _)| only.is_none_or(|o| o == *name))
         .map(|(name, f)| {
             log(&format!("case {name}"));
             f(mode, &log)
@@ -136,7 +143,8 @@ pub fn hydrostatic(mode: Mode, log: &dyn Fn(&str)) -> Case {
                 domain: Domain::new(Vec3::ZERO, tank),
                 ..default()
             });
-            app.world_mut().spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+            app.world_mut()
+                .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
             app.world_mut().spawn(FluidBlock::new(
                 Vec3::ZERO,
                 Vec3::new(tank.x, depth, tank.z),
@@ -213,7 +221,11 @@ fn channel(material: FluidMaterial, across: u32, force: f32, top_speed: f32) -> 
         StaticBoundary::cuboid(Vec3::new(0.0, l, 0.0), Vec3::new(len, l + 2.0 * dx, len))
             .with_surface_velocity(Vec3::new(top_speed, 0.0, 0.0)),
     );
-    w.spawn(FluidBlock::new(Vec3::ZERO, Vec3::new(len, l, len), material));
+    w.spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(len, l, len),
+        material,
+    ));
     app
 }
 
@@ -222,7 +234,12 @@ const NU: f32 = 1.0e-6;
 const FORCE: f32 = 2.0e-4;
 
 /// Largest |u − reference|/scale over the particle layers (mean x-velocity of each layer).
-fn profile_error(p: &FluidParticles, across: u32, scale: f64, reference: impl Fn(f64) -> f64) -> f64 {
+fn profile_error(
+    p: &FluidParticles,
+    across: u32,
+    scale: f64,
+    reference: impl Fn(f64) -> f64,
+) -> f64 {
     let dx = CHANNEL / across as f32;
     let mut sum = vec![(0.0f64, 0.0f64, 0u32); across as usize];
     for (x, v) in p.position.iter().zip(&p.velocity) {
@@ -237,10 +254,13 @@ fn profile_error(p: &FluidParticles, across: u32, scale: f64, reference: impl Fn
         .fold(0.0, f64::max)
 }
 
-fn channel_sizes(mode: Mode) -> &'static [u32] {
-    match mode {
-        Mode::Full => &[10, 15, 20, 30],
-        Mode::Quick => &[6, 8, 10],
+/// Particles across the channel. The steady shear-thinning runs stop at 20 (30 across would
+/// take about 20 minutes of the suite on this machine: steps grow as the square).
+fn channel_sizes(mode: Mode, steady: bool) -> &'static [u32] {
+    match (mode, steady) {
+        (Mode::Full, false) => &[10, 15, 20, 30],
+        (Mode::Full, true) => &[10, 15, 20],
+        (Mode::Quick, _) => &[6, 8, 10],
     }
 }
 
@@ -249,7 +269,7 @@ fn channel_sizes(mode: Mode) -> &'static [u32] {
 pub fn poiseuille_newtonian(mode: Mode, log: &dyn Fn(&str)) -> Case {
     let t_end = 0.225;
     let u_max = (FORCE * CHANNEL * CHANNEL / (8.0 * NU)) as f64;
-    let points = channel_sizes(mode)
+    let points = channel_sizes(mode, false)
         .iter()
         .map(|&n| {
             let start = Instant::now();
@@ -275,7 +295,7 @@ pub fn poiseuille_newtonian(mode: Mode, log: &dyn Fn(&str)) -> Case {
 /// t = 0.1 s: largest layer error over V0.
 pub fn couette(mode: Mode, log: &dyn Fn(&str)) -> Case {
     let (t_end, v0) = (0.1, 1.25e-5f32);
-    let points = channel_sizes(mode)
+    let points = channel_sizes(mode, false)
         .iter()
         .map(|&n| {
             let start = Instant::now();
@@ -308,13 +328,17 @@ fn shear_thinning(
         Mode::Full => t_full,
         Mode::Quick => 0.5 * t_full,
     };
-    let u_ref_max =
-        reference::shear_thinning_poiseuille(model, FORCE as f64, CHANNEL as f64, 0.5 * CHANNEL as f64);
+    let u_ref_max = reference::shear_thinning_poiseuille(
+        model,
+        FORCE as f64,
+        CHANNEL as f64,
+        0.5 * CHANNEL as f64,
+    );
     let material = FluidMaterial {
         rest_density: 1000.0,
         rheology: model,
     };
-    let points = channel_sizes(mode)
+    let points = channel_sizes(mode, true)
         .iter()
         .map(|&n| {
             let start = Instant::now();
@@ -330,9 +354,7 @@ fn shear_thinning(
         .collect();
     Case {
         name: name.into(),
-        error_measure: format!(
-            "max layer |u − 1D steady reference| / u_max at t = {t_end} s"
-        ),
+        error_measure: format!("max layer |u − 1D steady reference| / u_max at t = {t_end} s"),
         points,
     }
 }
@@ -345,7 +367,13 @@ pub fn power_law_poiseuille(mode: Mode, log: &dyn Fn(&str)) -> Case {
         i: 100.0,
         n: 0.5,
     };
-    shear_thinning("Poiseuille, power law (Cross ν∞ = 0)", model, 3.0, mode, log)
+    shear_thinning(
+        "Poiseuille, power law (Cross ν∞ = 0)",
+        model,
+        3.0,
+        mode,
+        log,
+    )
 }
 
 /// Cross fluid (ν0 = 2e-6, ν∞ = 2e-7, I = 10 s, n = 0.5), steady Poiseuille.
@@ -359,7 +387,9 @@ pub fn cross_poiseuille(mode: Mode, log: &dyn Fn(&str)) -> Case {
     shear_thinning("Poiseuille, Cross model", model, 1.5, mode, log)
 }
 
-/// Martin & Moyce dam break (a = 1.2 m, column a × 2a, tank 5a): RMS of (Z − Z_ref)/Z_ref over
+/// Martin & Moyce dam break (a = 1.2 m, column a × 2a, tank 10a long so that the front runs
+/// freely over the whole data range, which reaches Z = 9; the `dam_break` example's 5a tank
+/// stops it at Z = 5): RMS of (Z − Z_ref)/Z_ref over
 /// the data points up to T_end, Z the front (furthest particle + Δ/2) over a, T = t√(2g/a).
 pub fn dam_break(mode: Mode, log: &dyn Fn(&str)) -> Case {
     let a = 1.2f32;
@@ -372,13 +402,14 @@ pub fn dam_break(mode: Mode, log: &dyn Fn(&str)) -> Case {
         .iter()
         .map(|&dx| {
             let start = Instant::now();
-            let tank = Vec3::new(5.0 * a, 2.0 * a, a);
+            let tank = Vec3::new(10.0 * a, 2.0 * a, a);
             let mut app = app_with(SphConfig {
                 spacing: dx,
                 domain: Domain::new(Vec3::ZERO, tank),
                 ..default()
             });
-            app.world_mut().spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+            app.world_mut()
+                .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
             app.world_mut().spawn(FluidBlock::new(
                 Vec3::ZERO,
                 Vec3::new(a, 2.0 * a, a),
@@ -473,7 +504,10 @@ pub fn floating_box(mode: Mode, log: &dyn Fn(&str)) -> Case {
             let draft = (volume / a_tank - bottom) / (1.0 - a_box / a_tank);
             let expected = reference::archimedes_draft(density as f64, 1000.0, 2.0 * half.y as f64);
             let err = (draft as f64 - expected).abs() / expected;
-            log(&format!("  Δ = {dx} m: draft {draft:.4} m, error {:.2} %", err * 100.0));
+            log(&format!(
+                "  Δ = {dx} m: draft {draft:.4} m, error {:.2} %",
+                err * 100.0
+            ));
             finish(&app, format!("Δ = {dx} m"), err, start)
         })
         .collect();

@@ -8,9 +8,18 @@ use super::Case;
 pub fn slug(name: &str) -> String {
     let s: String = name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
         .collect();
-    s.split('_').filter(|p| !p.is_empty()).collect::<Vec<_>>().join("_")
+    s.split('_')
+        .filter(|p| !p.is_empty())
+        .collect::<Vec<_>>()
+        .join("_")
 }
 
 /// The table: one row per run.
@@ -23,7 +32,7 @@ pub fn markdown(cases: &[Case]) -> String {
             s += &format!(
                 "| {} | {} | {} | {} | {} | {:.2} | {:.3} % | {:.3} % |\n",
                 c.name,
-                c.error_measure,
+                c.error_measure.replace('|', "\\|"),
                 p.resolution,
                 p.particles,
                 p.steps,
@@ -109,15 +118,22 @@ mod plot {
             chart
                 .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))?
                 .label(c.name.clone())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
             chart.draw_series(line.iter().map(|&p| Circle::new(p, 5, colour.filled())))?;
-            chart.draw_series(c.points.iter().filter(|p| p.error.is_finite() && p.error > 0.0).map(|p| {
-                Text::new(
-                    p.resolution.clone(),
-                    (p.wall_seconds.max(1e-3), p.error * 100.0),
-                    ("sans-serif", 13),
-                )
-            }))?;
+            chart.draw_series(
+                c.points
+                    .iter()
+                    .filter(|p| p.error.is_finite() && p.error > 0.0)
+                    .map(|p| {
+                        Text::new(
+                            p.resolution.clone(),
+                            (p.wall_seconds.max(1e-3), p.error * 100.0),
+                            ("sans-serif", 13),
+                        )
+                    }),
+            )?;
         }
         chart
             .configure_series_labels()

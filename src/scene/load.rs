@@ -68,8 +68,8 @@ impl SceneError {
 impl SceneFile {
     /// Parses RON text. Options and plain values may be written without `Some(...)`.
     pub fn parse(text: &str) -> Result<Self, SceneError> {
-        let options =
-            ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+        let options = ron::Options::default()
+            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
         let mut de = ron::de::Deserializer::from_str_with_options(text, &options)
             .map_err(|e| SceneError::spanned(e, String::new()))?;
         let scene: SceneFile = match serde_path_to_error::deserialize(&mut de) {
@@ -151,14 +151,18 @@ fn require<E: de::Error>(ok: bool, what: impl FnOnce() -> String) -> Result<(), 
 /// `deserialize_with`: a finite number > 0.
 pub(crate) fn positive<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
     let v = f32::deserialize(d)?;
-    require(v.is_finite() && v > 0.0, || format!("must be finite and > 0, got {v}"))?;
+    require(v.is_finite() && v > 0.0, || {
+        format!("must be finite and > 0, got {v}")
+    })?;
     Ok(v)
 }
 
 /// `deserialize_with`: a finite number > 0 (f64).
 pub(crate) fn positive_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     let v = f64::deserialize(d)?;
-    require(v.is_finite() && v > 0.0, || format!("must be finite and > 0, got {v}"))?;
+    require(v.is_finite() && v > 0.0, || {
+        format!("must be finite and > 0, got {v}")
+    })?;
     Ok(v)
 }
 
@@ -166,7 +170,9 @@ pub(crate) fn positive_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Er
 pub(crate) fn positive_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
     let v = Option::<f32>::deserialize(d)?;
     if let Some(v) = v {
-        require(v.is_finite() && v > 0.0, || format!("must be finite and > 0, got {v}"))?;
+        require(v.is_finite() && v > 0.0, || {
+            format!("must be finite and > 0, got {v}")
+        })?;
     }
     Ok(v)
 }
@@ -174,21 +180,27 @@ pub(crate) fn positive_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f32
 /// `deserialize_with`: a finite number ≥ 0.
 pub(crate) fn non_negative<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
     let v = f32::deserialize(d)?;
-    require(v.is_finite() && v >= 0.0, || format!("must be finite and >= 0, got {v}"))?;
+    require(v.is_finite() && v >= 0.0, || {
+        format!("must be finite and >= 0, got {v}")
+    })?;
     Ok(v)
 }
 
 /// `deserialize_with`: a number in [0, 1].
 pub(crate) fn unit_interval<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
     let v = f32::deserialize(d)?;
-    require((0.0..=1.0).contains(&v), || format!("must be in [0, 1], got {v}"))?;
+    require((0.0..=1.0).contains(&v), || {
+        format!("must be in [0, 1], got {v}")
+    })?;
     Ok(v)
 }
 
 /// `deserialize_with`: a vector of finite components.
 pub(crate) fn finite3<'de, D: Deserializer<'de>>(d: D) -> Result<[f32; 3], D::Error> {
     let v = <[f32; 3]>::deserialize(d)?;
-    require(v.iter().all(|c| c.is_finite()), || format!("components must be finite, got {v:?}"))?;
+    require(v.iter().all(|c| c.is_finite()), || {
+        format!("components must be finite, got {v:?}")
+    })?;
     Ok(v)
 }
 
@@ -216,10 +228,7 @@ impl Check for SceneFluid {
     fn check(&self) -> Result<(), String> {
         match self {
             SceneFluid::Block { min, max, .. } => box_check(*min, *max),
-            SceneFluid::Emitter { .. } => self
-                .to_emitter()
-                .map(|_| ())
-                .map_err(|e| e.to_string()),
+            SceneFluid::Emitter { .. } => self.to_emitter().map(|_| ()).map_err(|e| e.to_string()),
         }
     }
 }

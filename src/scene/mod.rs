@@ -13,7 +13,10 @@ pub use load::SceneError;
 use serde::{Deserialize, Serialize};
 
 use crate::probes::Probe;
-use load::{checked, checked_list, finite3, non_negative, positive, positive_f64, positive_opt, unit_interval};
+use load::{
+    checked, checked_list, finite3, non_negative, positive, positive_f64, positive_opt,
+    unit_interval,
+};
 
 /// A whole scene.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -184,13 +187,26 @@ pub struct SceneBody {
 #[serde(deny_unknown_fields)]
 pub enum SceneShape {
     /// Container whose inside is `min..max` (world frame; `position` and `rotation` unused).
-    Tank { min: [f32; 3], max: [f32; 3] },
-    Cuboid { half_extents: [f32; 3] },
-    Ball { radius: f32 },
+    Tank {
+        min: [f32; 3],
+        max: [f32; 3],
+    },
+    Cuboid {
+        half_extents: [f32; 3],
+    },
+    Ball {
+        radius: f32,
+    },
     /// Along the body's y axis.
-    Cylinder { half_height: f32, radius: f32 },
+    Cylinder {
+        half_height: f32,
+        radius: f32,
+    },
     /// Along the body's y axis.
-    Capsule { half_height: f32, radius: f32 },
+    Capsule {
+        half_height: f32,
+        radius: f32,
+    },
     /// Triangle mesh from a Wavefront OBJ file (path relative to the scene file), scaled.
     Mesh {
         path: String,

@@ -126,7 +126,11 @@ impl SceneFile {
                 } => {
                     world.spawn(FluidBlock {
                         velocity: Vec3::from(*velocity),
-                        ..FluidBlock::new(Vec3::from(*min), Vec3::from(*max), material.to_material())
+                        ..FluidBlock::new(
+                            Vec3::from(*min),
+                            Vec3::from(*max),
+                            material.to_material(),
+                        )
                     });
                 }
                 SceneFluid::Emitter { .. } => {
@@ -138,8 +142,7 @@ impl SceneFile {
             }
         }
         for (k, b) in self.bodies.iter().enumerate() {
-            spawn_body(world, b, dir)
-                .map_err(|m| SceneError::at(format!("bodies[{k}]"), m))?;
+            spawn_body(world, b, dir).map_err(|m| SceneError::at(format!("bodies[{k}]"), m))?;
         }
         Ok(())
     }
@@ -157,7 +160,9 @@ fn spawn_body(world: &mut World, b: &SceneBody, dir: &Path) -> Result<(), String
     });
     // Axis-aligned static boxes get lattice walls (exact rest density beside them).
     let lattice = match b.shape {
-        SceneShape::Tank { min, max } => Some(StaticBoundary::tank(Vec3::from(min), Vec3::from(max))),
+        SceneShape::Tank { min, max } => {
+            Some(StaticBoundary::tank(Vec3::from(min), Vec3::from(max)))
+        }
         SceneShape::Cuboid { half_extents }
             if b.body == SceneBodyType::Static && rotation == Quat::IDENTITY =>
         {
@@ -257,8 +262,8 @@ fn contact_boxes(shape: &BoundaryShape) -> Vec<(Vec3, Vec3)> {
 /// Vertices (scaled) and triangles of a Wavefront OBJ file: `v x y z` and `f a b c …`
 /// lines (polygons fanned into triangles, `a/t/n` forms and negative indices accepted).
 pub fn read_obj(path: &Path, scale: f32) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), String> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let (mut v, mut f) = (Vec::new(), Vec::new());
     for (n, line) in text.lines().enumerate() {
         let bad = |what: &str| format!("{}:{}: {what}", path.display(), n + 1);
@@ -278,7 +283,12 @@ pub fn read_obj(path: &Path, scale: f32) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), S
             Some("f") => {
                 let idx: Vec<u32> = it
                     .map(|s| {
-                        let k: i64 = s.split('/').next().unwrap_or("").parse().map_err(|_| bad("bad face index"))?;
+                        let k: i64 = s
+                            .split('/')
+                            .next()
+                            .unwrap_or("")
+                            .parse()
+                            .map_err(|_| bad("bad face index"))?;
                         let k = if k < 0 { v.len() as i64 + k } else { k - 1 };
                         if k < 0 || k >= v.len() as i64 {
                             return Err(bad("face index out of range"));

@@ -13,6 +13,13 @@ use super::mirror_factor;
 /// viscous term, so the wall shear rate is not underestimated (the text's vᵢ − vⱼ gives −∇v, harmless for M but wrong as a
 /// gradient). Eq. 3 reads "trace(M)²"; the shear rate meant is M = √(½ tr(M·M)) with
 /// M = ∇v + ∇vᵀ, which equals |u′| in simple shear. Then ν = ν(M) by eq. 4.
+///
+/// Departure from the text: the gradient is renormalised (Bonet & Lok 1999),
+/// ∇vᵢ ← ∇vᵢ·Kᵢ⁻¹ with Kᵢ = Σ V (xⱼ − xᵢ) ⊗ ∇Wᵢⱼ over fluid and boundary neighbours, so a
+/// linear velocity field gives its exact gradient however the particles are arranged. Without
+/// it M depended on the arrangement: a Cross Poiseuille flow at 15 particles across ran 20 %
+/// slow (too high a viscosity) while 10 and 20 across were within 2 %. Where Kᵢ is nearly
+/// singular (det < 0.25, a sparse free surface) the plain sum is kept.
 #[allow(clippy::too_many_arguments)]
 pub fn strain_rate(
     lists: &NeighbourLists,
@@ -36,16 +43,24 @@ pub fn strain_rate(
     lists.par_map2(shear_rate, viscosity, |i, nb| {
         let (xi, vi) = (x[i], v[i]);
         let mut grad = Mat3::ZERO;
+        let mut k = Mat3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let j = j as usize;
-            let gw = geo.periodic.delta(xi, x[j]) * (g * mass / density[j]);
+            let d = geo.periodic.delta(xi, x[j]);
+            let gw = d * (g * mass / density[j]);
             grad += outer(v[j] - vi, gw);
+            k -= outer(d, gw);
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
             let d = geo.periodic.delta(xi, xb[b]);
             let beta = mirror_factor(d, normalb[b], depthb[b], 0.25 * spacing);
-            grad += outer((vb[b] - vi) * beta, d * (g * volb[b]));
+            let gw = d * (g * volb[b]);
+            grad += outer((vb[b] - vi) * beta, gw);
+            k -= outer(d, gw);
+        }
+        if k.determinant() > 0.25 {
+            grad *= k.inverse();
         }
         let m = grad + grad.transpose();
         let mm = m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared();
