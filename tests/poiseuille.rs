@@ -4,6 +4,7 @@
 mod common;
 
 use bevy_viscous_sph::prelude::*;
+use bevy_viscous_sph::reference;
 use common::*;
 
 const L: f32 = 1.0e-3;
@@ -13,16 +14,7 @@ const ACROSS: u32 = 20;
 
 /// Morris et al. (1997) start-up series for plane Poiseuille flow, walls at 0 and L.
 fn morris_poiseuille(y: f64, t: f64) -> f64 {
-    let (l, nu, f) = (L as f64, NU as f64, F as f64);
-    let pi = std::f64::consts::PI;
-    let mut u = f / (2.0 * nu) * y * (l - y);
-    for n in 0..200 {
-        let k = (2 * n + 1) as f64;
-        u -= 4.0 * f * l * l / (nu * pi.powi(3) * k.powi(3))
-            * (k * pi * y / l).sin()
-            * (-(k * k) * pi * pi * nu * t / (l * l)).exp();
-    }
-    u
+    reference::poiseuille_start_up(y, t, F as f64, L as f64, NU as f64)
 }
 
 /// Centre and quarter-channel velocity within 2 % of u_max at t = 0.225 s and at steady state
@@ -52,33 +44,10 @@ fn newtonian_poiseuille_matches_morris_series() {
     assert_clean(&app);
 }
 
-/// Steady 1D reference for a generalised Newtonian fluid in the channel: with y measured
-/// from the centre and half-width H, the stress is ν(γ̇)γ̇ = F|y|; solve it for γ̇ by
-/// bisection and integrate u(y) = ∫_{|y|}^{H} γ̇ ds (trapezoid, 4000 intervals).
+/// Steady 1D reference for a generalised Newtonian fluid in the channel
+/// ([`reference::shear_thinning_poiseuille`]).
 fn cross_reference(model: CrossModel, y_from_wall: f64) -> f64 {
-    let h = L as f64 / 2.0;
-    let shear = |s: f64| -> f64 {
-        let target = F as f64 * s;
-        let (mut lo, mut hi) = (0.0f64, 1.0e6f64);
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if model.viscosity(mid as f32) as f64 * mid < target {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        0.5 * (lo + hi)
-    };
-    let y = (y_from_wall - h).abs();
-    let n = 4000;
-    let ds = (h - y) / n as f64;
-    let mut u = 0.0;
-    for k in 0..n {
-        let a = y + k as f64 * ds;
-        u += 0.5 * (shear(a) + shear(a + ds)) * ds;
-    }
-    u
+    reference::shear_thinning_poiseuille(model, F as f64, L as f64, y_from_wall)
 }
 
 fn check_shear_thinning(model: CrossModel, seconds: f64, tolerance: f32) {

@@ -63,6 +63,20 @@ fn app_with(config: SphConfig) -> App {
     app
 }
 
+/// An app with a lattice tank `0..tank` holding a block `0..block` of `material`.
+fn tank_app(dx: f32, tank: Vec3, block: Vec3, material: FluidMaterial) -> App {
+    let mut app = app_with(SphConfig {
+        spacing: dx,
+        domain: Domain::new(Vec3::ZERO, tank),
+        ..default()
+    });
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+    app.world_mut()
+        .spawn(FluidBlock::new(Vec3::ZERO, block, material));
+    app
+}
+
 fn sim_time(app: &App) -> f64 {
     app.world().resource::<SphDiagnostics>().simulated_seconds
 }
@@ -138,18 +152,8 @@ pub fn hydrostatic(mode: Mode, log: &dyn Fn(&str)) -> Case {
         .iter()
         .map(|&dx| {
             let start = Instant::now();
-            let mut app = app_with(SphConfig {
-                spacing: dx,
-                domain: Domain::new(Vec3::ZERO, tank),
-                ..default()
-            });
-            app.world_mut()
-                .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
-            app.world_mut().spawn(FluidBlock::new(
-                Vec3::ZERO,
-                Vec3::new(tank.x, depth, tank.z),
-                FluidMaterial::newtonian(1000.0, 0.05),
-            ));
+            let block = Vec3::new(tank.x, depth, tank.z);
+            let mut app = tank_app(dx, tank, block, FluidMaterial::newtonian(1000.0, 0.05));
             run_until(&mut app, settle);
             let h = 2.0 * dx;
             let mut slopes = Vec::new();
@@ -403,18 +407,8 @@ pub fn dam_break(mode: Mode, log: &dyn Fn(&str)) -> Case {
         .map(|&dx| {
             let start = Instant::now();
             let tank = Vec3::new(10.0 * a, 2.0 * a, a);
-            let mut app = app_with(SphConfig {
-                spacing: dx,
-                domain: Domain::new(Vec3::ZERO, tank),
-                ..default()
-            });
-            app.world_mut()
-                .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
-            app.world_mut().spawn(FluidBlock::new(
-                Vec3::ZERO,
-                Vec3::new(a, 2.0 * a, a),
-                FluidMaterial::water(),
-            ));
+            let column = Vec3::new(a, 2.0 * a, a);
+            let mut app = tank_app(dx, tank, column, FluidMaterial::water());
             let mut track = Vec::new();
             while sim_time(&app) * scale < t_dimless_end + 0.05 {
                 app.update();
@@ -468,22 +462,13 @@ pub fn floating_box(mode: Mode, log: &dyn Fn(&str)) -> Case {
         .iter()
         .map(|&dx| {
             let start = Instant::now();
-            let mut app = app_with(SphConfig {
-                spacing: dx,
-                domain: Domain::new(Vec3::ZERO, size),
-                ..default()
-            });
+            let liquid = Vec3::new(size.x, depth, size.z);
+            let mut app = tank_app(dx, size, liquid, FluidMaterial::newtonian(1000.0, 0.01));
             let w = app.world_mut();
-            w.spawn(StaticBoundary::tank(Vec3::ZERO, size));
             w.spawn((
                 RigidBody::Fixed,
                 Collider::cuboid(2.0, 0.1, 2.0),
                 Transform::from_xyz(0.5 * size.x, -0.1, 0.5 * size.z),
-            ));
-            w.spawn(FluidBlock::new(
-                Vec3::ZERO,
-                Vec3::new(size.x, depth, size.z),
-                FluidMaterial::newtonian(1000.0, 0.01),
             ));
             let body = w
                 .spawn((
