@@ -38,6 +38,20 @@ impl Domain {
     }
 }
 
+/// How the viscous term (eq. 11) is integrated in time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ViscositySolver {
+    /// Explicit step where it is stable, implicit where it is not: a step is solved
+    /// implicitly when the CFL step is longer than the explicit limit C·h²/ν0,max, so a very
+    /// viscous fluid runs at the velocity-CFL step.
+    #[default]
+    Auto,
+    /// Always explicit; the time step obeys dt ≤ C·h²/ν0,max.
+    Explicit,
+    /// Always implicit (backward Euler, conjugate gradients); no viscous time-step limit.
+    Implicit,
+}
+
 /// Global settings of the fluid solver. Insert it before adding [`crate::SphPlugin`]
 /// (or let the plugin insert the default). SI units throughout.
 #[derive(Resource, Clone, Debug, PartialEq)]
@@ -52,6 +66,12 @@ pub struct SphConfig {
     pub cfl: f32,
     /// Viscous limit factor C of the explicit step: dt ≤ C·h²/ν_max.
     pub viscous_dt_factor: f32,
+    /// Explicit, implicit, or chosen per step ([`ViscositySolver::Auto`]).
+    pub viscosity_solver: ViscositySolver,
+    /// Implicit viscosity: conjugate gradients stop at ‖r‖ ≤ this × ‖b‖, or after
+    /// `max_viscosity_iterations` (the step then goes on with the last iterate).
+    pub viscosity_tolerance: f32,
+    pub max_viscosity_iterations: u32,
     /// Largest and smallest time step (s).
     pub max_dt: f32,
     pub min_dt: f32,
@@ -90,6 +110,9 @@ impl Default for SphConfig {
             domain: Domain::new(Vec3::splat(-10.0), Vec3::splat(10.0)),
             cfl: 0.4,
             viscous_dt_factor: 0.005,
+            viscosity_solver: ViscositySolver::Auto,
+            viscosity_tolerance: 1.0e-4,
+            max_viscosity_iterations: 200,
             max_dt: 5.0e-3,
             min_dt: 1.0e-7,
             max_frame_time: 0.1,
@@ -156,6 +179,14 @@ impl SphConfig {
             return Err(SphError::param("cfl", self.cfl as f64, "must be <= 2"));
         }
         positive("viscous_dt_factor", self.viscous_dt_factor)?;
+        positive("viscosity_tolerance", self.viscosity_tolerance)?;
+        if self.max_viscosity_iterations == 0 {
+            return Err(SphError::param(
+                "max_viscosity_iterations",
+                0.0,
+                "must be >= 1",
+            ));
+        }
         positive("max_dt", self.max_dt)?;
         positive("min_dt", self.min_dt)?;
         if self.min_dt > self.max_dt {

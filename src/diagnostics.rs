@@ -14,6 +14,10 @@ pub struct StepStats {
     pub max_density_error: f32,
     pub pressure_iterations: u32,
     pub divergence_iterations: u32,
+    /// Conjugate-gradient iterations and final relative residual of the implicit viscosity
+    /// solve (0 when the step was explicit).
+    pub viscosity_iterations: u32,
+    pub viscosity_residual: f32,
     /// Largest particle speed (m/s) and kinetic energy ½Σm|v|² (J) after the step.
     pub max_speed: f32,
     pub kinetic_energy: f64,
@@ -34,6 +38,8 @@ pub struct PassCounts {
     pub divergence_solve: u64,
     pub strain_rate: u64,
     pub viscosity: u64,
+    /// Steps whose viscosity was solved implicitly (a subset of `viscosity`).
+    pub implicit_viscosity: u64,
     pub pressure_solve: u64,
     pub friction: u64,
     pub integration: u64,
@@ -69,6 +75,9 @@ pub struct SphDiagnostics {
     pub max_density_error: f32,
     pub sum_pressure_iterations: u64,
     pub sum_divergence_iterations: u64,
+    pub sum_viscosity_iterations: u64,
+    /// Most implicit viscosity iterations in one step.
+    pub max_viscosity_iterations: u32,
     pub max_speed: f32,
     pub nan_count: u64,
     pub escaped: u64,
@@ -105,6 +114,15 @@ impl SphDiagnostics {
         }
     }
 
+    /// Mean implicit-viscosity iterations per implicit step.
+    pub fn avg_viscosity_iterations(&self) -> f64 {
+        if self.passes.implicit_viscosity == 0 {
+            0.0
+        } else {
+            self.sum_viscosity_iterations as f64 / self.passes.implicit_viscosity as f64
+        }
+    }
+
     pub(crate) fn record(&mut self, s: StepStats) {
         self.last = s;
         self.steps += 1;
@@ -113,6 +131,8 @@ impl SphDiagnostics {
         self.max_density_error = self.max_density_error.max(s.max_density_error);
         self.sum_pressure_iterations += s.pressure_iterations as u64;
         self.sum_divergence_iterations += s.divergence_iterations as u64;
+        self.sum_viscosity_iterations += s.viscosity_iterations as u64;
+        self.max_viscosity_iterations = self.max_viscosity_iterations.max(s.viscosity_iterations);
         self.max_speed = self.max_speed.max(s.max_speed);
         self.nan_count += s.nan_count as u64;
         self.escaped += s.escaped as u64;

@@ -2,25 +2,37 @@
 
 use rayon::prelude::*;
 
-use crate::config::SphConfig;
+use crate::config::{SphConfig, ViscositySolver};
 use crate::fluid::FluidParticles;
 use crate::neighbours::Periodic;
 
-/// Largest stable step (s): dt ≤ λΔ/v_max (CFL), dt ≤ C·h²/ν_max (explicit viscosity),
-/// clamped to [min_dt, max_dt]. `max_speed` is the last step's largest speed; the speed
-/// gained from gravity over one max_dt is added so a resting fluid does not take a step too
-/// large for the fall that starts it.
-pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) -> f32 {
+/// Largest stable step (s) and whether it needs the implicit viscosity solve:
+/// dt ≤ λΔ/v_max (CFL), and dt ≤ C·h²/ν_max (explicit viscosity) unless the step is
+/// implicit, clamped to [min_dt, max_dt]. `max_speed` is the last step's largest speed; the
+/// speed gained from gravity over one max_dt is added so a resting fluid does not take a step
+/// too large for the fall that starts it. [`ViscositySolver::Auto`] goes implicit exactly
+/// when the explicit limit is the shorter one.
+pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) -> (f32, bool) {
     let h = config.support_radius();
     let v = max_speed + config.gravity.length() * config.max_dt;
     let mut dt = config.max_dt;
     if v > 0.0 {
         dt = dt.min(config.cfl * config.spacing / v);
     }
-    if max_viscosity > 0.0 {
-        dt = dt.min(config.viscous_dt_factor * h * h / max_viscosity);
+    let viscous = if max_viscosity > 0.0 {
+        config.viscous_dt_factor * h * h / max_viscosity
+    } else {
+        f32::INFINITY
+    };
+    let implicit = match config.viscosity_solver {
+        ViscositySolver::Explicit => false,
+        ViscositySolver::Implicit => true,
+        ViscositySolver::Auto => viscous < dt,
+    };
+    if !implicit {
+        dt = dt.min(viscous);
     }
-    dt.max(config.min_dt)
+    (dt.max(config.min_dt), implicit)
 }
 
 /// Outcome of [`integrate_positions`].

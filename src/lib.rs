@@ -57,7 +57,7 @@ pub mod systems;
 pub mod viscosity;
 
 pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, SphBoundary, StaticBoundary};
-pub use config::{Domain, SphConfig};
+pub use config::{Domain, SphConfig, ViscositySolver};
 pub use coupling::FluidForces;
 pub use diagnostics::{SphDiagnostics, StepStats};
 pub use error::SphError;
@@ -77,5 +77,6 @@ pub mod prelude {
         FluidBlockError, FluidEmitter, FluidForces, FluidMaterial, FluidParticles, KinematicMotion,
         Motion, Probe, ProbeRecorder, SceneError, SceneFile, SphBoundary, SphConfig,
         SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSystems, StaticBoundary,
+        ViscositySolver,
     };
 }

@@ -60,6 +60,8 @@ pub enum SphFrameSystems {
 #[derive(Resource, Clone, Copy, Debug, Default)]
 pub struct SphTimeStep {
     pub dt: f32,
+    /// Whether this substep solves viscosity implicitly (see [`crate::config::ViscositySolver`]).
+    pub implicit_viscosity: bool,
 }
 
 /// Splits `frame` seconds into substeps no longer than `dt_max`, avoiding a tiny last one.
@@ -101,8 +103,12 @@ pub fn advance_fluid(world: &mut World) {
             .max_speed
             .max(world.resource::<BoundarySamples>().max_speed());
         let nu = max_viscosity(world.resource::<FluidParticles>());
-        let dt = next_substep(remaining, stable_time_step(&config, speed, nu));
-        world.resource_mut::<SphTimeStep>().dt = dt;
+        let (dt_max, implicit_viscosity) = stable_time_step(&config, speed, nu);
+        let dt = next_substep(remaining, dt_max);
+        *world.resource_mut::<SphTimeStep>() = SphTimeStep {
+            dt,
+            implicit_viscosity,
+        };
         world.run_schedule(SphSubstep);
         remaining -= dt;
         substeps += 1;

@@ -10,6 +10,7 @@ use crate::diagnostics::StepStats;
 use crate::fluid::particles::PermuteScratch;
 use crate::kernel::CubicSpline;
 use crate::neighbours::{Grid, NeighbourLists, Periodic};
+use crate::viscosity::ImplicitScratch;
 
 /// Solver working state. Everything here is reused from step to step, so a steady-state step
 /// allocates nothing.
@@ -25,6 +26,7 @@ pub struct SolverState {
     pub(crate) keys: Vec<(u64, u32)>,
     pub(crate) perm: Vec<u32>,
     pub(crate) v_tmp: Vec<Vec3>,
+    pub(crate) implicit: ImplicitScratch,
     pub(crate) keep: Vec<bool>,
     pub(crate) steps_since_sort: u32,
     /// Largest speed after the last step (m/s), for the CFL condition.

@@ -18,7 +18,7 @@ use crate::neighbours::z_order;
 use crate::pressure::{SolverInput, solve_density, solve_divergence};
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
-use crate::viscosity::{strain_rate, viscous_acceleration, viscous_wall_loads};
+use crate::viscosity::{implicit_viscosity, strain_rate, viscous_acceleration, viscous_wall_loads};
 
 /// Marker: this [`StaticBoundary`] was sampled into body `index` of [`BoundarySamples`].
 #[derive(Component, Clone, Copy, Debug)]
@@ -211,7 +211,8 @@ pub fn strain_rate_pass(
     diag.seconds.viscosity += t0.elapsed().as_secs_f64();
 }
 
-/// [`crate::SphSystems::Viscosity`], second half: v* = v + dt(g + viscous acceleration).
+/// [`crate::SphSystems::Viscosity`], second half: v* = v + dt(g + viscous acceleration),
+/// explicit or implicit as [`SphTimeStep::implicit_viscosity`] says.
 pub fn viscosity_pass(
     config: Res<SphConfig>,
     time_step: Res<SphTimeStep>,
@@ -224,39 +225,71 @@ pub fn viscosity_pass(
     let geo = state.geometry();
     let p = &mut *particles;
     let rho0 = p.rest_density();
-    viscous_acceleration(
-        &state.lists,
-        &geo,
-        rho0,
-        config.spacing,
-        time_step.dt,
-        config.gravity,
-        &p.position,
-        &p.velocity,
-        &p.density,
-        &p.viscosity,
-        &boundary.position,
-        &boundary.velocity,
-        &boundary.volume,
-        &boundary.normal,
-        &boundary.depth,
-        &mut p.accel,
-    );
-    if state.loads.active {
-        // The reaction of the viscous wall term on the samples (before v is replaced).
-        let mut loads = std::mem::take(&mut state.loads);
+    let st = &mut *state;
+    if time_step.implicit_viscosity {
+        let r = implicit_viscosity(
+            &st.lists,
+            &geo,
+            rho0,
+            config.spacing,
+            time_step.dt,
+            config.gravity,
+            &p.position,
+            &p.velocity,
+            &p.density,
+            &p.viscosity,
+            &boundary.position,
+            &boundary.velocity,
+            &boundary.volume,
+            &boundary.normal,
+            &boundary.depth,
+            config.viscosity_tolerance,
+            config.max_viscosity_iterations,
+            &mut st.implicit,
+            &mut p.accel,
+        );
+        st.pending.viscosity_iterations = r.iterations;
+        st.pending.viscosity_residual = r.residual;
+        diag.passes.implicit_viscosity += 1;
+    } else {
+        viscous_acceleration(
+            &st.lists,
+            &geo,
+            rho0,
+            config.spacing,
+            time_step.dt,
+            config.gravity,
+            &p.position,
+            &p.velocity,
+            &p.density,
+            &p.viscosity,
+            &boundary.position,
+            &boundary.velocity,
+            &boundary.volume,
+            &boundary.normal,
+            &boundary.depth,
+            &mut p.accel,
+        );
+    }
+    if st.loads.active {
+        // The reaction of the viscous wall term on the samples, with the velocities the
+        // wall term used: the old ones (explicit) or the solved ones (implicit).
+        let v_wall = if time_step.implicit_viscosity {
+            &p.accel
+        } else {
+            &p.velocity
+        };
         viscous_wall_loads(
-            &mut loads,
-            &state.lists,
+            &mut st.loads,
+            &st.lists,
             &geo,
             rho0,
             config.spacing,
             &p.position,
-            &p.velocity,
+            v_wall,
             &p.viscosity,
             &boundary,
         );
-        state.loads = loads;
     }
     std::mem::swap(&mut p.velocity, &mut p.accel);
     diag.passes.viscosity += 1;

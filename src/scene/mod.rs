@@ -89,12 +89,24 @@ pub struct SceneSolver {
     pub viscosity: Option<ViscosityMethod>,
 }
 
-/// Viscosity integration. Only the explicit step exists so far (the implicit solve of the
-/// stiff-cases work will add `Implicit` and `Auto`).
+/// Viscosity integration, as [`crate::ViscositySolver`]: `Auto` (the default: implicit only
+/// when the explicit limit would shorten the step), `Explicit`, `Implicit`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ViscosityMethod {
     #[default]
+    Auto,
     Explicit,
+    Implicit,
+}
+
+impl From<ViscosityMethod> for crate::ViscositySolver {
+    fn from(m: ViscosityMethod) -> Self {
+        match m {
+            ViscosityMethod::Auto => Self::Auto,
+            ViscosityMethod::Explicit => Self::Explicit,
+            ViscosityMethod::Implicit => Self::Implicit,
+        }
+    }
 }
 
 /// Rheology of a fluid (eq. 2–4).

@@ -98,6 +98,7 @@ impl SceneFile {
             max_dt: s.max_dt.unwrap_or(d.max_dt),
             max_substeps: s.max_substeps.unwrap_or(d.max_substeps),
             viscous_dt_factor: s.viscous_dt_factor.unwrap_or(d.viscous_dt_factor),
+            viscosity_solver: s.viscosity.map_or(d.viscosity_solver, Into::into),
             ..d
         }
     }

@@ -5,7 +5,7 @@ use crate::coupling::BodyLoads;
 use crate::density::StepGeometry;
 use crate::neighbours::NeighbourLists;
 
-use super::mirror_factor;
+use super::{fluid_coefficient, wall_coefficient};
 
 /// Predicted velocity v* = v + dt·(g + (1/ρ)∇·φ) (eq. 25), written to `v_star`.
 ///
@@ -18,7 +18,7 @@ use super::mirror_factor;
 /// h = 2Δ (Monaghan's form (vᵢⱼ·xᵢⱼ)∇W, tried first, gives only 70 % of it there).
 ///
 /// Boundary samples are no-slip walls moving with the solid: vᵢ_k = β(vᵢ − v_k) with the
-/// mirror factor β of [`mirror_factor`].
+/// mirror factor β of [`super::mirror_factor`].
 #[allow(clippy::too_many_arguments)]
 pub fn viscous_acceleration(
     lists: &NeighbourLists,
@@ -48,10 +48,7 @@ pub fn viscous_acceleration(
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let j = j as usize;
             let d = geo.periodic.delta(xi, x[j]);
-            let mu_sum = rho_i * nui + density[j] * nu[j];
-            let s = mu_sum * (mass / (rho_i * density[j])) * g * d.length_squared()
-                / (d.length_squared() + eta2);
-            acc += (vi - v[j]) * s;
+            acc -= (vi - v[j]) * fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
@@ -72,7 +69,8 @@ pub fn viscous_acceleration(
     });
 }
 
-/// Acceleration of a fluid particle from one wall sample: 2νᵢV_k β (x·∇W)/(|x|² + η²) vᵢ_k.
+/// Acceleration of a fluid particle from one wall sample: −c_ik vᵢ_k with the wall
+/// coefficient of [`wall_coefficient`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn wall_term(
@@ -86,9 +84,7 @@ fn wall_term(
     d_floor: f32,
     eta2: f32,
 ) -> Vec3 {
-    let beta = mirror_factor(d, normal, depth, d_floor);
-    let s = 2.0 * nu * vol * g * d.length_squared() / (d.length_squared() + eta2);
-    v_rel * (beta * s)
+    -v_rel * wall_coefficient(d, g, nu, vol, normal, depth, d_floor, eta2)
 }
 
 /// The reaction of the viscous wall term on each sample (eq. 19 for friction from viscosity):

@@ -4,12 +4,15 @@
 //! | function | equation |
 //! |---|---|
 //! | [`strain_rate`] | ∇v (eq. 10), M = ∇v + ∇vᵀ, shear rate M = √(½ M:M) (eq. 3), ν (eq. 4) |
-//! | [`viscous_acceleration`] | (1/ρ)∇·φ with φ = ρν(M)M (eq. 2, 11; Morris et al. 1997 pairwise form), plus gravity |
+//! | [`viscous_acceleration`] | (1/ρ)∇·φ with φ = ρν(M)M (eq. 2, 11; Morris et al. 1997 pairwise form), plus gravity, explicit step |
+//! | [`implicit_viscosity`] | the same operator, backward Euler, matrix-free conjugate gradients (stiff fluids) |
 
 mod acceleration;
+mod implicit;
 mod strain_rate;
 
 pub use acceleration::{viscous_acceleration, viscous_wall_loads};
+pub use implicit::{ImplicitResult, ImplicitScratch, implicit_viscosity};
 pub use strain_rate::strain_rate;
 
 use bevy::math::Vec3;
@@ -27,4 +30,43 @@ pub fn mirror_factor(d: Vec3, normal: Vec3, depth: f32, d_floor: f32) -> f32 {
     } else {
         1.0
     }
+}
+
+/// Viscous coupling coefficient cᵢⱼ ≥ 0 (1/s) of two fluid particles in Morris et al.'s
+/// (1997) pairwise form of eq. 11: aᵢ = −Σⱼ cᵢⱼ(vᵢ − vⱼ) with
+/// cᵢⱼ = m(μᵢ + μⱼ)/(ρᵢρⱼ)·|xᵢⱼ·∇Wᵢⱼ|/(|xᵢⱼ|² + η²), μ = ρν; symmetric in i and j.
+/// `d` = xᵢ − xⱼ, `g` = W′(r)/r (≤ 0), `eta2` = 0.01h².
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn fluid_coefficient(
+    d: Vec3,
+    g: f32,
+    rho_i: f32,
+    nu_i: f32,
+    rho_j: f32,
+    nu_j: f32,
+    mass: f32,
+    eta2: f32,
+) -> f32 {
+    let r2 = d.length_squared();
+    -(rho_i * nu_i + rho_j * nu_j) * (mass / (rho_i * rho_j)) * g * r2 / (r2 + eta2)
+}
+
+/// Viscous coefficient c_ik ≥ 0 (1/s) of a fluid particle and a wall sample of volume V_k:
+/// aᵢ = −c_ik(vᵢ − v_k) with c_ik = 2νᵢV_kβ|x·∇W|/(|x|² + η²), β from [`mirror_factor`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn wall_coefficient(
+    d: Vec3,
+    g: f32,
+    nu: f32,
+    vol: f32,
+    normal: Vec3,
+    depth: f32,
+    d_floor: f32,
+    eta2: f32,
+) -> f32 {
+    let beta = mirror_factor(d, normal, depth, d_floor);
+    let r2 = d.length_squared();
+    -2.0 * nu * vol * g * r2 / (r2 + eta2) * beta
 }

@@ -88,6 +88,18 @@ pub fn assert_clean(app: &App) {
 /// Plane Poiseuille (or Couette) channel: periodic x and z, plates normal to y at 0 and L,
 /// `across` particles between them, body force `force` along x.
 pub fn channel_app(material: FluidMaterial, l: f32, across: u32, force: f32) -> App {
+    channel_app_with(material, l, across, force, |_| {})
+}
+
+/// [`channel_app`] with the config adjusted by `tweak` (by default the viscosity is explicit,
+/// so the start-up transient is resolved; the tests of the implicit solve change that).
+pub fn channel_app_with(
+    material: FluidMaterial,
+    l: f32,
+    across: u32,
+    force: f32,
+    tweak: impl FnOnce(&mut SphConfig),
+) -> App {
     let dx = l / across as f32;
     let len = 6.0 * dx;
     let domain = Domain::new(Vec3::ZERO, Vec3::new(len, l, len)).with_periodic(true, false, true);
@@ -100,8 +112,11 @@ pub fn channel_app(material: FluidMaterial, l: f32, across: u32, force: f32) -> 
         // A closed channel has no free surface and no pressure noise to excite; the explicit
         // viscous step is stable up to four times the default factor here.
         viscous_dt_factor: 0.02,
+        viscosity_solver: ViscositySolver::Explicit,
         ..default()
     };
+    let mut config = config;
+    tweak(&mut config);
     let mut app = build_app(config);
     app.world_mut().spawn(
         StaticBoundary::tank(Vec3::ZERO, Vec3::new(len, l, len))

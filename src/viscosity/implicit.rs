@@ -1,0 +1,182 @@
+use bevy::math::Vec3;
+use rayon::prelude::*;
+
+use crate::density::StepGeometry;
+use crate::neighbours::NeighbourLists;
+
+use super::{fluid_coefficient, wall_coefficient};
+
+/// Reused buffers of [`implicit_viscosity`] (one entry per particle; resized, never shrunk).
+#[derive(Clone, Debug, Default)]
+pub struct ImplicitScratch {
+    diagonal: Vec<f32>,
+    b: Vec<Vec3>,
+    r: Vec<Vec3>,
+    z: Vec<Vec3>,
+    p: Vec<Vec3>,
+    q: Vec<Vec3>,
+}
+
+/// Outcome of one implicit viscosity solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImplicitResult {
+    /// Conjugate-gradient iterations.
+    pub iterations: u32,
+    /// Final ‖r‖/‖b‖.
+    pub residual: f32,
+    /// Whether the residual reached the tolerance within the iteration cap.
+    pub converged: bool,
+}
+
+/// Viscous velocity update solved implicitly (backward Euler):
+/// (I + dt·L) v′ = v + dt·g + dt·Σ_k c_ik v_k, written to `v_new`.
+///
+/// L is the viscous operator of [`super::viscous_acceleration`] (Morris et al. 1997, eq. 11 in
+/// pairwise form) with the per-particle Cross viscosity νᵢ frozen at the start of the step
+/// (linearised per step, eq. 4 evaluated by [`super::strain_rate`]):
+/// (L v)ᵢ = Σⱼ cᵢⱼ(vᵢ − vⱼ) + Σ_k c_ik vᵢ with cᵢⱼ = m(μᵢ + μⱼ)/(ρᵢρⱼ)·|xᵢⱼ·∇Wᵢⱼ|/(|xᵢⱼ|² + 0.01h²)
+/// (symmetric, ≥ 0) and the wall coefficient c_ik = 2νᵢV_kβ|x·∇W|/(|x|² + 0.01h²) of a boundary
+/// sample moving with v_k (known, so it goes to the right-hand side). The matrix is symmetric
+/// and diagonally dominant, hence positive definite: Jacobi-preconditioned conjugate gradients
+/// on the three velocity components at once, matrix-free (the coefficients are recomputed
+/// from the neighbour lists in each product), stopping at ‖r‖ ≤ `tolerance`·‖b‖ (f64 sums)
+/// or after `max_iterations`, where the last iterate is kept.
+///
+/// Departure from Weiler et al. (2018): they discretise ∇²v with the
+/// (vᵢⱼ·xᵢⱼ)∇Wᵢⱼ form, a 3×3 block per pair; the Morris form used here makes L the same
+/// scalar matrix for each component, consistent with the explicit path, which therefore agrees
+/// with it to first order in dt.
+#[allow(clippy::too_many_arguments)]
+pub fn implicit_viscosity(
+    lists: &NeighbourLists,
+    geo: &StepGeometry,
+    rest_density: f32,
+    spacing: f32,
+    dt: f32,
+    gravity: Vec3,
+    x: &[Vec3],
+    v: &[Vec3],
+    density: &[f32],
+    nu: &[f32],
+    xb: &[Vec3],
+    vb: &[Vec3],
+    volb: &[f32],
+    normalb: &[Vec3],
+    depthb: &[f32],
+    tolerance: f32,
+    max_iterations: u32,
+    s: &mut ImplicitScratch,
+    v_new: &mut [Vec3],
+) -> ImplicitResult {
+    let n = v.len();
+    let h = geo.kernel.support();
+    let eta2 = 0.01 * h * h;
+    let mass = rest_density * geo.fluid_volume;
+    let d_floor = 0.25 * spacing;
+    s.diagonal.resize(n, 1.0);
+    for buf in [&mut s.b, &mut s.r, &mut s.z, &mut s.p, &mut s.q] {
+        buf.resize(n, Vec3::ZERO);
+    }
+    // Diagonal D = 1 + dt(Σⱼ cᵢⱼ + Σ_k c_ik) and right-hand side b.
+    lists.par_map2(&mut s.diagonal, &mut s.b, |i, nb| {
+        let (xi, nui, rho_i) = (x[i], nu[i], density[i]);
+        let mut sum = 0.0f32;
+        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+            let j = j as usize;
+            let d = geo.periodic.delta(xi, x[j]);
+            sum += fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+        }
+        let mut wall = Vec3::ZERO;
+        for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+            let b = b as usize;
+            let d = geo.periodic.delta(xi, xb[b]);
+            let c = wall_coefficient(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
+            sum += c;
+            wall += vb[b] * c;
+        }
+        (1.0 + dt * sum, v[i] + dt * (gravity + wall))
+    });
+    let b_norm = norm2(&s.b).sqrt().max(1e-30);
+    // Initial guess: the velocity without viscosity.
+    v_new
+        .par_iter_mut()
+        .zip(v.par_iter())
+        .for_each(|(vn, &vi)| *vn = vi + dt * gravity);
+    let apply = |input: &[Vec3], out: &mut [Vec3], diagonal: &[f32]| {
+        lists.par_map(out, |i, nb| {
+            let (xi, nui, rho_i) = (x[i], nu[i], density[i]);
+            let mut off = Vec3::ZERO;
+            for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+                let j = j as usize;
+                let d = geo.periodic.delta(xi, x[j]);
+                off +=
+                    input[j] * fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+            }
+            input[i] * diagonal[i] - off * dt
+        });
+    };
+    // r = b − A x.
+    apply(v_new, &mut s.q, &s.diagonal);
+    s.r.par_iter_mut()
+        .zip(s.b.par_iter().zip(s.q.par_iter()))
+        .for_each(|(r, (b, q))| *r = *b - *q);
+    let mut r_norm = norm2(&s.r).sqrt();
+    let mut result = ImplicitResult {
+        iterations: 0,
+        residual: (r_norm / b_norm) as f32,
+        converged: r_norm <= tolerance as f64 * b_norm,
+    };
+    if result.converged {
+        return result;
+    }
+    precondition(&s.r, &s.diagonal, &mut s.z);
+    s.p.copy_from_slice(&s.z);
+    let mut rz = dot(&s.r, &s.z);
+    while result.iterations < max_iterations {
+        apply(&s.p, &mut s.q, &s.diagonal);
+        let pq = dot(&s.p, &s.q);
+        if !(pq > 0.0) {
+            break;
+        }
+        let alpha = (rz / pq) as f32;
+        v_new
+            .par_iter_mut()
+            .zip(s.p.par_iter())
+            .for_each(|(x, p)| *x += *p * alpha);
+        s.r.par_iter_mut()
+            .zip(s.q.par_iter())
+            .for_each(|(r, q)| *r -= *q * alpha);
+        result.iterations += 1;
+        r_norm = norm2(&s.r).sqrt();
+        result.residual = (r_norm / b_norm) as f32;
+        if r_norm <= tolerance as f64 * b_norm {
+            result.converged = true;
+            break;
+        }
+        precondition(&s.r, &s.diagonal, &mut s.z);
+        let rz_new = dot(&s.r, &s.z);
+        let beta = (rz_new / rz) as f32;
+        rz = rz_new;
+        s.p.par_iter_mut()
+            .zip(s.z.par_iter())
+            .for_each(|(p, z)| *p = *z + *p * beta);
+    }
+    result
+}
+
+fn precondition(r: &[Vec3], diagonal: &[f32], z: &mut [Vec3]) {
+    z.par_iter_mut()
+        .zip(r.par_iter().zip(diagonal.par_iter()))
+        .for_each(|(z, (r, d))| *z = *r / *d);
+}
+
+fn dot(a: &[Vec3], b: &[Vec3]) -> f64 {
+    a.par_iter()
+        .zip(b.par_iter())
+        .map(|(a, b)| a.dot(*b) as f64)
+        .sum()
+}
+
+fn norm2(a: &[Vec3]) -> f64 {
+    dot(a, a)
+}
