@@ -91,6 +91,10 @@ pub struct SphConfig {
     /// outliers. A smaller factor (e.g. 10) tightens the worst particle at about 1.3 more
     /// iterations per step in the dam break (measured 5.17 against 3.83).
     pub max_error_factor: f32,
+    /// Largest existing compression ρ/ρ0 − 1 (fraction) one step's density solve removes;
+    /// deeper overlaps (particles spawned into each other, violent impacts) are relaxed over
+    /// several steps instead of in one explosive push.
+    pub max_density_correction: f32,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,
     pub max_pressure_iterations: u32,
@@ -121,6 +125,7 @@ impl Default for SphConfig {
             divergence_solver: true,
             divergence_tolerance: 1.0e-3,
             max_error_factor: 100.0,
+            max_density_correction: 0.05,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,
             max_divergence_iterations: 100,
@@ -203,6 +208,7 @@ impl SphConfig {
         positive("density_tolerance", self.density_tolerance)?;
         positive("divergence_tolerance", self.divergence_tolerance)?;
         positive("max_error_factor", self.max_error_factor)?;
+        positive("max_density_correction", self.max_density_correction)?;
         if self.max_error_factor < 1.0 {
             return Err(SphError::param(
                 "max_error_factor",

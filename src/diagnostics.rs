@@ -18,6 +18,8 @@ pub struct StepStats {
     /// solve (0 when the step was explicit).
     pub viscosity_iterations: u32,
     pub viscosity_residual: f32,
+    /// The implicit viscosity solve stopped on its cap above the tolerance.
+    pub viscosity_unconverged: bool,
     /// Largest particle speed (m/s) and kinetic energy ½Σm|v|² (J) after the step.
     pub max_speed: f32,
     pub kinetic_energy: f64,
@@ -76,8 +78,13 @@ pub struct SphDiagnostics {
     pub sum_pressure_iterations: u64,
     pub sum_divergence_iterations: u64,
     pub sum_viscosity_iterations: u64,
-    /// Most implicit viscosity iterations in one step.
-    pub max_viscosity_iterations: u32,
+    /// Most iterations one step took in the density, divergence and implicit viscosity
+    /// solves (equal to the config's cap when a solve stopped on the cap).
+    pub peak_pressure_iterations: u32,
+    pub peak_divergence_iterations: u32,
+    pub peak_viscosity_iterations: u32,
+    /// Implicit viscosity solves that stopped on the iteration cap.
+    pub unconverged_viscosity_solves: u64,
     pub max_speed: f32,
     pub nan_count: u64,
     pub escaped: u64,
@@ -132,9 +139,42 @@ impl SphDiagnostics {
         self.sum_pressure_iterations += s.pressure_iterations as u64;
         self.sum_divergence_iterations += s.divergence_iterations as u64;
         self.sum_viscosity_iterations += s.viscosity_iterations as u64;
-        self.max_viscosity_iterations = self.max_viscosity_iterations.max(s.viscosity_iterations);
+        self.peak_pressure_iterations = self.peak_pressure_iterations.max(s.pressure_iterations);
+        self.peak_divergence_iterations =
+            self.peak_divergence_iterations.max(s.divergence_iterations);
+        self.peak_viscosity_iterations = self.peak_viscosity_iterations.max(s.viscosity_iterations);
+        self.unconverged_viscosity_solves += s.viscosity_unconverged as u64;
         self.max_speed = self.max_speed.max(s.max_speed);
         self.nan_count += s.nan_count as u64;
         self.escaped += s.escaped as u64;
+    }
+}
+
+/// Debug builds: panics naming `pass` and the particle when a value it wrote is not finite,
+/// so a broken value is caught in the pass that made it. Release builds compile it away (the
+/// step start and the integration remove non-finite particles, counted in `nan_count`).
+#[inline(always)]
+pub(crate) fn debug_assert_finite<T: Finite>(pass: &str, what: &str, values: &[T]) {
+    if cfg!(debug_assertions) {
+        if let Some(i) = values.iter().position(|x| !x.finite()) {
+            panic!("bevy_viscous_sph: the {pass} pass wrote a non-finite {what} at particle {i}");
+        }
+    }
+}
+
+/// Values [`debug_assert_finite`] can check.
+pub(crate) trait Finite {
+    fn finite(&self) -> bool;
+}
+
+impl Finite for f32 {
+    fn finite(&self) -> bool {
+        self.is_finite()
+    }
+}
+
+impl Finite for bevy::math::Vec3 {
+    fn finite(&self) -> bool {
+        self.is_finite()
     }
 }

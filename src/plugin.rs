@@ -19,6 +19,7 @@ use crate::coupling::bodies::{
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::FluidParticles;
 use crate::fluid::emitter::run_emitters;
+use crate::fluid::relax::{PendingRelaxation, relax_new_fluid};
 use crate::kinematic::drive_kinematic_bodies;
 use crate::probes::record_probes;
 use crate::schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep, advance_fluid};
@@ -56,7 +57,8 @@ impl Plugin for SphPlugin {
             .init_resource::<BoundarySamples>()
             .init_resource::<SphDiagnostics>()
             .init_resource::<SolverState>()
-            .init_resource::<SphTimeStep>();
+            .init_resource::<SphTimeStep>()
+            .init_resource::<PendingRelaxation>();
 
         let mut substep = Schedule::new(SphSubstep);
         substep.set_executor(SingleThreadedExecutor::new());
@@ -123,6 +125,7 @@ impl Plugin for SphPlugin {
                     sync_collider_boundaries,
                     drive_kinematic_bodies,
                     (carve_fluid_from_bodies, read_body_states),
+                    relax_new_fluid,
                 )
                     .chain()
                     .in_set(SphFrameSystems::Setup),

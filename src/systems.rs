@@ -11,14 +11,17 @@ use crate::boundary::friction::coulomb_friction;
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
 use crate::config::SphConfig;
 use crate::density::density_and_factor;
-use crate::diagnostics::{SphDiagnostics, StepStats};
+use crate::diagnostics::{SphDiagnostics, StepStats, debug_assert_finite};
+use crate::fluid::relax::PendingRelaxation;
 use crate::fluid::{FluidBlock, FluidBlockError, FluidBlockSpawned, FluidParticles};
 use crate::integration::integrate_positions;
 use crate::neighbours::z_order;
 use crate::pressure::{SolverInput, solve_density, solve_divergence};
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
-use crate::viscosity::{implicit_viscosity, strain_rate, viscous_acceleration, viscous_wall_loads};
+use crate::viscosity::{
+    implicit_viscosity, rigid_rotation, strain_rate, viscous_acceleration, viscous_wall_loads,
+};
 
 /// Marker: this [`StaticBoundary`] was sampled into body `index` of [`BoundarySamples`].
 #[derive(Component, Clone, Copy, Debug)]
@@ -33,6 +36,7 @@ pub fn spawn_fluid_blocks(
     config: Res<SphConfig>,
     mut particles: ResMut<FluidParticles>,
     mut diag: ResMut<SphDiagnostics>,
+    mut relax: ResMut<PendingRelaxation>,
 ) {
     if blocks.is_empty() || config.validate().is_err() {
         return;
@@ -40,6 +44,13 @@ pub fn spawn_fluid_blocks(
     for (entity, block) in &blocks {
         match block.spawn_into(&mut particles, &config) {
             Ok(count) => {
+                relax.0 |= count > 0;
+                let moved = particles.separate_coincident(config.spacing);
+                if moved > 0 {
+                    warn!(
+                        "bevy_viscous_sph: {moved} particles of fluid block {entity} sat exactly on others; moved apart by a quarter spacing"
+                    );
+                }
                 commands.entity(entity).insert(FluidBlockSpawned { count });
             }
             Err(e) => {
@@ -92,6 +103,12 @@ pub fn neighbour_search(
     let t0 = Instant::now();
     let (geo, rebuilt) = state.ensure(&config);
     let st = &mut *state;
+    st.pending = StepStats::default();
+    let broken = particles.remove_non_finite(&mut st.keep);
+    if broken > 0 {
+        warn!("bevy_viscous_sph: removed {broken} particles made non-finite between steps");
+        st.pending.nan_count = broken;
+    }
     if st.steps_since_sort == 0 {
         z_order(&st.grid, &particles.position, &mut st.keys, &mut st.perm);
         particles.permute(&st.perm, &mut st.permute);
@@ -111,7 +128,6 @@ pub fn neighbour_search(
         &geo.kernel,
         &geo.periodic,
     );
-    st.pending = StepStats::default();
     st.loads.begin(&boundary);
     diag.passes.neighbour_search += 1;
     diag.seconds.neighbour_search += t0.elapsed().as_secs_f64();
@@ -141,6 +157,8 @@ pub fn density_pass(
         &mut p.density,
         &mut p.factor,
     );
+    debug_assert_finite("density", "density", &p.density);
+    debug_assert_finite("density", "factor α", &p.factor);
     diag.seconds.density += t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
     diag.passes.density += 1;
@@ -163,6 +181,7 @@ pub fn density_pass(
             max_tolerance: config.max_error_factor * config.divergence_tolerance,
             min_iterations: 1,
             max_iterations: config.max_divergence_iterations,
+            max_correction: config.max_density_correction,
         };
         let r = solve_divergence(
             &input,
@@ -172,6 +191,7 @@ pub fn density_pass(
             &mut st.v_tmp,
         );
         st.pending.divergence_iterations = r.iterations;
+        debug_assert_finite("divergence solve", "velocity", &p.velocity);
         diag.seconds.divergence_solve += t0.elapsed().as_secs_f64();
         diag.passes.divergence_solve += 1;
     }
@@ -207,6 +227,7 @@ pub fn strain_rate_pass(
         &mut p.shear_rate,
         &mut p.viscosity,
     );
+    debug_assert_finite("strain rate", "viscosity", &p.viscosity);
     diag.passes.strain_rate += 1;
     diag.seconds.viscosity += t0.elapsed().as_secs_f64();
 }
@@ -226,6 +247,7 @@ pub fn viscosity_pass(
     let p = &mut *particles;
     let rho0 = p.rest_density();
     let st = &mut *state;
+    let rotation = rigid_rotation(&p.position, &p.velocity, &geo.periodic);
     if time_step.implicit_viscosity {
         let r = implicit_viscosity(
             &st.lists,
@@ -243,6 +265,7 @@ pub fn viscosity_pass(
             &boundary.volume,
             &boundary.normal,
             &boundary.depth,
+            rotation,
             config.viscosity_tolerance,
             config.max_viscosity_iterations,
             &mut st.implicit,
@@ -250,6 +273,7 @@ pub fn viscosity_pass(
         );
         st.pending.viscosity_iterations = r.iterations;
         st.pending.viscosity_residual = r.residual;
+        st.pending.viscosity_unconverged = !r.converged;
         diag.passes.implicit_viscosity += 1;
     } else {
         viscous_acceleration(
@@ -268,6 +292,7 @@ pub fn viscosity_pass(
             &boundary.volume,
             &boundary.normal,
             &boundary.depth,
+            rotation,
             &mut p.accel,
         );
     }
@@ -292,6 +317,7 @@ pub fn viscosity_pass(
         );
     }
     std::mem::swap(&mut p.velocity, &mut p.accel);
+    debug_assert_finite("viscosity", "velocity", &p.velocity);
     diag.passes.viscosity += 1;
     diag.seconds.viscosity += t0.elapsed().as_secs_f64();
 }
@@ -326,6 +352,7 @@ pub fn artificial_viscosity_pass(
         &mut st.loads,
     );
     std::mem::swap(&mut p.velocity, &mut st.v_tmp);
+    debug_assert_finite("artificial viscosity", "velocity", &p.velocity);
     diag.passes.artificial_viscosity += 1;
     diag.seconds.viscosity += t0.elapsed().as_secs_f64();
 }
@@ -359,6 +386,7 @@ pub fn pressure_pass(
         max_tolerance: config.max_error_factor * config.density_tolerance,
         min_iterations: config.min_pressure_iterations,
         max_iterations: config.max_pressure_iterations,
+        max_correction: config.max_density_correction,
     };
     let r = solve_density(
         &input,
@@ -409,6 +437,8 @@ pub fn pressure_pass(
         .zip(p.kappa.par_iter().zip(p.kappa_v.par_iter()))
         .zip(p.density.par_iter())
         .for_each(|((pr, (k, kv)), rho)| *pr = (k + kv) * rho * rho / rho0);
+    debug_assert_finite("pressure", "velocity", &p.velocity);
+    debug_assert_finite("pressure", "pressure", &p.pressure);
     st.pending.pressure_iterations = r.iterations;
     st.pending.avg_density_error = r.avg_error;
     st.pending.max_density_error = r.max_error;
@@ -478,6 +508,7 @@ pub fn friction_pass(
         });
     }
     std::mem::swap(&mut p.velocity, &mut st.v_tmp);
+    debug_assert_finite("friction", "velocity", &p.velocity);
     diag.passes.friction += 1;
     diag.seconds.friction += t0.elapsed().as_secs_f64();
 }
@@ -505,7 +536,7 @@ pub fn integration_pass(
     stats.max_speed = s.max_speed;
     stats.kinetic_energy = s.kinetic_energy;
     stats.escaped = s.escaped;
-    stats.nan_count = s.nan_count;
+    stats.nan_count += s.nan_count;
     diag.record(stats);
     diag.passes.integration += 1;
     diag.seconds.integration += t0.elapsed().as_secs_f64();

@@ -326,3 +326,42 @@ fn paper_experiments_run() {
         assert_clean(&app);
     }
 }
+
+/// Experiment 1 (Cross, ν0 = 15 m²/s at h = 0.2 m): with the default `Auto` viscosity every
+/// step is implicit and runs at the velocity-CFL step (≥ 150× the explicit limit
+/// C·h²/ν0 = 1.33e-5 s); forced `Explicit`, the step is that limit.
+#[test]
+fn experiment_1_runs_at_the_velocity_cfl_step() {
+    let (scene, dir) =
+        SceneFile::load(Path::new("assets/scenes").join("exp1_pour_cross.ron")).unwrap();
+    let run = |solver: ViscositySolver, seconds: f64| {
+        let mut config = scene.config(None);
+        config.viscosity_solver = solver;
+        let mut app = build_app_with_rapier(config.clone());
+        scene.apply(&mut app, &dir, None).unwrap();
+        app.insert_resource(config);
+        run_until(&mut app, seconds);
+        assert_clean(&app);
+        diagnostics(&app)
+    };
+    let h = 0.2f32;
+    let explicit_limit = 0.005 * h * h / 15.0;
+    let auto = run(ViscositySolver::Auto, 1.0);
+    let mean = auto.simulated_seconds / auto.steps as f64;
+    println!(
+        "Auto: {} steps in {:.2} s, mean dt {mean:.2e} s ({:.0}× the explicit limit {explicit_limit:.2e} s), {:.1} CG iterations per step (peak {})",
+        auto.steps,
+        auto.simulated_seconds,
+        mean / explicit_limit as f64,
+        auto.avg_viscosity_iterations(),
+        auto.peak_viscosity_iterations
+    );
+    assert_eq!(auto.passes.implicit_viscosity, auto.steps);
+    assert!(mean > 150.0 * explicit_limit as f64);
+    assert_eq!(auto.unconverged_viscosity_solves, 0);
+    let explicit = run(ViscositySolver::Explicit, 0.02);
+    let mean_e = explicit.simulated_seconds / explicit.steps as f64;
+    println!("Explicit: {} steps, mean dt {mean_e:.2e} s", explicit.steps);
+    assert_eq!(explicit.passes.implicit_viscosity, 0);
+    assert!(mean_e <= 1.01 * explicit_limit as f64);
+}

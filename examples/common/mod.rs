@@ -114,6 +114,12 @@ pub struct Report {
     pub max_density_error: f32,
     pub avg_pressure_iterations: f64,
     pub avg_divergence_iterations: f64,
+    /// Steps whose viscosity was implicit, their mean and largest CG iterations.
+    pub implicit_viscosity_steps: u64,
+    pub avg_viscosity_iterations: f64,
+    pub peak_viscosity_iterations: u32,
+    /// Mean time step (s).
+    pub mean_dt: f64,
     pub max_speed: f32,
     pub nan_count: u64,
     pub escaped_particles: u64,
@@ -205,6 +211,14 @@ impl Report {
             max_density_error: d.max_density_error,
             avg_pressure_iterations: d.avg_pressure_iterations(),
             avg_divergence_iterations: d.avg_divergence_iterations(),
+            implicit_viscosity_steps: d.passes.implicit_viscosity,
+            avg_viscosity_iterations: d.avg_viscosity_iterations(),
+            peak_viscosity_iterations: d.peak_viscosity_iterations,
+            mean_dt: if d.steps > 0 {
+                d.simulated_seconds / d.steps as f64
+            } else {
+                0.0
+            },
             max_speed: d.max_speed,
             nan_count: d.nan_count,
             escaped_particles: d.escaped,

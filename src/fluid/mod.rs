@@ -4,6 +4,7 @@ mod block;
 pub(crate) mod emitter;
 mod material;
 pub(crate) mod particles;
+pub mod relax;
 
 pub use block::{FluidBlock, FluidBlockError, FluidBlockSpawned};
 pub use emitter::{EmitterState, FluidEmitter};

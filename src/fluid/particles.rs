@@ -131,6 +131,61 @@ impl FluidParticles {
         apply(&mut self.material, perm, &mut tmp.u);
     }
 
+    /// Moves apart particles that sit exactly on top of each other (two blocks spawned in the
+    /// same place, say): every repeat of a position after the first is displaced by Δ/4 in a
+    /// direction of its own (a spherical Fibonacci sequence), which the density solve then
+    /// resolves as an ordinary overlap. Coincident particles have no direction between them,
+    /// so without this they would stay fused, at twice the rest density, forever. Runs when
+    /// particles are added (O(n log n)), never inside a step. Returns how many were moved.
+    pub fn separate_coincident(&mut self, spacing: f32) -> usize {
+        let key = |p: Vec3| (p.x.to_bits(), p.y.to_bits(), p.z.to_bits());
+        let mut order: Vec<u32> = (0..self.len() as u32).collect();
+        order.sort_unstable_by_key(|&i| key(self.position[i as usize]));
+        let mut moved = 0;
+        let mut repeat = 0u32;
+        for w in 1..order.len() {
+            let (a, b) = (order[w - 1] as usize, order[w] as usize);
+            if key(self.position[a]) == key(self.position[b]) {
+                repeat += 1;
+                // Golden-angle spiral on the unit sphere, one direction per repeat.
+                let k = repeat as f32;
+                let z = 1.0 - 2.0 * ((k * 0.618_034).fract());
+                let phi = k * 2.399_963;
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                let dir = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+                self.position[b] += dir * (0.25 * spacing);
+                moved += 1;
+            } else {
+                repeat = 0;
+            }
+        }
+        moved
+    }
+
+    /// Removes the particles that are not finite (position or velocity) and returns how many;
+    /// the step start calls it so that a value broken between steps (by user code, say) is
+    /// dropped before any pass reads it and cannot spread to neighbours.
+    pub(crate) fn remove_non_finite(&mut self, keep: &mut Vec<bool>) -> u32 {
+        use rayon::prelude::*;
+        let bad = self
+            .position
+            .par_iter()
+            .zip(self.velocity.par_iter())
+            .filter(|(x, v)| !(x.is_finite() && v.is_finite()))
+            .count();
+        if bad > 0 {
+            keep.clear();
+            keep.extend(
+                self.position
+                    .iter()
+                    .zip(&self.velocity)
+                    .map(|(x, v)| x.is_finite() && v.is_finite()),
+            );
+            self.retain(keep);
+        }
+        bad as u32
+    }
+
     /// Removes the particles whose `keep` flag is false (escaped ones), keeping order.
     pub(crate) fn retain(&mut self, keep: &[bool]) {
         fn filt<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {

@@ -22,6 +22,8 @@ pub struct SolverInput<'a> {
     pub max_tolerance: f32,
     pub min_iterations: u32,
     pub max_iterations: u32,
+    /// Density solve: largest existing compression ρ/ρ0 − 1 one step removes (fraction).
+    pub max_correction: f32,
 }
 
 /// Outcome of one solve.
@@ -142,6 +144,12 @@ fn iterate<I: Image>(
 /// Density solve (eq. 28–33): iterate until the mean predicted density error
 /// max(ρ*/ρ0 − 1, 0) is below the tolerance; ρ*/ρ0 = ρ/ρ0 + dt·Dρ/Dt/ρ0 (eq. 28, with the
 /// actual ρ(t) rather than the text's assumption ρ(t) = ρ0). `kappa` persists between steps.
+///
+/// Departure: the existing compression ρ/ρ0 − 1 enters capped at `max_correction`, so
+/// particles that start overlapping (or are pushed deep into each other) are separated over
+/// several steps. Uncapped, removing a 100 % overlap in one step of length dt takes speeds
+/// ~Δ/dt; the CFL step then shrinks and the next push is faster still (measured: 2.7 km/s
+/// and escaping particles within 0.1 s of two overlapping blocks).
 pub fn solve_density(
     inp: &SolverInput<'_>,
     v: &mut Vec<Vec3>,
@@ -170,7 +178,10 @@ fn density_solve<I: Image>(
         img,
         inp,
         1.0 / (dt * dt),
-        |i, nb, v| inp.density[i] * inv_rho0 + dt * density_rate(img, inp, i, nb, v) - 1.0,
+        |i, nb, v| {
+            (inp.density[i] * inv_rho0 - 1.0).min(inp.max_correction)
+                + dt * density_rate(img, inp, i, nb, v)
+        },
         1.0,
         v,
         kappa,

@@ -19,6 +19,14 @@ use super::{fluid_coefficient, wall_coefficient};
 ///
 /// Boundary samples are no-slip walls moving with the solid: vᵢ_k = β(vᵢ − v_k) with the
 /// mirror factor β of [`super::mirror_factor`].
+///
+/// Departure (rigid rotation): Morris's form is not invariant under a rigid rotation of the
+/// fluid, since its pair force is along vᵢⱼ, not xᵢⱼ; where a neighbourhood is one-sided (a
+/// free surface) it brakes a rigid spin (a 0.25 m blob of ν = 1 m²/s spinning freely stopped
+/// within 1 s). The fluid-fluid pairs therefore see vᵢⱼ − ω×xᵢⱼ, with `rotation` ω the fluid's
+/// rigid rotation ([`super::rigid_rotation`]): that adds ω × Σⱼ cᵢⱼxᵢⱼ, and with the wall
+/// samples completing the sum (β = 1) the term vanishes wherever the neighbourhood is full, so
+/// channel flows and wall drag are unchanged while a rigid spin is an exact steady state.
 #[allow(clippy::too_many_arguments)]
 pub fn viscous_acceleration(
     lists: &NeighbourLists,
@@ -36,6 +44,7 @@ pub fn viscous_acceleration(
     volb: &[f32],
     normalb: &[Vec3],
     depthb: &[f32],
+    rotation: Vec3,
     v_star: &mut [Vec3],
 ) {
     let h = geo.kernel.support();
@@ -45,10 +54,14 @@ pub fn viscous_acceleration(
     lists.par_map(v_star, |i, nb| {
         let (xi, vi, nui, rho_i) = (x[i], v[i], nu[i], density[i]);
         let mut acc = Vec3::ZERO;
+        // First moment S = Σ c x of the pair coefficients, walls completing it.
+        let mut moment = Vec3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let j = j as usize;
             let d = geo.periodic.delta(xi, x[j]);
-            acc -= (vi - v[j]) * fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+            let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+            acc -= (vi - v[j]) * c;
+            moment += d * c;
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
@@ -64,8 +77,9 @@ pub fn viscous_acceleration(
                 d_floor,
                 eta2,
             );
+            moment += d * wall_coefficient(d, g, nui, volb[b], normalb[b], 0.0, d_floor, eta2);
         }
-        vi + dt * (gravity + acc)
+        vi + dt * (gravity + acc + rotation.cross(moment))
     });
 }
 

@@ -42,6 +42,9 @@ pub struct ImplicitResult {
 /// from the neighbour lists in each product), stopping at ‖r‖ ≤ `tolerance`·‖b‖ (f64 sums)
 /// or after `max_iterations`, where the last iterate is kept.
 ///
+/// The rigid-rotation term ω × Σ c x of [`super::viscous_acceleration`] enters the
+/// right-hand side, so a rigid spin solves the system exactly.
+///
 /// Departure from Weiler et al. (2018): they discretise ∇²v with the
 /// (vᵢⱼ·xᵢⱼ)∇Wᵢⱼ form, a 3×3 block per pair; the Morris form used here makes L the same
 /// scalar matrix for each component, consistent with the explicit path, which therefore agrees
@@ -63,6 +66,7 @@ pub fn implicit_viscosity(
     volb: &[f32],
     normalb: &[Vec3],
     depthb: &[f32],
+    rotation: Vec3,
     tolerance: f32,
     max_iterations: u32,
     s: &mut ImplicitScratch,
@@ -81,10 +85,13 @@ pub fn implicit_viscosity(
     lists.par_map2(&mut s.diagonal, &mut s.b, |i, nb| {
         let (xi, nui, rho_i) = (x[i], nu[i], density[i]);
         let mut sum = 0.0f32;
+        let mut moment = Vec3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let j = j as usize;
             let d = geo.periodic.delta(xi, x[j]);
-            sum += fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+            let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+            sum += c;
+            moment += d * c;
         }
         let mut wall = Vec3::ZERO;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
@@ -93,8 +100,12 @@ pub fn implicit_viscosity(
             let c = wall_coefficient(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
             sum += c;
             wall += vb[b] * c;
+            moment += d * wall_coefficient(d, g, nui, volb[b], normalb[b], 0.0, d_floor, eta2);
         }
-        (1.0 + dt * sum, v[i] + dt * (gravity + wall))
+        (
+            1.0 + dt * sum,
+            v[i] + dt * (gravity + wall + rotation.cross(moment)),
+        )
     });
     let b_norm = norm2(&s.b).sqrt().max(1e-30);
     // Initial guess: the velocity without viscosity.

@@ -15,7 +15,48 @@ pub use acceleration::{viscous_acceleration, viscous_wall_loads};
 pub use implicit::{ImplicitResult, ImplicitScratch, implicit_viscosity};
 pub use strain_rate::strain_rate;
 
-use bevy::math::Vec3;
+use bevy::math::{DMat3, DVec3, Vec3};
+use rayon::prelude::*;
+
+use crate::neighbours::Periodic;
+
+/// The fluid's rigid rotation ω = I⁻¹L (rad/s): angular momentum and inertia tensor about
+/// the centre of mass (equal masses, f64 sums). Zero for a periodic domain (no centre), for
+/// fewer than two particles or a degenerate inertia. See [`viscous_acceleration`] for why
+/// the viscous term needs it.
+pub fn rigid_rotation(x: &[Vec3], v: &[Vec3], periodic: &Periodic) -> Vec3 {
+    if x.len() < 2 || periodic.is_periodic() {
+        return Vec3::ZERO;
+    }
+    let n = x.len() as f64;
+    let (sx, sv) = x
+        .par_iter()
+        .zip(v.par_iter())
+        .map(|(x, v)| (x.as_dvec3(), v.as_dvec3()))
+        .reduce(|| (DVec3::ZERO, DVec3::ZERO), |a, b| (a.0 + b.0, a.1 + b.1));
+    let (c, u) = (sx / n, sv / n);
+    let (l, i) = x
+        .par_iter()
+        .zip(v.par_iter())
+        .map(|(x, v)| {
+            let r = x.as_dvec3() - c;
+            let w = v.as_dvec3() - u;
+            let inertia = DMat3::from_diagonal(DVec3::splat(r.length_squared()))
+                - DMat3::from_cols(r * r.x, r * r.y, r * r.z);
+            (r.cross(w), inertia)
+        })
+        .reduce(|| (DVec3::ZERO, DMat3::ZERO), |a, b| (a.0 + b.0, a.1 + b.1));
+    let det = i.determinant();
+    if !(det.abs() > 1e-30) {
+        return Vec3::ZERO;
+    }
+    let omega = i.inverse() * l;
+    if omega.is_finite() {
+        omega.as_vec3()
+    } else {
+        Vec3::ZERO
+    }
+}
 
 /// Morris et al. (1997) mirror factor β for a fluid particle and a lattice wall sample: the
 /// wall velocity seen by the particle is extrapolated linearly through the wall surface, so

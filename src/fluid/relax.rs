@@ -1,0 +1,151 @@
+//! Overlap relaxation: particles spawned into each other are moved apart before they step.
+
+use bevy::math::Vec3;
+use bevy::prelude::*;
+
+use crate::boundary::BoundarySamples;
+use crate::config::SphConfig;
+use crate::density::density_and_factor;
+use crate::fluid::FluidParticles;
+use crate::pressure::{SolverInput, solve_density};
+use crate::solver_state::SolverState;
+
+/// Set when particles were added; [`relax_new_fluid`] then checks for overlaps once.
+#[derive(Resource, Default, Debug)]
+pub struct PendingRelaxation(pub bool);
+
+/// Outcome of [`relax_overlaps`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Relaxation {
+    pub iterations: u32,
+    /// Largest density error ρ/ρ0 − 1 before and after (fractions).
+    pub max_error_before: f32,
+    pub max_error_after: f32,
+}
+
+/// Largest compression left after relaxing (fraction).
+const TARGET: f32 = 0.02;
+
+/// Moves compressed particles apart by displacement, not by velocity, until no particle is
+/// more than 2 % above the rest density (or after 200 passes): each pass runs the density
+/// solve (eq. 28–33) with v = 0 and a unit time, taking at most 5 % of compression, and
+/// adds the velocity it produced to the positions, each move capped at Δ/10. Velocities are
+/// left as they were, so no kinetic energy is created.
+///
+/// Not in the paper: a fluid spawned into itself (two blocks overlapping, coincident
+/// particles) is at up to twice the rest density, and an incompressible solver would remove
+/// that in one step with speeds ~Δ/dt (measured: particles at km/s, escaping through walls).
+pub fn relax_overlaps(
+    particles: &mut FluidParticles,
+    boundary: &BoundarySamples,
+    state: &mut SolverState,
+    config: &SphConfig,
+) -> Relaxation {
+    let mut out = Relaxation::default();
+    if particles.is_empty() {
+        return out;
+    }
+    let (geo, _) = state.ensure(config);
+    let rho0 = particles.rest_density();
+    let n = particles.len();
+    let st = &mut *state;
+    st.boundary_grid.build(&boundary.position);
+    let mut displacement = vec![Vec3::ZERO; n];
+    let mut kappa = vec![0.0f32; n];
+    let mut scratch = vec![0.0f32; n];
+    let mut tmp = Vec::new();
+    for pass in 0..200 {
+        let p = &mut *particles;
+        st.grid.build(&p.position);
+        let bgrid = (!boundary.is_empty()).then_some(&st.boundary_grid);
+        st.lists
+            .build(&p.position, &st.grid, bgrid, &geo.kernel, &geo.periodic);
+        density_and_factor(
+            &st.lists,
+            &geo,
+            rho0,
+            &p.position,
+            &boundary.position,
+            &boundary.volume,
+            &mut p.density,
+            &mut p.factor,
+        );
+        let max = p
+            .density
+            .iter()
+            .map(|r| r / rho0 - 1.0)
+            .fold(0.0f32, f32::max);
+        if pass == 0 {
+            out.max_error_before = max;
+        }
+        out.max_error_after = max;
+        if max <= TARGET {
+            break;
+        }
+        displacement.fill(Vec3::ZERO);
+        kappa.fill(0.0);
+        let input = SolverInput {
+            lists: &st.lists,
+            geo: &geo,
+            dt: 1.0,
+            x: &p.position,
+            density: &p.density,
+            rest_density: rho0,
+            factor: &p.factor,
+            xb: &boundary.position,
+            vb: &boundary.velocity,
+            volb: &boundary.volume,
+            tolerance: 1.0e-3,
+            max_tolerance: TARGET,
+            min_iterations: 1,
+            max_iterations: 20,
+            max_correction: 0.05,
+        };
+        solve_density(
+            &input,
+            &mut displacement,
+            &mut kappa,
+            &mut scratch,
+            &mut tmp,
+        );
+        let cap = 0.1 * config.spacing;
+        for (x, d) in p.position.iter_mut().zip(&displacement) {
+            let l = d.length();
+            if l.is_finite() && l > 0.0 {
+                *x += *d * (l.min(cap) / l);
+            }
+        }
+        out.iterations = pass + 1;
+    }
+    // The solver's own state starts clean.
+    particles.kappa.fill(0.0);
+    particles.kappa_v.fill(0.0);
+    state.steps_since_sort = 0;
+    out
+}
+
+/// Runs [`relax_overlaps`] once after particles were added (Setup, after the boundaries).
+pub fn relax_new_fluid(
+    mut pending: ResMut<PendingRelaxation>,
+    config: Res<SphConfig>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+) {
+    if !pending.0 {
+        return;
+    }
+    pending.0 = false;
+    if config.validate().is_err() {
+        return;
+    }
+    let r = relax_overlaps(&mut particles, &boundary, &mut state, &config);
+    if r.iterations > 0 {
+        info!(
+            "bevy_viscous_sph: overlapping particles relaxed in {} passes (largest compression {:.1} % → {:.1} %)",
+            r.iterations,
+            r.max_error_before * 100.0,
+            r.max_error_after * 100.0
+        );
+    }
+}
