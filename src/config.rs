@@ -41,9 +41,9 @@ impl Domain {
 /// How the viscous term (eq. 11) is integrated in time.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ViscositySolver {
-    /// Explicit step where it is stable, implicit where it is not: a step is solved
-    /// implicitly when the CFL step is longer than the explicit limit C·h²/ν0,max, so a very
-    /// viscous fluid runs at the velocity-CFL step.
+    /// Explicit where that is cheap, implicit where it is not: a step is solved implicitly
+    /// when the CFL step is more than [`crate::integration::AUTO_IMPLICIT_RATIO`] (4) times
+    /// the explicit limit C·h²/ν0,max, so a very viscous fluid runs at the velocity-CFL step.
     #[default]
     Auto,
     /// Always explicit; the time step obeys dt ≤ C·h²/ν0,max.
@@ -62,7 +62,8 @@ pub struct SphConfig {
     pub gravity: Vec3,
     /// Simulation domain.
     pub domain: Domain,
-    /// CFL factor λ: dt ≤ λ·Δ / v_max.
+    /// CFL factor λ: dt ≤ λ·Δ / v_max, at most 1 (λ = 2 measured 3 of 768 particles
+    /// escaping through a tank wall in the stability suite; above 0.5 a wall-contact limit runs).
     pub cfl: f32,
     /// Viscous limit factor C of the explicit step: dt ≤ C·h²/ν_max.
     pub viscous_dt_factor: f32,
@@ -180,8 +181,12 @@ impl SphConfig {
         }
         positive("sound_speed", self.sound_speed)?;
         positive("cfl", self.cfl)?;
-        if self.cfl > 2.0 {
-            return Err(SphError::param("cfl", self.cfl as f64, "must be <= 2"));
+        if self.cfl > 1.0 {
+            return Err(SphError::param(
+                "cfl",
+                self.cfl as f64,
+                "must be <= 1: at larger factors a particle crosses a whole kernel support in a step and leaks through walls",
+            ));
         }
         positive("viscous_dt_factor", self.viscous_dt_factor)?;
         positive("viscosity_tolerance", self.viscosity_tolerance)?;

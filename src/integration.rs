@@ -6,12 +6,20 @@ use crate::config::{SphConfig, ViscositySolver};
 use crate::fluid::FluidParticles;
 use crate::neighbours::Periodic;
 
+/// [`ViscositySolver::Auto`] solves viscosity implicitly when the CFL step is more than this
+/// many times the explicit limit. Below it the explicit substeps cost about as much as the
+/// conjugate-gradient iterations (an implicit step costs about two explicit ones), and a
+/// floating box measured more sloshing at the longer step (coupling test, ν = 0.01 m²/s,
+/// Δ = 0.03 m: at the explicit limit 1.8e-3 s the box rests at the Archimedes draft within
+/// 0.35 %; implicit at 5e-3 s it still moved at 1.7e-2 m/s after 4 s, 7.7 % off).
+pub const AUTO_IMPLICIT_RATIO: f32 = 4.0;
+
 /// Largest stable step (s) and whether it needs the implicit viscosity solve:
 /// dt ≤ λΔ/v_max (CFL), and dt ≤ C·h²/ν_max (explicit viscosity) unless the step is
 /// implicit, clamped to [min_dt, max_dt]. `max_speed` is the last step's largest speed; the
 /// speed gained from gravity over one max_dt is added so a resting fluid does not take a step
-/// too large for the fall that starts it. [`ViscositySolver::Auto`] goes implicit exactly
-/// when the explicit limit is the shorter one.
+/// too large for the fall that starts it. [`ViscositySolver::Auto`] goes implicit when the
+/// explicit limit is below 1/[`AUTO_IMPLICIT_RATIO`] of the CFL step.
 pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) -> (f32, bool) {
     let h = config.support_radius();
     let v = max_speed + config.gravity.length() * config.max_dt;
@@ -27,7 +35,7 @@ pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) 
     let implicit = match config.viscosity_solver {
         ViscositySolver::Explicit => false,
         ViscositySolver::Implicit => true,
-        ViscositySolver::Auto => viscous < dt,
+        ViscositySolver::Auto => viscous * AUTO_IMPLICIT_RATIO < dt,
     };
     if !implicit {
         dt = dt.min(viscous);

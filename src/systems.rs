@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use crate::boundary::adhesion::boundary_adhesion;
 use crate::boundary::artificial_viscosity::boundary_artificial_viscosity;
+use crate::boundary::contact::{CONTACT_CFL, limit_wall_approach};
 use crate::boundary::friction::coulomb_friction;
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
 use crate::config::SphConfig;
@@ -513,17 +514,37 @@ pub fn friction_pass(
     diag.seconds.friction += t0.elapsed().as_secs_f64();
 }
 
-/// [`crate::SphSystems::Integration`]: positions, escapes, non-finite values, statistics.
+/// [`crate::SphSystems::Integration`]: wall contact ([`limit_wall_approach`], only for
+/// CFL factors above [`CONTACT_CFL`]), positions,
+/// escapes, non-finite values, statistics.
 pub fn integration_pass(
     config: Res<SphConfig>,
     time_step: Res<SphTimeStep>,
     mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
     mut state: ResMut<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
     let t0 = Instant::now();
     let st = &mut *state;
+    if !boundary.is_empty() && config.cfl > CONTACT_CFL {
+        let geo = st.geometry();
+        let p = &mut *particles;
+        st.v_tmp.resize(p.len(), Vec3::ZERO);
+        limit_wall_approach(
+            &st.lists,
+            &geo,
+            config.spacing,
+            time_step.dt,
+            &p.position,
+            &p.velocity,
+            &boundary,
+            &mut st.v_tmp,
+        );
+        std::mem::swap(&mut p.velocity, &mut st.v_tmp);
+    }
     let s = integrate_positions(&mut particles, &config, time_step.dt, &mut st.keep);
+    debug_assert_finite("integration", "position", &particles.position);
     if s.nan_count > 0 {
         warn!(
             "bevy_viscous_sph: removed {} particles with non-finite position or velocity",

@@ -22,7 +22,7 @@ pub struct ImplicitScratch {
 pub struct ImplicitResult {
     /// Conjugate-gradient iterations.
     pub iterations: u32,
-    /// Final ‖r‖/‖b‖.
+    /// Final ‖r‖/‖r0‖.
     pub residual: f32,
     /// Whether the residual reached the tolerance within the iteration cap.
     pub converged: bool,
@@ -39,8 +39,11 @@ pub struct ImplicitResult {
 /// sample moving with v_k (known, so it goes to the right-hand side). The matrix is symmetric
 /// and diagonally dominant, hence positive definite: Jacobi-preconditioned conjugate gradients
 /// on the three velocity components at once, matrix-free (the coefficients are recomputed
-/// from the neighbour lists in each product), stopping at ‖r‖ ≤ `tolerance`·‖b‖ (f64 sums)
-/// or after `max_iterations`, where the last iterate is kept.
+/// from the neighbour lists in each product), starting from one Jacobi step off the inviscid
+/// velocity and stopping at ‖r‖ ≤ `tolerance`·‖r0‖, r0 the inviscid velocity's residual
+/// (dt times the explicit viscous acceleration; relative to ‖b‖ instead, a thin fluid's whole
+/// viscous change sat below the tolerance and was skipped), f64 sums, or after
+/// `max_iterations`, where the last iterate is kept.
 ///
 /// The rigid-rotation term ω × Σ c x of [`super::viscous_acceleration`] enters the
 /// right-hand side, so a rigid spin solves the system exactly.
@@ -107,8 +110,8 @@ pub fn implicit_viscosity(
             v[i] + dt * (gravity + wall + rotation.cross(moment)),
         )
     });
-    let b_norm = norm2(&s.b).sqrt().max(1e-30);
-    // Initial guess: the velocity without viscosity.
+    // x_nv: the velocity without viscosity; its residual r0 = b − A·x_nv is dt times the
+    // explicit viscous acceleration, the scale of what the solve has to find.
     v_new
         .par_iter_mut()
         .zip(v.par_iter())
@@ -126,18 +129,33 @@ pub fn implicit_viscosity(
             input[i] * diagonal[i] - off * dt
         });
     };
-    // r = b − A x.
-    apply(v_new, &mut s.q, &s.diagonal);
-    s.r.par_iter_mut()
-        .zip(s.b.par_iter().zip(s.q.par_iter()))
-        .for_each(|(r, (b, q))| *r = *b - *q);
-    let mut r_norm = norm2(&s.r).sqrt();
+    let residual = |x: &[Vec3], q: &mut [Vec3], r: &mut [Vec3], diagonal: &[f32], b: &[Vec3]| {
+        apply(x, q, diagonal);
+        r.par_iter_mut()
+            .zip(b.par_iter().zip(q.par_iter()))
+            .for_each(|(r, (b, q))| *r = *b - *q);
+        norm2(r).sqrt()
+    };
+    let r0 = residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+    let scale = r0.max(1e-30);
     let mut result = ImplicitResult {
         iterations: 0,
-        residual: (r_norm / b_norm) as f32,
-        converged: r_norm <= tolerance as f64 * b_norm,
+        residual: 0.0,
+        converged: r0 <= 1e-30,
     };
     if result.converged {
+        return result;
+    }
+    // Start from one Jacobi step, x0 = x_nv + D⁻¹r0 (never overshoots, unlike the explicit
+    // step when ν·dt/h² is large).
+    v_new
+        .par_iter_mut()
+        .zip(s.r.par_iter().zip(s.diagonal.par_iter()))
+        .for_each(|(x, (r, d))| *x += *r / *d);
+    let mut r_norm = residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+    result.residual = (r_norm / scale) as f32;
+    if r_norm <= tolerance as f64 * scale {
+        result.converged = true;
         return result;
     }
     precondition(&s.r, &s.diagonal, &mut s.z);
@@ -159,8 +177,8 @@ pub fn implicit_viscosity(
             .for_each(|(r, q)| *r -= *q * alpha);
         result.iterations += 1;
         r_norm = norm2(&s.r).sqrt();
-        result.residual = (r_norm / b_norm) as f32;
-        if r_norm <= tolerance as f64 * b_norm {
+        result.residual = (r_norm / scale) as f32;
+        if r_norm <= tolerance as f64 * scale {
             result.converged = true;
             break;
         }
