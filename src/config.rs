@@ -42,7 +42,7 @@ impl Domain {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ViscositySolver {
     /// Explicit where that is cheap, implicit where it is not: a step is solved implicitly
-    /// when the CFL step is more than [`crate::integration::AUTO_IMPLICIT_RATIO`] (4) times
+    /// when the CFL step is more than [`crate::integration::AUTO_IMPLICIT_RATIO`] (10) times
     /// the explicit limit C·h²/ν0,max, so a very viscous fluid runs at the velocity-CFL step.
     #[default]
     Auto,

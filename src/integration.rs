@@ -8,11 +8,13 @@ use crate::neighbours::Periodic;
 
 /// [`ViscositySolver::Auto`] solves viscosity implicitly when the CFL step is more than this
 /// many times the explicit limit. Below it the explicit substeps cost about as much as the
-/// conjugate-gradient iterations (an implicit step costs about two explicit ones), and a
-/// floating box measured more sloshing at the longer step (coupling test, ν = 0.01 m²/s,
-/// Δ = 0.03 m: at the explicit limit 1.8e-3 s the box rests at the Archimedes draft within
-/// 0.35 %; implicit at 5e-3 s it still moved at 1.7e-2 m/s after 4 s, 7.7 % off).
-pub const AUTO_IMPLICIT_RATIO: f32 = 4.0;
+/// conjugate-gradient iterations (an implicit step costs about two explicit ones), and the
+/// longer step is the less quiet one for a fluid at rest, whichever the viscosity solver:
+/// hydrostatic column (ν = 0.05 m²/s, Δ = 0.05 m, `tests/hydrostatic.rs`): interior pressure
+/// slope error 1.4 % explicit and 0.7 % implicit at dt = 1e-3 s (the explicit limit), 138 %
+/// with speeds of 0.26 m/s implicit at 2.5e-3 s; a floating box (ν = 0.01, Δ = 0.03 m) rested
+/// within 0.35 % of its draft at 1.8e-3 s and still moved at 1.7e-2 m/s after 4 s at 5e-3 s.
+pub const AUTO_IMPLICIT_RATIO: f32 = 10.0;
 
 /// Largest stable step (s) and whether it needs the implicit viscosity solve:
 /// dt ≤ λΔ/v_max (CFL), and dt ≤ C·h²/ν_max (explicit viscosity) unless the step is
