@@ -359,9 +359,14 @@ fn experiment_1_runs_at_the_velocity_cfl_step() {
     assert_eq!(auto.passes.implicit_viscosity, auto.steps);
     assert!(mean > 150.0 * explicit_limit as f64);
     assert_eq!(auto.unconverged_viscosity_solves, 0);
-    let explicit = run(ViscositySolver::Explicit, 0.02);
-    let mean_e = explicit.simulated_seconds / explicit.steps as f64;
-    println!("Explicit: {} steps, mean dt {mean_e:.2e} s", explicit.steps);
+    let explicit = run(ViscositySolver::Explicit, 0.1);
+    // (The emitter's first layer appears at 0.033 s: the clock runs without steps before it.)
+    let last = explicit.last.dt;
+    println!(
+        "Explicit: {} steps in 0.1 s, last dt {last:.2e} s",
+        explicit.steps
+    );
     assert_eq!(explicit.passes.implicit_viscosity, 0);
-    assert!(mean_e <= 1.01 * explicit_limit as f64);
+    assert!(explicit.steps > 4000);
+    assert!(last <= 1.01 * explicit_limit);
 }

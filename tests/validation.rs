@@ -8,12 +8,13 @@ mod validation;
 use validation::{Mode, report};
 
 /// (case, largest error allowed at the finest quick resolution, as a fraction).
-const TOLERANCES: [(&str, f64); 7] = [
+const TOLERANCES: [(&str, f64); 8] = [
     ("Hydrostatic column", 0.05),
     ("Poiseuille start-up (Newtonian)", 0.03),
     ("Couette start-up", 0.02),
     ("Poiseuille, power law (Cross ν∞ = 0)", 0.03),
     ("Poiseuille, Cross model", 0.04),
+    ("Poiseuille, Cross model, implicit viscosity", 0.04),
     ("Dam break front (Martin & Moyce 1952)", 0.25),
     ("Floating box draft (Archimedes)", 0.05),
 ];

@@ -115,14 +115,15 @@ pub fn run_all(mode: Mode, log: impl Fn(&str)) -> Vec<Case> {
 }
 
 /// Runs the cases whose key (`hydrostatic`, `poiseuille`, `couette`, `power_law`, `cross`,
-/// `dam_break`, `floating`) is `only`, or all.
+/// `cross_implicit`, `dam_break`, `floating`) is `only`, or all.
 pub fn run_cases(mode: Mode, only: Option<&str>, log: impl Fn(&str)) -> Vec<Case> {
-    let cases: [(&str, fn(Mode, &dyn Fn(&str)) -> Case); 7] = [
+    let cases: [(&str, fn(Mode, &dyn Fn(&str)) -> Case); 8] = [
         ("hydrostatic", hydrostatic),
         ("poiseuille", poiseuille_newtonian),
         ("couette", couette),
         ("power_law", power_law_poiseuille),
         ("cross", cross_poiseuille),
+        ("cross_implicit", cross_poiseuille_implicit),
         ("dam_break", dam_break),
         ("floating", floating_box),
     ];
@@ -202,7 +203,13 @@ fn pressure_slope(p: &FluidParticles, h: f32, tank: Vec3, depth: f32) -> f64 {
 
 /// Channel L = 1 mm (periodic x and z, plates normal to y), `across` particles between the
 /// plates, body force `force` along x; the top plate's surface slides at `top_speed`.
-fn channel(material: FluidMaterial, across: u32, force: f32, top_speed: f32) -> App {
+fn channel(
+    material: FluidMaterial,
+    across: u32,
+    force: f32,
+    top_speed: f32,
+    viscosity_solver: ViscositySolver,
+) -> App {
     let l = CHANNEL;
     let dx = l / across as f32;
     let len = 6.0 * dx;
@@ -214,6 +221,7 @@ fn channel(material: FluidMaterial, across: u32, force: f32, top_speed: f32) -> 
         max_dt: 1.0,
         max_substeps: 100_000,
         viscous_dt_factor: 0.02,
+        viscosity_solver,
         ..default()
     });
     let w = app.world_mut();
@@ -277,7 +285,13 @@ pub fn poiseuille_newtonian(mode: Mode, log: &dyn Fn(&str)) -> Case {
         .iter()
         .map(|&n| {
             let start = Instant::now();
-            let mut app = channel(FluidMaterial::newtonian(1000.0, NU), n, FORCE, 0.0);
+            let mut app = channel(
+                FluidMaterial::newtonian(1000.0, NU),
+                n,
+                FORCE,
+                0.0,
+                ViscositySolver::Explicit,
+            );
             run_until(&mut app, t_end);
             let t = sim_time(&app);
             let p = app.world().resource::<FluidParticles>();
@@ -303,7 +317,13 @@ pub fn couette(mode: Mode, log: &dyn Fn(&str)) -> Case {
         .iter()
         .map(|&n| {
             let start = Instant::now();
-            let mut app = channel(FluidMaterial::newtonian(1000.0, NU), n, 0.0, v0);
+            let mut app = channel(
+                FluidMaterial::newtonian(1000.0, NU),
+                n,
+                0.0,
+                v0,
+                ViscositySolver::Explicit,
+            );
             run_until(&mut app, t_end);
             let t = sim_time(&app);
             let p = app.world().resource::<FluidParticles>();
@@ -325,6 +345,7 @@ fn shear_thinning(
     name: &str,
     model: CrossModel,
     t_full: f64,
+    solver: ViscositySolver,
     mode: Mode,
     log: &dyn Fn(&str),
 ) -> Case {
@@ -346,7 +367,7 @@ fn shear_thinning(
         .iter()
         .map(|&n| {
             let start = Instant::now();
-            let mut app = channel(material, n, FORCE, 0.0);
+            let mut app = channel(material, n, FORCE, 0.0, solver);
             run_until(&mut app, t_end);
             let p = app.world().resource::<FluidParticles>();
             let err = profile_error(p, n, u_ref_max, |y| {
@@ -375,6 +396,7 @@ pub fn power_law_poiseuille(mode: Mode, log: &dyn Fn(&str)) -> Case {
         "Poiseuille, power law (Cross ν∞ = 0)",
         model,
         3.0,
+        ViscositySolver::Explicit,
         mode,
         log,
     )
@@ -388,7 +410,33 @@ pub fn cross_poiseuille(mode: Mode, log: &dyn Fn(&str)) -> Case {
         i: 10.0,
         n: 0.5,
     };
-    shear_thinning("Poiseuille, Cross model", model, 1.5, mode, log)
+    shear_thinning(
+        "Poiseuille, Cross model",
+        model,
+        1.5,
+        ViscositySolver::Explicit,
+        mode,
+        log,
+    )
+}
+
+/// The Cross case again with implicit viscosity at the frame step (1/40 s, 31–125× the
+/// explicit limit): the same steady state for a fraction of the run time.
+pub fn cross_poiseuille_implicit(mode: Mode, log: &dyn Fn(&str)) -> Case {
+    let model = CrossModel {
+        nu0: 2.0e-6,
+        nu_inf: 2.0e-7,
+        i: 10.0,
+        n: 0.5,
+    };
+    shear_thinning(
+        "Poiseuille, Cross model, implicit viscosity",
+        model,
+        1.5,
+        ViscositySolver::Implicit,
+        mode,
+        log,
+    )
 }
 
 /// Martin & Moyce dam break (a = 1.2 m, column a × 2a, tank 10a long so that the front runs
