@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use crate::boundary::adhesion::boundary_adhesion;
 use crate::boundary::artificial_viscosity::boundary_artificial_viscosity;
-use crate::boundary::contact::{CONTACT_CFL, limit_wall_approach};
+use crate::boundary::contact::{CONTACT_CFL, CONTACT_GAP, limit_wall_approach};
 use crate::boundary::friction::coulomb_friction;
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
 use crate::config::SphConfig;
@@ -534,7 +534,7 @@ pub fn integration_pass(
         limit_wall_approach(
             &st.lists,
             &geo,
-            config.spacing,
+            CONTACT_GAP * config.spacing,
             time_step.dt,
             &p.position,
             &p.velocity,

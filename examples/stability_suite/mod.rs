@@ -395,8 +395,8 @@ pub fn build(key: &str) -> Setup {
             let shift = if key == "overlap" { 0.2 } else { 0.0 };
             // Overlap: in the tank's corner, the second block shifted by half its width plus
             // a quarter spacing (off the first lattice). Coincident: a block in mid-air spawned
-            // twice (at a wall, twice the rest density pushes the wall's neighbours into it
-            // before the pressure builds there: see the README's stability notes).
+            // twice (in the tank's corner, 14 of 1024 particles still end up in the walls:
+            // see the README's stability notes).
             let (lo, off) = if key == "overlap" {
                 (Vec3::ZERO, Vec3::new(shift + 0.0125, 0.0125, 0.0125))
             } else {

@@ -6,8 +6,8 @@ use crate::boundary::{BodyKind, BoundarySamples};
 use crate::density::StepGeometry;
 use crate::neighbours::NeighbourLists;
 
-/// Closest distance to a wall surface a step may bring a particle to, in spacings (0: up to
-/// the surface; a gap of Δ/4 was tried and made the wall kick particles back harder).
+/// Closest distance to a wall surface a step may bring a particle to (0: up to the surface;
+/// a gap of Δ/4 was tried and made the wall kick particles back harder).
 pub const CONTACT_GAP: f32 = 0.0;
 
 /// The contact limit runs only for CFL factors above this: at λ ≤ 0.5 a particle moves at
@@ -15,8 +15,8 @@ pub const CONTACT_GAP: f32 = 0.0;
 /// leaks), so the default λ = 0.4 pays nothing for it.
 pub const CONTACT_CFL: f32 = 0.5;
 
-/// Limits each particle's velocity so that the coming position update x + v·dt stops at
-/// `CONTACT_GAP`·Δ in front of the boundary surface, relative to the surface's own motion.
+/// Limits each particle's velocity so that the coming position update x + v·dt stops `gap`
+/// (m) in front of the boundary surface, relative to the surface's own motion.
 /// The surface seen by particle i is the kernel-weighted mean of its boundary neighbours'
 /// surface points x_k + n_k·d_k and normals n_k (as the friction pass averages them); only
 /// the approaching normal component is removed (a perfectly inelastic contact), so a
@@ -33,14 +33,13 @@ pub const CONTACT_CFL: f32 = 0.5;
 pub fn limit_wall_approach(
     lists: &NeighbourLists,
     geo: &StepGeometry,
-    spacing: f32,
+    gap: f32,
     dt: f32,
     x: &[Vec3],
     v: &[Vec3],
     boundary: &BoundarySamples,
     v_out: &mut [Vec3],
 ) {
-    let gap = CONTACT_GAP * spacing;
     lists.par_map(v_out, |i, nb| {
         let vi = v[i];
         if nb.boundary.is_empty() {

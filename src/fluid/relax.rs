@@ -4,6 +4,7 @@ use bevy::math::Vec3;
 use bevy::prelude::*;
 
 use crate::boundary::BoundarySamples;
+use crate::boundary::contact::limit_wall_approach;
 use crate::config::SphConfig;
 use crate::density::density_and_factor;
 use crate::fluid::FluidParticles;
@@ -54,6 +55,7 @@ pub fn relax_overlaps(
     let mut kappa = vec![0.0f32; n];
     let mut scratch = vec![0.0f32; n];
     let mut tmp = Vec::new();
+    let mut limited = Vec::new();
     for pass in 0..200 {
         let p = &mut *particles;
         st.grid.build(&p.position);
@@ -108,6 +110,22 @@ pub fn relax_overlaps(
             &mut scratch,
             &mut tmp,
         );
+        // No move brings a particle nearer than Δ/2 to a static wall's surface (the pressure
+        // of a doubled density would push the wall's neighbours into it).
+        if !boundary.is_empty() {
+            limited.resize(n, Vec3::ZERO);
+            limit_wall_approach(
+                &st.lists,
+                &geo,
+                0.5 * config.spacing,
+                1.0,
+                &p.position,
+                &displacement,
+                boundary,
+                &mut limited,
+            );
+            std::mem::swap(&mut displacement, &mut limited);
+        }
         let cap = 0.1 * config.spacing;
         for (x, d) in p.position.iter_mut().zip(&displacement) {
             let l = d.length();
