@@ -131,10 +131,6 @@ fn base_config(spacing: f32, size: Vec3) -> SphConfig {
     SphConfig {
         spacing,
         domain: Domain::new(Vec3::ZERO, size),
-        max_density_correction: std::env::var("STAB_CAP")
-            .ok()
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(0.05),
         ..default()
     }
 }
