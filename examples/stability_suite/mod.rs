@@ -389,15 +389,15 @@ pub fn build(key: &str) -> Setup {
         "overlap" | "coincident" => {
             let size = Vec3::ONE;
             let shift = if key == "overlap" { 0.2 } else { 0.0 };
-            // Overlap: in the tank's corner, the second block shifted by half its width plus
-            // a quarter spacing (off the first lattice). Coincident: a block in mid-air spawned
-            // twice (in the tank's corner, 14 of 1024 particles still end up in the walls:
-            // see the README's stability notes).
-            let (lo, off) = if key == "overlap" {
-                (Vec3::ZERO, Vec3::new(shift + 0.0125, 0.0125, 0.0125))
+            // Both in the tank's corner. Overlap: the second block shifted by half its width
+            // plus a quarter spacing (off the first lattice). Coincident: the same block
+            // spawned twice.
+            let off = if key == "overlap" {
+                Vec3::new(shift + 0.0125, 0.0125, 0.0125)
             } else {
-                (Vec3::new(0.3, 0.3, 0.3), Vec3::ZERO)
+                Vec3::ZERO
             };
+            let lo = Vec3::ZERO;
             let hi = lo + Vec3::splat(0.4);
             let (mut app, solids) =
                 tank_with_block(base_config(0.05, size), size, (lo, hi), water, Vec3::ZERO);

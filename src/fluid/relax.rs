@@ -3,11 +3,13 @@
 use bevy::math::Vec3;
 use bevy::prelude::*;
 
+use crate::boundary::BodyKind;
 use crate::boundary::BoundarySamples;
-use crate::boundary::contact::limit_wall_approach;
 use crate::config::SphConfig;
+use crate::density::StepGeometry;
 use crate::density::density_and_factor;
 use crate::fluid::FluidParticles;
+use crate::neighbours::NeighbourLists;
 use crate::pressure::{SolverInput, solve_density};
 use crate::solver_state::SolverState;
 
@@ -30,8 +32,9 @@ const TARGET: f32 = 0.02;
 /// Moves compressed particles apart by displacement, not by velocity, until no particle is
 /// more than 2 % above the rest density (or after 200 passes): each pass runs the density
 /// solve (eq. 28–33) with v = 0 and a unit time, taking at most 5 % of compression, and
-/// adds the velocity it produced to the positions, each move capped at Δ/10. Velocities are
-/// left as they were, so no kinetic energy is created.
+/// adds the velocity it produced to the positions, each move capped at Δ/10 and kept Δ/2 off
+/// every static wall plane the particle is in front of. Velocities are left as they were, so
+/// no kinetic energy is created.
 ///
 /// Not in the paper: a fluid spawned into itself (two blocks overlapping, coincident
 /// particles) is at up to twice the rest density, and an incompressible solver would remove
@@ -110,15 +113,16 @@ pub fn relax_overlaps(
             &mut scratch,
             &mut tmp,
         );
-        // No move brings a particle nearer than Δ/2 to a static wall's surface (the pressure
-        // of a doubled density would push the wall's neighbours into it).
+        // No move brings a particle nearer than Δ/2 to a static wall's surface: the pressure
+        // of a doubled density pushes the wall's neighbours into it (measured: 44 of 1024
+        // coincident particles in a tank corner ended inside the walls without this, 14 with a
+        // kernel-averaged wall plane, none with the per-sample planes).
         if !boundary.is_empty() {
             limited.resize(n, Vec3::ZERO);
-            limit_wall_approach(
+            keep_off_walls(
                 &st.lists,
                 &geo,
                 0.5 * config.spacing,
-                1.0,
                 &p.position,
                 &displacement,
                 boundary,
@@ -166,4 +170,40 @@ pub fn relax_new_fluid(
             r.max_error_after * 100.0
         );
     }
+}
+
+/// Limits each displacement against every static boundary sample's surface plane the particle
+/// is in front of (x_k + n_k·d_k, normal n_k): no move ends nearer than `gap` to such a plane.
+/// Per sample rather than kernel-averaged, so that in a corner each wall holds on its own;
+/// planes the particle is already behind (beside a convex edge) are skipped.
+fn keep_off_walls(
+    lists: &NeighbourLists,
+    geo: &StepGeometry,
+    gap: f32,
+    x: &[Vec3],
+    displacement: &[Vec3],
+    boundary: &BoundarySamples,
+    out: &mut [Vec3],
+) {
+    lists.par_map(out, |i, nb| {
+        let mut d = displacement[i];
+        for &b in nb.boundary {
+            let b = b as usize;
+            if boundary.bodies[boundary.body[b] as usize].kind != BodyKind::Static {
+                continue;
+            }
+            let n = boundary.normal[b];
+            let to_sample = geo.periodic.delta(x[i], boundary.position[b]);
+            let distance = to_sample.dot(n) - boundary.depth[b];
+            if distance < 0.0 {
+                continue;
+            }
+            let least = -(distance - gap).max(0.0);
+            let along = d.dot(n);
+            if along < least {
+                d += n * (least - along);
+            }
+        }
+        d
+    });
 }
