@@ -72,10 +72,6 @@ pub enum Check {
     Empty,
     /// One particle that fell to the floor (above −Δ/2, below its start).
     Single,
-    /// The config is refused with an error naming `field`; nothing steps.
-    Rejected {
-        field: &'static str,
-    },
 }
 
 /// One case ready to run.
@@ -236,7 +232,7 @@ pub fn case_list() -> Vec<(&'static str, &'static str)> {
         ("nu_inf_0", "column, Cross ν0 = 1, ν∞ = 0, I = 1 s, n = 0.5"),
         ("cfl_0.4", "column, water, CFL λ = 0.4"),
         ("cfl_1", "column, water, CFL λ = 1"),
-        ("cfl_2", "column, water, CFL λ = 2 (rejected: λ ≤ 1)"),
+        ("cfl_2", "column, water, CFL λ = 2"),
         (
             "wall_impact_20",
             "0.3 m block of water hits a wall at 20 m/s",
@@ -282,11 +278,7 @@ pub fn build(key: &str) -> Setup {
         // max_dt raised to the frame, so that the CFL condition is what limits the step.
         "cfl_0.4" => column(water, |c| (c.cfl, c.max_dt) = (0.4, FRAME as f32), 1.0),
         "cfl_1" => column(water, |c| (c.cfl, c.max_dt) = (1.0, FRAME as f32), 1.0),
-        "cfl_2" => {
-            let mut s = column(water, |c| (c.cfl, c.max_dt) = (2.0, FRAME as f32), 0.25);
-            s.check = Check::Rejected { field: "cfl" };
-            s
-        }
+        "cfl_2" => column(water, |c| (c.cfl, c.max_dt) = (2.0, FRAME as f32), 1.0),
         "wall_impact_20" => {
             let size = Vec3::new(2.0, 1.0, 1.0);
             let (app, solids) = tank_with_block(
@@ -786,23 +778,6 @@ pub fn run(key: &str, description: &str) -> Outcome {
                 failures.push("the clock did not run".into());
             }
             format!("clock {:.2} s", d.simulated_seconds)
-        }
-        Check::Rejected { field } => {
-            // The expected error is no failure; anything stepping is.
-            failures.retain(|f| !f.starts_with("solver error"));
-            match &d.error {
-                Some(e) if e.to_string().contains(field) => {}
-                other => {
-                    failures.push(format!("expected an error naming `{field}`, got {other:?}"))
-                }
-            }
-            if d.steps > 0 {
-                failures.push(format!("{} steps ran with a rejected config", d.steps));
-            }
-            format!(
-                "rejected: {}",
-                d.error.as_ref().map_or(String::new(), |e| e.to_string())
-            )
         }
         Check::Single => {
             let y = p.position.first().map_or(f32::NAN, |x| x.y);

@@ -17,18 +17,19 @@ pub const CONTACT_CFL: f32 = 0.5;
 
 /// Limits each particle's velocity so that the coming position update x + v·dt stops `gap`
 /// (m) in front of the boundary surface, relative to the surface's own motion.
-/// The surface seen by particle i is the kernel-weighted mean of its boundary neighbours'
-/// surface points x_k + n_k·d_k and normals n_k (as the friction pass averages them); only
-/// the approaching normal component is removed (a perfectly inelastic contact), so a
-/// particle resting at a wall or moving along it is untouched. Returns how many particles
-/// were limited. Writes `v_out`.
+/// Each static boundary neighbour's surface plane (point x_k + n_k·d_k, normal n_k) that the
+/// particle is in front of holds on its own (so each wall of a corner does); only the
+/// approaching normal component beyond what reaches the plane is removed (a perfectly
+/// inelastic contact), so a particle resting at a wall or moving along it is untouched.
+/// Writes `v_out`.
 ///
 /// Not in the paper: at large CFL factors (λ ≥ 1, a particle moving Δ or more per step) the
 /// density solve's linear prediction of the boundary term is too late and particles tunnel
 /// through a two-layer wall (measured in the stability suite's column: 6 particles inside a
-/// wall at λ = 1 without it, none with it). Static solids only: a moving body would need the
-/// contact impulse's reaction (tried on all bodies: a ball entering water at 10 m/s gained
-/// 24 % energy).
+/// wall at λ = 1 and 235 escaped at λ = 2 without it; with a kernel-averaged wall plane 3
+/// still escaped at λ = 2; with the per-sample planes none). Static solids only: a moving
+/// body would need the contact impulse's reaction (tried on all bodies: a ball entering water
+/// at 10 m/s gained 24 % energy).
 #[allow(clippy::too_many_arguments)]
 pub fn limit_wall_approach(
     lists: &NeighbourLists,
@@ -41,42 +42,27 @@ pub fn limit_wall_approach(
     v_out: &mut [Vec3],
 ) {
     lists.par_map(v_out, |i, nb| {
-        let vi = v[i];
-        if nb.boundary.is_empty() {
-            return vi;
-        }
-        let (mut n, mut surface, mut vw, mut wsum) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, 0.0f32);
-        for (&b, &w) in nb.boundary.iter().zip(nb.boundary_w) {
+        let mut vi = v[i];
+        for &b in nb.boundary {
             let b = b as usize;
             // Static solids only: a moving body would need the contact's reaction.
             if boundary.bodies[boundary.body[b] as usize].kind != BodyKind::Static {
                 continue;
             }
-            let nk = boundary.normal[b];
-            n += nk * w;
-            // Periodic images: the surface point relative to the particle.
-            let d = geo.periodic.delta(x[i], boundary.position[b]);
-            surface += (nk * boundary.depth[b] - d) * w;
-            vw += boundary.velocity[b] * w;
-            wsum += w;
+            let n = boundary.normal[b];
+            let to_sample = geo.periodic.delta(x[i], boundary.position[b]);
+            // Distance in front of the sample's surface plane; planes the particle is behind
+            // (beside a convex edge) do not hold it.
+            let distance = to_sample.dot(n) - boundary.depth[b];
+            if distance < 0.0 {
+                continue;
+            }
+            let least = -(distance - gap).max(0.0) / dt;
+            let approach = (vi - boundary.velocity[b]).dot(n);
+            if approach < least {
+                vi += n * (least - approach);
+            }
         }
-        let len = n.length();
-        if wsum <= 0.0 || len < 1e-6 * wsum {
-            return vi;
-        }
-        let n = n / len;
-        // Distance from the particle to the mean surface along n (surface is relative to xᵢ).
-        let distance = -(surface / wsum).dot(n);
-        let vw = vw / wsum;
-        let approach = (vi - vw).dot(n);
-        if approach >= 0.0 {
-            return vi;
-        }
-        let allowed = ((distance - gap) / dt).min(0.0);
-        if approach < allowed {
-            vi + n * (allowed - approach)
-        } else {
-            vi
-        }
+        vi
     });
 }
