@@ -248,7 +248,7 @@ pub fn case_list() -> Vec<(&'static str, &'static str)> {
         ("overlap", "two blocks overlapping by half their width"),
         (
             "coincident",
-            "the same block spawned twice in mid-air (coincident particles)",
+            "the same block spawned twice in a corner (coincident particles)",
         ),
         ("single", "a single particle"),
         ("empty", "no particle"),
