@@ -121,6 +121,15 @@ impl SphDiagnostics {
         }
     }
 
+    /// Mean time step over the run (s); 0 before the first step.
+    pub fn mean_dt(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.simulated_seconds / self.steps as f64
+        }
+    }
+
     /// Mean implicit-viscosity iterations per implicit step.
     pub fn avg_viscosity_iterations(&self) -> f64 {
         if self.passes.implicit_viscosity == 0 {

@@ -214,11 +214,7 @@ impl Report {
             implicit_viscosity_steps: d.passes.implicit_viscosity,
             avg_viscosity_iterations: d.avg_viscosity_iterations(),
             peak_viscosity_iterations: d.peak_viscosity_iterations,
-            mean_dt: if d.steps > 0 {
-                d.simulated_seconds / d.steps as f64
-            } else {
-                0.0
-            },
+            mean_dt: d.mean_dt(),
             max_speed: d.max_speed,
             nan_count: d.nan_count,
             escaped_particles: d.escaped,

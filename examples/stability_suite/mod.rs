@@ -89,6 +89,22 @@ pub struct Setup {
     pub frames: Option<Vec<f64>>,
 }
 
+impl Setup {
+    /// A case with no energy source, H = 1 m, no dynamic body, no own check, fixed frames.
+    pub fn new(app: App, seconds: f64, solids: Vec<Solid>) -> Self {
+        Self {
+            app,
+            seconds,
+            height: 1.0,
+            energy: Energy::Closed,
+            solids,
+            bodies: vec![],
+            check: Check::None,
+            frames: None,
+        }
+    }
+}
+
 /// Result of one case.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Outcome {
@@ -199,16 +215,7 @@ fn column(material: FluidMaterial, tweak: impl FnOnce(&mut SphConfig), seconds: 
         material,
         Vec3::ZERO,
     );
-    Setup {
-        app,
-        seconds,
-        height: 1.0,
-        energy: Energy::Closed,
-        solids,
-        bodies: vec![],
-        check: Check::None,
-        frames: None,
-    }
+    Setup::new(app, seconds, solids)
 }
 
 /// Keys and descriptions of every case, in table order.
@@ -288,16 +295,7 @@ pub fn build(key: &str) -> Setup {
                 water,
                 Vec3::new(20.0, 0.0, 0.0),
             );
-            Setup {
-                app,
-                seconds: 0.5,
-                height: 1.0,
-                energy: Energy::Closed,
-                solids,
-                bodies: vec![],
-                check: Check::None,
-                frames: None,
-            }
+            Setup::new(app, 0.5, solids)
         }
         "body_drop_10" => {
             let size = Vec3::ONE;
@@ -326,14 +324,8 @@ pub fn build(key: &str) -> Setup {
                 radius,
             });
             Setup {
-                app,
-                seconds: 1.0,
-                height: 1.0,
-                energy: Energy::Closed,
-                solids,
                 bodies: vec![ball],
-                check: Check::None,
-                frames: None,
+                ..Setup::new(app, 1.0, solids)
             }
         }
         "spin" => {
@@ -368,14 +360,9 @@ pub fn build(key: &str) -> Setup {
                 }
             }
             Setup {
-                app,
-                seconds: 1.0,
                 height: r,
-                energy: Energy::Closed,
-                solids: vec![],
-                bodies: vec![],
                 check: Check::Spin { omega },
-                frames: None,
+                ..Setup::new(app, 1.0, vec![])
             }
         }
         "overlap" | "coincident" => {
@@ -396,14 +383,9 @@ pub fn build(key: &str) -> Setup {
             app.world_mut()
                 .spawn(FluidBlock::new(lo + off, hi + off, water));
             Setup {
-                app,
-                seconds: 1.0,
-                height: 1.0,
                 energy: Energy::Source,
-                solids,
-                bodies: vec![],
                 check: Check::Compression { max: 0.1 },
-                frames: None,
+                ..Setup::new(app, 1.0, solids)
             }
         }
         "single" => {
@@ -416,14 +398,8 @@ pub fn build(key: &str) -> Setup {
                 Vec3::ZERO,
             );
             Setup {
-                app,
-                seconds: 1.0,
-                height: 1.0,
-                energy: Energy::Closed,
-                solids,
-                bodies: vec![],
                 check: Check::Single,
-                frames: None,
+                ..Setup::new(app, 1.0, solids)
             }
         }
         "empty" => {
@@ -432,14 +408,8 @@ pub fn build(key: &str) -> Setup {
             app.world_mut()
                 .spawn(StaticBoundary::tank(Vec3::ZERO, size));
             Setup {
-                app,
-                seconds: 0.5,
-                height: 1.0,
-                energy: Energy::Closed,
-                solids: vec![],
-                bodies: vec![],
                 check: Check::Empty,
-                frames: None,
+                ..Setup::new(app, 0.5, vec![])
             }
         }
         "frame_spike" => {
@@ -464,17 +434,16 @@ pub fn build(key: &str) -> Setup {
             frames.push(0.0);
             frames.extend(std::iter::repeat_n(1.0 / 60.0, 30));
             Setup {
-                app,
-                seconds: 0.0,
-                height: 1.0,
-                energy: Energy::Closed,
-                solids: vec![Solid::Tank {
-                    min: Vec3::ZERO,
-                    max: size,
-                }],
-                bodies: vec![],
                 check: Check::Spike { dropped: 0.89 },
                 frames: Some(frames),
+                ..Setup::new(
+                    app,
+                    0.0,
+                    vec![Solid::Tank {
+                        min: Vec3::ZERO,
+                        max: size,
+                    }],
+                )
             }
         }
         "spoon" => {
@@ -512,14 +481,9 @@ pub fn build(key: &str) -> Setup {
                 half,
             });
             Setup {
-                app,
-                seconds: 1.0,
                 height: 0.5,
                 energy: Energy::Source,
-                solids,
-                bodies: vec![],
-                check: Check::None,
-                frames: None,
+                ..Setup::new(app, 1.0, solids)
             }
         }
         other => panic!("unknown stability case {other}"),
@@ -797,11 +761,7 @@ pub fn run(key: &str, description: &str) -> Outcome {
         description: description.into(),
         particles: p.len(),
         steps: d.steps,
-        mean_dt: if d.steps > 0 {
-            d.simulated_seconds / d.steps as f64
-        } else {
-            0.0
-        },
+        mean_dt: d.mean_dt(),
         implicit_steps: d.passes.implicit_viscosity,
         max_speed: d.max_speed,
         speed_bound,

@@ -3,13 +3,11 @@
 use bevy::math::Vec3;
 use bevy::prelude::*;
 
-use crate::boundary::BodyKind;
 use crate::boundary::BoundarySamples;
+use crate::boundary::contact::limit_wall_approach;
 use crate::config::SphConfig;
-use crate::density::StepGeometry;
 use crate::density::density_and_factor;
 use crate::fluid::FluidParticles;
-use crate::neighbours::NeighbourLists;
 use crate::pressure::{SolverInput, solve_density};
 use crate::solver_state::SolverState;
 
@@ -119,10 +117,13 @@ pub fn relax_overlaps(
         // kernel-averaged wall plane, none with the per-sample planes).
         if !boundary.is_empty() {
             limited.resize(n, Vec3::ZERO);
-            keep_off_walls(
+            // The displacement as a velocity over a unit time (static walls do not move
+            // along their normals, so their sliding surface velocity changes nothing).
+            limit_wall_approach(
                 &st.lists,
                 &geo,
                 0.5 * config.spacing,
+                1.0,
                 &p.position,
                 &displacement,
                 boundary,
@@ -170,40 +171,4 @@ pub fn relax_new_fluid(
             r.max_error_after * 100.0
         );
     }
-}
-
-/// Limits each displacement against every static boundary sample's surface plane the particle
-/// is in front of (x_k + n_k·d_k, normal n_k): no move ends nearer than `gap` to such a plane.
-/// Per sample rather than kernel-averaged, so that in a corner each wall holds on its own;
-/// planes the particle is already behind (beside a convex edge) are skipped.
-fn keep_off_walls(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    gap: f32,
-    x: &[Vec3],
-    displacement: &[Vec3],
-    boundary: &BoundarySamples,
-    out: &mut [Vec3],
-) {
-    lists.par_map(out, |i, nb| {
-        let mut d = displacement[i];
-        for &b in nb.boundary {
-            let b = b as usize;
-            if boundary.bodies[boundary.body[b] as usize].kind != BodyKind::Static {
-                continue;
-            }
-            let n = boundary.normal[b];
-            let to_sample = geo.periodic.delta(x[i], boundary.position[b]);
-            let distance = to_sample.dot(n) - boundary.depth[b];
-            if distance < 0.0 {
-                continue;
-            }
-            let least = -(distance - gap).max(0.0);
-            let along = d.dot(n);
-            if along < least {
-                d += n * (least - along);
-            }
-        }
-        d
-    });
 }

@@ -5,7 +5,7 @@ use crate::coupling::BodyLoads;
 use crate::density::StepGeometry;
 use crate::neighbours::NeighbourLists;
 
-use super::{fluid_coefficient, wall_coefficient};
+use super::{fluid_coefficient, wall_coefficient, wall_coefficients};
 
 /// Predicted velocity v* = v + dt·(g + (1/ρ)∇·φ) (eq. 25), written to `v_star`.
 ///
@@ -66,18 +66,10 @@ pub fn viscous_acceleration(
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
             let d = geo.periodic.delta(xi, xb[b]);
-            acc += wall_term(
-                d,
-                g,
-                vi - vb[b],
-                nui,
-                volb[b],
-                normalb[b],
-                depthb[b],
-                d_floor,
-                eta2,
-            );
-            moment += d * wall_coefficient(d, g, nui, volb[b], normalb[b], 0.0, d_floor, eta2);
+            let (c, plain) =
+                wall_coefficients(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
+            acc -= (vi - vb[b]) * c;
+            moment += d * plain;
         }
         vi + dt * (gravity + acc + rotation.cross(moment))
     });

@@ -4,7 +4,7 @@ use rayon::prelude::*;
 use crate::density::StepGeometry;
 use crate::neighbours::NeighbourLists;
 
-use super::{fluid_coefficient, wall_coefficient};
+use super::{fluid_coefficient, wall_coefficients};
 
 /// Reused buffers of [`implicit_viscosity`] (one entry per particle; resized, never shrunk).
 #[derive(Clone, Debug, Default)]
@@ -100,10 +100,11 @@ pub fn implicit_viscosity(
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
             let d = geo.periodic.delta(xi, xb[b]);
-            let c = wall_coefficient(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
+            let (c, plain) =
+                wall_coefficients(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
             sum += c;
             wall += vb[b] * c;
-            moment += d * wall_coefficient(d, g, nui, volb[b], normalb[b], 0.0, d_floor, eta2);
+            moment += d * plain;
         }
         (
             1.0 + dt * sum,

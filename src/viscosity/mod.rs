@@ -29,23 +29,24 @@ pub fn rigid_rotation(x: &[Vec3], v: &[Vec3], periodic: &Periodic) -> Vec3 {
         return Vec3::ZERO;
     }
     let n = x.len() as f64;
-    let (sx, sv) = x
-        .par_iter()
-        .zip(v.par_iter())
-        .map(|(x, v)| (x.as_dvec3(), v.as_dvec3()))
-        .reduce(|| (DVec3::ZERO, DVec3::ZERO), |a, b| (a.0 + b.0, a.1 + b.1));
-    let (c, u) = (sx / n, sv / n);
-    let (l, i) = x
+    // One pass: first and second moments about the origin, then shifted to the centre of
+    // mass (parallel-axis theorem; f64 keeps the shift's cancellation harmless).
+    let inertia = |r: DVec3| {
+        DMat3::from_diagonal(DVec3::splat(r.length_squared()))
+            - DMat3::from_cols(r * r.x, r * r.y, r * r.z)
+    };
+    let zero = || (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, DMat3::ZERO);
+    let (sx, sv, sl, si) = x
         .par_iter()
         .zip(v.par_iter())
         .map(|(x, v)| {
-            let r = x.as_dvec3() - c;
-            let w = v.as_dvec3() - u;
-            let inertia = DMat3::from_diagonal(DVec3::splat(r.length_squared()))
-                - DMat3::from_cols(r * r.x, r * r.y, r * r.z);
-            (r.cross(w), inertia)
+            let (x, v) = (x.as_dvec3(), v.as_dvec3());
+            (x, v, x.cross(v), inertia(x))
         })
-        .reduce(|| (DVec3::ZERO, DMat3::ZERO), |a, b| (a.0 + b.0, a.1 + b.1));
+        .reduce(zero, |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3 + b.3));
+    let (c, u) = (sx / n, sv / n);
+    let l = sl - c.cross(u) * n;
+    let i = si - inertia(c) * n;
     let det = i.determinant();
     if !(det.abs() > 1e-30) {
         return Vec3::ZERO;
@@ -107,7 +108,25 @@ pub fn wall_coefficient(
     d_floor: f32,
     eta2: f32,
 ) -> f32 {
+    wall_coefficients(d, g, nu, vol, normal, depth, d_floor, eta2).0
+}
+
+/// [`wall_coefficient`] and the same without the mirror factor (β = 1), which completes the
+/// first moment Σ c x of the rigid-rotation term.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn wall_coefficients(
+    d: Vec3,
+    g: f32,
+    nu: f32,
+    vol: f32,
+    normal: Vec3,
+    depth: f32,
+    d_floor: f32,
+    eta2: f32,
+) -> (f32, f32) {
     let beta = mirror_factor(d, normal, depth, d_floor);
     let r2 = d.length_squared();
-    -2.0 * nu * vol * g * r2 / (r2 + eta2) * beta
+    let plain = -2.0 * nu * vol * g * r2 / (r2 + eta2);
+    (plain * beta, plain)
 }
