@@ -124,6 +124,13 @@ pub struct Grid {
     cell_of: Vec<u32>,
 }
 
+impl Grid {
+    /// Number of points of the last [`Self::build`]: every entry is below it.
+    pub fn point_count(&self) -> usize {
+        self.cell_of.len()
+    }
+}
+
 const OUTSIDE: u32 = u32::MAX;
 
 /// ⌊v⌋ as an integer without a libm call (`floorf` is a function call on baseline x86-64);
@@ -427,7 +434,8 @@ pub struct Neighbours<'a> {
 /// cell.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn gather(
+fn gather<T: RowTest>(
+    test: T,
     grid: &Grid,
     rows: Option<&[(u32, u32)]>,
     xi: Vec3,
@@ -448,17 +456,14 @@ fn gather(
             cand_r2.resize(n + len + 256, 0.0);
         }
         let (cj, cr) = (&mut cand[n..n + len], &mut cand_r2[n..n + len]);
+        if !periodic.any {
+            n += test.open_row(row, xi, h2, skip, cj, cr);
+            return;
+        }
         // Squared distances of the whole row first (a loop over slices that vectorises)...
-        if periodic.any {
-            for (k, r2) in cr.iter_mut().enumerate() {
-                let xj = Vec3::new(row.x[k], row.y[k], row.z[k]);
-                *r2 = periodic.delta(xi, xj).length_squared();
-            }
-        } else {
-            for (((r2, &x), &y), &z) in cr.iter_mut().zip(row.x).zip(row.y).zip(row.z) {
-                let (dx, dy, dz) = (xi.x - x, xi.y - y, xi.z - z);
-                *r2 = dx * dx + dy * dy + dz * dz;
-            }
+        for (k, r2) in cr.iter_mut().enumerate() {
+            let xj = Vec3::new(row.x[k], row.y[k], row.z[k]);
+            *r2 = periodic.delta(xi, xj).length_squared();
         }
         n += compact(row.index, cj, cr, h2, skip);
     };
@@ -471,6 +476,119 @@ fn gather(
         None => grid.for_each_near_slice(xi, take),
     }
     n
+}
+
+/// How [`gather`] tests one row of candidates of an open (non-periodic) domain: keeps those
+/// within √`h2` of `xi` (except `skip`) in front of `cj`/`cr` and returns how many.
+trait RowTest: Copy {
+    fn open_row(
+        self,
+        row: Row<'_>,
+        xi: Vec3,
+        h2: f32,
+        skip: u32,
+        cj: &mut [u32],
+        cr: &mut [f32],
+    ) -> usize;
+}
+
+/// The instructions every build target has (SSE on x86-64, plain loops elsewhere).
+#[derive(Clone, Copy, Debug)]
+struct Baseline;
+
+impl RowTest for Baseline {
+    #[inline(always)]
+    fn open_row(
+        self,
+        row: Row<'_>,
+        xi: Vec3,
+        h2: f32,
+        skip: u32,
+        cj: &mut [u32],
+        cr: &mut [f32],
+    ) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        {
+            gather_open_sse(row, xi, h2, skip, cj, cr)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let len = row.index.len();
+            for (((r2, &x), &y), &z) in cr[..len].iter_mut().zip(row.x).zip(row.y).zip(row.z) {
+                let (dx, dy, dz) = (xi.x - x, xi.y - y, xi.z - z);
+                *r2 = dx * dx + dy * dy + dz * dz;
+            }
+            compact(row.index, &mut cj[..len], &mut cr[..len], h2, skip)
+        }
+    }
+}
+
+/// The open-domain case of [`gather`]'s row loop with SSE (part of the x86-64 baseline): four
+/// squared distances per instruction, a `movmskps` bit mask of those inside √`h2`, and only
+/// the set bits visited. Writes the kept candidates (except `skip`) to the front of `cj`/`cr`
+/// (each at least the row's length) and returns how many.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn gather_open_sse(
+    row: Row<'_>,
+    xi: Vec3,
+    h2: f32,
+    skip: u32,
+    cj: &mut [u32],
+    cr: &mut [f32],
+) -> usize {
+    use std::arch::x86_64::*;
+    let len = row.index.len();
+    assert!(row.x.len() == len && row.y.len() == len && row.z.len() == len);
+    assert!(cj.len() >= len && cr.len() >= len);
+    let mut m = 0usize;
+    let mut k = 0usize;
+    // SAFETY: SSE and SSE2 are part of the x86-64 baseline, so the intrinsics are available;
+    // the loads read k..k + 4 ≤ len of slices of length len (asserted above) and the store
+    // writes the four f32 of `lanes`.
+    unsafe {
+        let (px, py, pz, ph) = (
+            _mm_set1_ps(xi.x),
+            _mm_set1_ps(xi.y),
+            _mm_set1_ps(xi.z),
+            _mm_set1_ps(h2),
+        );
+        while k + 4 <= len {
+            let (x, y, z) = (
+                _mm_loadu_ps(row.x.as_ptr().add(k)),
+                _mm_loadu_ps(row.y.as_ptr().add(k)),
+                _mm_loadu_ps(row.z.as_ptr().add(k)),
+            );
+            let (dx, dy, dz) = (_mm_sub_ps(px, x), _mm_sub_ps(py, y), _mm_sub_ps(pz, z));
+            let r2 = _mm_add_ps(
+                _mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)),
+                _mm_mul_ps(dz, dz),
+            );
+            let mut mask = _mm_movemask_ps(_mm_cmplt_ps(r2, ph)) as u32;
+            if mask != 0 {
+                let mut lanes = [0.0f32; 4];
+                _mm_storeu_ps(lanes.as_mut_ptr(), r2);
+                while mask != 0 {
+                    let l = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let j = row.index[k + l];
+                    cj[m] = j;
+                    cr[m] = lanes[l];
+                    m += (j != skip) as usize;
+                }
+            }
+            k += 4;
+        }
+    }
+    for b in k..len {
+        let (dx, dy, dz) = (xi.x - row.x[b], xi.y - row.y[b], xi.z - row.z[b]);
+        let r2 = dx * dx + dy * dy + dz * dz;
+        let j = row.index[b];
+        cj[m] = j;
+        cr[m] = r2;
+        m += ((r2 < h2) & (j != skip)) as usize;
+    }
+    m
 }
 
 /// ...then keeps, in front and in order, the candidates within √`h2` (except `skip`); returns
@@ -531,17 +649,132 @@ fn append(
     }
 }
 
+/// What building one chunk's lists reads.
+struct ChunkJob<'a> {
+    fluid: &'a [Vec3],
+    fluid_grid: &'a Grid,
+    boundary_grid: Option<&'a Grid>,
+    kernel: &'a CubicSpline,
+    periodic: &'a Periodic,
+    h2: f32,
+}
+
+impl ChunkJob<'_> {
+    /// Rebuilds `chunk`'s lists for the particles `range`, testing rows with `test`.
+    #[inline(always)]
+    fn run<T: RowTest>(&self, test: T, chunk: &mut Chunk, range: std::ops::Range<usize>) {
+        let (start, end) = (range.start, range.end);
+        chunk.start = start;
+        chunk.fluid_offset.clear();
+        chunk.fluid.clear();
+        chunk.fluid_w.clear();
+        chunk.fluid_g.clear();
+        chunk.boundary_offset.clear();
+        chunk.boundary.clear();
+        chunk.boundary_w.clear();
+        chunk.boundary_g.clear();
+        chunk.fluid_offset.push(0);
+        chunk.boundary_offset.push(0);
+        let mut rows = [(0u32, 0u32); MAX_ROWS];
+        for i in start..end {
+            let xi = self.fluid[i];
+            let c = &mut *chunk;
+            let stencil = self
+                .fluid_grid
+                .stencil_rows(xi, &mut rows)
+                .map(|k| &rows[..k]);
+            let (cand, r2) = (&mut c.cand, &mut c.cand_r2);
+            let mut collect =
+                |grid: &Grid, skip: u32, out: (&mut Vec<u32>, &mut Vec<f32>, &mut Vec<f32>)| {
+                    let m = gather(
+                        test,
+                        grid,
+                        stencil,
+                        xi,
+                        skip,
+                        self.h2,
+                        self.periodic,
+                        cand,
+                        r2,
+                    );
+                    append(self.kernel, &cand[..m], &r2[..m], out.0, out.1, out.2);
+                };
+            collect(
+                self.fluid_grid,
+                i as u32,
+                (&mut c.fluid, &mut c.fluid_w, &mut c.fluid_g),
+            );
+            c.fluid_offset.push(c.fluid.len() as u32);
+            if let Some(bg) = self.boundary_grid {
+                collect(
+                    bg,
+                    u32::MAX,
+                    (&mut c.boundary, &mut c.boundary_w, &mut c.boundary_g),
+                );
+            }
+            c.boundary_offset.push(c.boundary.len() as u32);
+        }
+    }
+}
+
 /// CSR neighbour lists of all fluid particles (within the support h, self excluded).
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourLists {
     chunks: Vec<Chunk>,
     len: usize,
+    /// Every fluid / boundary index in the lists is below these (the grids' point counts).
+    fluid_bound: usize,
+    boundary_bound: usize,
+}
+
+/// A per-particle (or per-sample) array checked once against the indices the lists hold
+/// ([`NeighbourLists::fluid_view`], [`NeighbourLists::boundary_view`]), so that reading it at a
+/// neighbour index needs no bounds check per pair in the solver loops.
+#[derive(Clone, Copy, Debug)]
+pub struct ByNeighbour<'a, T>(&'a [T]);
+
+impl<T: Copy> ByNeighbour<'_, T> {
+    /// The element at neighbour index `j`.
+    #[inline(always)]
+    pub fn get(&self, j: u32) -> T {
+        debug_assert!((j as usize) < self.0.len());
+        // SAFETY: a `ByNeighbour` is made only by `NeighbourLists::{fluid,boundary}_view`,
+        // which check that the slice is at least as long as the grid the lists' indices were
+        // taken from, and the lists (private) hold only entries of that grid.
+        unsafe { *self.0.get_unchecked(j as usize) }
+    }
 }
 
 impl NeighbourLists {
     /// Number of particles the lists were built for.
     pub fn len(&self) -> usize {
         self.len
+    }
+
+    /// `values` indexed by the lists' fluid neighbour indices without a check per pair.
+    /// Panics if `values` is shorter than the fluid grid the lists were built from.
+    #[inline]
+    pub fn fluid_view<'a, T>(&self, values: &'a [T]) -> ByNeighbour<'a, T> {
+        assert!(
+            values.len() >= self.fluid_bound,
+            "fluid array of {} for lists of {} particles",
+            values.len(),
+            self.fluid_bound
+        );
+        ByNeighbour(values)
+    }
+
+    /// `values` indexed by the lists' boundary indices without a check per pair.
+    /// Panics if `values` is shorter than the boundary grid the lists were built from.
+    #[inline]
+    pub fn boundary_view<'a, T>(&self, values: &'a [T]) -> ByNeighbour<'a, T> {
+        assert!(
+            values.len() >= self.boundary_bound,
+            "boundary array of {} for lists of {} samples",
+            values.len(),
+            self.boundary_bound
+        );
+        ByNeighbour(values)
     }
 
     pub fn is_empty(&self) -> bool {
@@ -562,6 +795,8 @@ impl NeighbourLists {
         let nchunks = n.div_ceil(CHUNK);
         self.chunks.resize_with(nchunks, Chunk::default);
         self.len = n;
+        self.fluid_bound = fluid_grid.point_count();
+        self.boundary_bound = boundary_grid.map_or(0, Grid::point_count);
         let h2 = kernel.support() * kernel.support();
         debug_assert!(boundary_grid.is_none_or(|b| b.same_layout(fluid_grid)));
         self.chunks
@@ -570,34 +805,15 @@ impl NeighbourLists {
             .for_each(|(ci, chunk)| {
                 let start = ci * CHUNK;
                 let end = (start + CHUNK).min(n);
-                chunk.start = start;
-                chunk.fluid_offset.clear();
-                chunk.fluid.clear();
-                chunk.fluid_w.clear();
-                chunk.fluid_g.clear();
-                chunk.boundary_offset.clear();
-                chunk.boundary.clear();
-                chunk.boundary_w.clear();
-                chunk.boundary_g.clear();
-                chunk.fluid_offset.push(0);
-                chunk.boundary_offset.push(0);
-                let mut rows = [(0u32, 0u32); MAX_ROWS];
-                for i in start..end {
-                    let xi = fluid[i];
-                    let c = &mut *chunk;
-                    let stencil = fluid_grid.stencil_rows(xi, &mut rows).map(|k| &rows[..k]);
-                    let (cand, r2) = (&mut c.cand, &mut c.cand_r2);
-                    let mut collect = |grid: &Grid, skip: u32, out: (&mut Vec<u32>, &mut Vec<f32>, &mut Vec<f32>)| {
-                        let m = gather(grid, stencil, xi, skip, h2, periodic, cand, r2);
-                        append(kernel, &cand[..m], &r2[..m], out.0, out.1, out.2);
-                    };
-                    collect(fluid_grid, i as u32, (&mut c.fluid, &mut c.fluid_w, &mut c.fluid_g));
-                    c.fluid_offset.push(c.fluid.len() as u32);
-                    if let Some(bg) = boundary_grid {
-                        collect(bg, u32::MAX, (&mut c.boundary, &mut c.boundary_w, &mut c.boundary_g));
-                    }
-                    c.boundary_offset.push(c.boundary.len() as u32);
-                }
+                let job = ChunkJob {
+                    fluid,
+                    fluid_grid,
+                    boundary_grid,
+                    kernel,
+                    periodic,
+                    h2,
+                };
+                job.run(Baseline, chunk, start..end);
             });
     }
 

@@ -46,15 +46,21 @@ fn density_rate<I: Image>(
     v: &[Vec3],
 ) -> f32 {
     let (xi, vi) = (inp.x[i], v[i]);
+    let (x, v) = (inp.lists.fluid_view(inp.x), inp.lists.fluid_view(v));
     let mut rate = 0.0f32;
     for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-        let j = j as usize;
-        rate += (vi - v[j]).dot(img.delta(xi, inp.x[j])) * g;
+        rate += (vi - v.get(j)).dot(img.delta(xi, x.get(j))) * g;
     }
     rate *= inp.geo.fluid_volume;
-    for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-        let b = b as usize;
-        rate += (vi - inp.vb[b]).dot(img.delta(xi, inp.xb[b])) * (g * inp.volb[b]);
+    if !nb.boundary.is_empty() {
+        let (xb, vb, volb) = (
+            inp.lists.boundary_view(inp.xb),
+            inp.lists.boundary_view(inp.vb),
+            inp.lists.boundary_view(inp.volb),
+        );
+        for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+            rate += (vi - vb.get(b)).dot(img.delta(xi, xb.get(b))) * (g * volb.get(b));
+        }
     }
     rate
 }
@@ -67,18 +73,21 @@ fn apply_stiffness<I: Image>(
     v: &[Vec3],
     v_new: &mut [Vec3],
 ) {
+    let (x, k) = (inp.lists.fluid_view(inp.x), inp.lists.fluid_view(kappa));
+    let (xb, volb) = (
+        inp.lists.boundary_view(inp.xb),
+        inp.lists.boundary_view(inp.volb),
+    );
     inp.lists.par_map(v_new, |i, nb| {
         let (xi, ki) = (inp.x[i], kappa[i]);
         let mut dv = Vec3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            let j = j as usize;
-            dv += img.delta(xi, inp.x[j]) * ((ki + kappa[j]) * g);
+            dv += img.delta(xi, x.get(j)) * ((ki + k.get(j)) * g);
         }
         dv *= inp.geo.fluid_volume;
         if ki != 0.0 {
             for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-                let b = b as usize;
-                dv += img.delta(xi, inp.xb[b]) * (ki * g * inp.volb[b]);
+                dv += img.delta(xi, xb.get(b)) * (ki * g * volb.get(b));
             }
         }
         v[i] - inp.dt * dv
