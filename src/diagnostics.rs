@@ -50,6 +50,9 @@ pub struct PassCounts {
     pub artificial_viscosity: u64,
     /// Adhesion at boundaries (negative-pressure attraction kept).
     pub adhesion: u64,
+    /// Heat conduction (fluids with a thermal model), and its sub-steps in all.
+    pub heat: u64,
+    pub heat_substeps: u64,
 }
 
 /// Wall time spent in each pass since start (s), for profiling.
@@ -62,6 +65,7 @@ pub struct PassSeconds {
     pub pressure_solve: f64,
     pub friction: f64,
     pub integration: f64,
+    pub heat: f64,
 }
 
 /// Diagnostics of the fluid solver, updated every substep.

@@ -107,11 +107,21 @@ pub fn integrate_positions(
     }
 }
 
-/// Largest ν the explicit step must resolve (m²/s): ν0 of every material (ν ≤ ν0).
+/// Largest ν the explicit step must resolve (m²/s): ν0 of every material (ν ≤ ν0), times the
+/// thermal factor at the coldest particle for materials with a [`crate::ThermalModel`].
 pub fn max_viscosity(particles: &FluidParticles) -> f32 {
+    let coldest = if particles.any_thermal() {
+        particles
+            .temperature
+            .iter()
+            .copied()
+            .fold(f32::INFINITY, f32::min)
+    } else {
+        f32::INFINITY
+    };
     particles
         .materials
         .iter()
-        .map(|m| m.rheology.nu0)
+        .map(|m| m.viscosity(0.0, coldest))
         .fold(0.0, f32::max)
 }

@@ -42,6 +42,7 @@ pub mod density;
 pub mod diagnostics;
 pub mod error;
 pub mod fluid;
+pub mod heat;
 pub mod integration;
 pub mod kernel;
 pub mod kinematic;
@@ -63,6 +64,7 @@ pub use diagnostics::{SphDiagnostics, StepStats};
 pub use error::SphError;
 pub use fluid::{
     CrossModel, FluidBlock, FluidBlockError, FluidEmitter, FluidMaterial, FluidParticles,
+    ThermalModel,
 };
 pub use kinematic::{KinematicMotion, Motion};
 pub use plugin::SphPlugin;
@@ -77,6 +79,6 @@ pub mod prelude {
         FluidBlockError, FluidEmitter, FluidForces, FluidMaterial, FluidParticles, KinematicMotion,
         Motion, Probe, ProbeRecorder, SceneError, SceneFile, SphBoundary, SphConfig,
         SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSystems, StaticBoundary,
-        ViscositySolver,
+        ThermalModel, ViscositySolver,
     };
 }

@@ -28,6 +28,11 @@ pub struct SolverState {
     pub(crate) v_tmp: Vec<Vec3>,
     pub(crate) implicit: ImplicitScratch,
     pub(crate) keep: Vec<bool>,
+    /// Heat pass buffers: diffusivity per particle, the next temperatures, and the fixed
+    /// temperature per boundary sample (NaN: insulated).
+    pub(crate) heat_diffusivity: Vec<f32>,
+    pub(crate) heat_tmp: Vec<f32>,
+    pub(crate) sample_temperature: Vec<f32>,
     pub(crate) steps_since_sort: u32,
     /// Largest speed after the last step (m/s), for the CFL condition.
     pub max_speed: f32,

@@ -15,6 +15,7 @@ use crate::density::density_and_factor;
 use crate::diagnostics::{SphDiagnostics, StepStats, debug_assert_finite};
 use crate::fluid::relax::PendingRelaxation;
 use crate::fluid::{FluidBlock, FluidBlockError, FluidBlockSpawned, FluidParticles};
+use crate::heat::{conduct_heat, diffusivities, heat_substeps};
 use crate::integration::integrate_positions;
 use crate::neighbours::z_order;
 use crate::pressure::{SolverInput, solve_density, solve_divergence};
@@ -80,6 +81,7 @@ pub fn sample_static_boundaries(
                 let index = samples.add_body(Some(entity), BodyKind::Static, boundary.friction, s);
                 let range = samples.bodies[index].samples.clone();
                 samples.velocity[range].fill(boundary.surface_velocity);
+                samples.bodies[index].temperature = boundary.temperature;
                 commands.entity(entity).insert(BoundarySampled { index });
             }
             Err(e) => {
@@ -198,6 +200,60 @@ pub fn density_pass(
     }
 }
 
+/// [`crate::SphSystems::Viscosity`], before the viscosity: heat conduction over the step
+/// ([`crate::heat`]), sub-cycled at its own stability limit. Runs when a material has a
+/// [`crate::ThermalModel`].
+pub fn heat_pass(
+    config: Res<SphConfig>,
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let t0 = Instant::now();
+    let geo = state.geometry();
+    let st = &mut *state;
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    diffusivities(&p.material, &p.materials, &mut st.heat_diffusivity);
+    let a_max = st.heat_diffusivity.iter().copied().fold(0.0f32, f32::max);
+    st.sample_temperature.clear();
+    st.sample_temperature.extend(
+        boundary
+            .body
+            .iter()
+            .map(|&b| boundary.bodies[b as usize].temperature.unwrap_or(f32::NAN)),
+    );
+    let n = heat_substeps(time_step.dt, geo.kernel.support(), a_max);
+    let dt = time_step.dt / n as f32;
+    st.heat_tmp.resize(p.len(), 0.0);
+    for _ in 0..n {
+        conduct_heat(
+            &st.lists,
+            &geo,
+            dt,
+            &p.position,
+            &p.density,
+            rho0,
+            &st.heat_diffusivity,
+            &p.temperature,
+            config.spacing,
+            &boundary.position,
+            &boundary.volume,
+            &boundary.normal,
+            &boundary.depth,
+            &st.sample_temperature,
+            &mut st.heat_tmp,
+        );
+        std::mem::swap(&mut p.temperature, &mut st.heat_tmp);
+    }
+    debug_assert_finite("heat", "temperature", &p.temperature);
+    diag.passes.heat += 1;
+    diag.passes.heat_substeps += n as u64;
+    diag.seconds.heat += t0.elapsed().as_secs_f64();
+}
+
 /// [`crate::SphSystems::Viscosity`], first half: shear rate and ν (eq. 10, 3, 4).
 pub fn strain_rate_pass(
     config: Res<SphConfig>,
@@ -219,6 +275,7 @@ pub fn strain_rate_pass(
         &p.density,
         &p.material,
         &p.materials,
+        &p.temperature,
         config.spacing,
         &boundary.position,
         &boundary.velocity,

@@ -123,6 +123,7 @@ fn implicit_cross_poiseuille_matches_reference() {
     let material = FluidMaterial {
         rest_density: 1000.0,
         rheology: model,
+        thermal: None,
     };
     let mut app = channel_app_with(material, L, ACROSS, F, |c| {
         c.viscosity_solver = ViscositySolver::Implicit

@@ -55,6 +55,7 @@ fn check_shear_thinning(model: CrossModel, seconds: f64, tolerance: f32) {
         FluidMaterial {
             rest_density: 1000.0,
             rheology: model,
+            thermal: None,
         },
         L,
         ACROSS,

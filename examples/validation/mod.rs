@@ -362,6 +362,7 @@ fn shear_thinning(
     let material = FluidMaterial {
         rest_density: 1000.0,
         rheology: model,
+        thermal: None,
     };
     let points = channel_sizes(mode, true)
         .iter()

@@ -44,6 +44,9 @@ pub struct SphBoundary {
     /// ½ the fluid meets the collider at its surface, as at the lattice walls of a
     /// [`crate::StaticBoundary`]. Capped at half the body's smallest half-extent.
     pub inset: f32,
+    /// Fixed surface temperature (K) for heat conduction into fluids with a
+    /// [`crate::ThermalModel`] (a hot plate); `None` (default): insulated.
+    pub temperature: Option<f32>,
 }
 
 impl Default for SphBoundary {
@@ -54,6 +57,7 @@ impl Default for SphBoundary {
             adhesion: 0.0,
             spacing_factor: 1.0,
             inset: 0.5,
+            temperature: None,
         }
     }
 }
@@ -97,6 +101,9 @@ impl SphBoundary {
             if !(ok && value.is_finite()) {
                 return Err(crate::SphError::param(field, value as f64, requirement));
             }
+        }
+        if let Some(t) = self.temperature {
+            crate::error::positive("SphBoundary::temperature", t)?;
         }
         Ok(())
     }

@@ -29,6 +29,8 @@ pub struct BoundaryBody {
     pub artificial_viscosity: f32,
     /// Fraction of the negative-pressure attraction kept at this body (0: none).
     pub adhesion: f32,
+    /// Fixed surface temperature (K) seen by the heat pass; `None`: insulated.
+    pub temperature: Option<f32>,
     /// Force and torque (about the centre of mass) of the fluid on the body in the last step
     /// (N, N·m), eq. 20–21.
     pub force: Vec3,
@@ -179,6 +181,11 @@ impl BoundarySamples {
         self.position.is_empty()
     }
 
+    /// Whether any body has a fixed temperature.
+    pub fn any_heated(&self) -> bool {
+        self.bodies.iter().any(|b| b.temperature.is_some())
+    }
+
     /// Whether any body has friction μ > 0 (the friction pass runs).
     pub fn any_friction(&self) -> bool {
         self.bodies.iter().any(|b| b.friction > 0.0)
@@ -252,6 +259,7 @@ impl BoundarySamples {
             friction,
             artificial_viscosity: 0.0,
             adhesion: 0.0,
+            temperature: None,
             force: Vec3::ZERO,
             torque: Vec3::ZERO,
             report: kind != BodyKind::Static,

@@ -48,6 +48,9 @@ pub struct StaticBoundary {
     /// conveyor belt: the wall terms (viscosity, friction, divergence) see it. Meant to be
     /// tangential (a sliding plate in Couette flow); zero for a still wall.
     pub surface_velocity: Vec3,
+    /// Fixed surface temperature (K) for fluids with a [`crate::ThermalModel`]; `None`:
+    /// insulated.
+    pub temperature: Option<f32>,
 }
 
 impl StaticBoundary {
@@ -58,6 +61,7 @@ impl StaticBoundary {
             sampling: BoundarySampling::Lattice { layers: 2 },
             friction: 0.0,
             surface_velocity: Vec3::ZERO,
+            temperature: None,
         }
     }
 
@@ -68,7 +72,14 @@ impl StaticBoundary {
             sampling: BoundarySampling::Lattice { layers: 2 },
             friction: 0.0,
             surface_velocity: Vec3::ZERO,
+            temperature: None,
         }
+    }
+
+    /// The surface is held at temperature `t` (K), see [`Self::temperature`].
+    pub fn with_temperature(mut self, t: f32) -> Self {
+        self.temperature = Some(t);
+        self
     }
 
     pub fn with_sampling(mut self, sampling: BoundarySampling) -> Self {
@@ -90,6 +101,9 @@ impl StaticBoundary {
     /// Samples (position, normal into the fluid, volume, depth) at the config's spacing.
     pub fn sample(&self, config: &SphConfig) -> Result<Vec<(Vec3, Vec3, f32, f32)>, SphError> {
         crate::error::non_negative("boundary.friction", self.friction)?;
+        if let Some(t) = self.temperature {
+            crate::error::positive("boundary.temperature", t)?;
+        }
         if !self.surface_velocity.is_finite() {
             return Err(SphError::InvalidScene(format!(
                 "boundary.surface_velocity must be finite, got {}",

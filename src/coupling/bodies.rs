@@ -150,6 +150,7 @@ pub fn sync_collider_boundaries(
         b.report = kind != BodyKind::Static || has_forces;
         b.artificial_viscosity = boundary.artificial_viscosity;
         b.adhesion = boundary.adhesion;
+        b.temperature = boundary.temperature;
         samples.place_moving_bodies();
         let mut e = commands.entity(entity);
         e.insert(key);

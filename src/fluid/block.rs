@@ -20,6 +20,8 @@ pub struct FluidBlock {
     pub material: FluidMaterial,
     /// Initial velocity (m/s).
     pub velocity: Vec3,
+    /// Initial temperature (K).
+    pub temperature: f32,
 }
 
 /// Marker: the block's particles were added; `count` particles.
@@ -39,7 +41,14 @@ impl FluidBlock {
             max,
             material,
             velocity: Vec3::ZERO,
+            temperature: crate::fluid::particles::DEFAULT_TEMPERATURE,
         }
+    }
+
+    /// The same block at temperature `t` (K).
+    pub fn with_temperature(mut self, t: f32) -> Self {
+        self.temperature = t;
+        self
     }
 
     /// Lattice positions of the block at `spacing` (m), without touching any storage.
@@ -67,6 +76,7 @@ impl FluidBlock {
                 "fluid block: min, max and velocity must be finite".into(),
             ));
         }
+        crate::error::positive("fluid block temperature", self.temperature)?;
         if !self.max.cmpgt(self.min).all() {
             return Err(SphError::InvalidScene(format!(
                 "fluid block: max {} must exceed min {} on every axis",
@@ -90,7 +100,7 @@ impl FluidBlock {
         let mat = particles.add_material(self.material)?;
         particles.position.reserve(count);
         for p in self.lattice(config.spacing) {
-            particles.push(p, self.velocity, mat);
+            particles.push_at(p, self.velocity, mat, self.temperature);
         }
         Ok(count)
     }

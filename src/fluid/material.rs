@@ -53,11 +53,59 @@ impl CrossModel {
     }
 }
 
-/// A fluid: rest density ρ0 (kg/m³) and its rheology.
+/// Temperature dependence of a fluid (butter, wax, lava): heat conduction and a viscosity
+/// that rises steeply as the fluid cools below its melting point.
+///
+/// ν(M, T) = f(T)·ν_Cross(M) with f(T) = min(exp(b·(T_m − T)), f_max) below T_m and 1 above:
+/// the whole Cross curve (ν0 and ν∞) is scaled, so a cold block stays solid-like under shear
+/// too, and a melted one has the paper's values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThermalModel {
+    /// Thermal diffusivity a = k/(ρc_p) (m²/s).
+    pub diffusivity: f32,
+    /// Temperature T_m at and above which the Cross parameters apply unchanged (K).
+    pub melting_point: f32,
+    /// Growth rate b of the viscosity factor below T_m (1/K).
+    pub hardening: f32,
+    /// Largest viscosity factor f_max ≥ 1 (the solid-like limit).
+    pub max_factor: f32,
+}
+
+impl ThermalModel {
+    /// f(T) ≥ 1, the factor on the Cross viscosity at temperature `t` (K).
+    #[inline]
+    pub fn viscosity_factor(&self, t: f32) -> f32 {
+        if t >= self.melting_point {
+            1.0
+        } else {
+            (self.hardening * (self.melting_point - t))
+                .exp()
+                .min(self.max_factor)
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), SphError> {
+        non_negative("material.thermal.diffusivity", self.diffusivity)?;
+        positive("material.thermal.melting_point", self.melting_point)?;
+        non_negative("material.thermal.hardening", self.hardening)?;
+        if !(self.max_factor >= 1.0 && self.max_factor.is_finite()) {
+            return Err(SphError::param(
+                "material.thermal.max_factor",
+                self.max_factor as f64,
+                "must be finite and >= 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A fluid: rest density ρ0 (kg/m³), its rheology, and optionally its temperature dependence.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FluidMaterial {
     pub rest_density: f32,
     pub rheology: CrossModel,
+    /// `None`: temperature plays no part (no heat pass for this fluid).
+    pub thermal: Option<ThermalModel>,
 }
 
 impl FluidMaterial {
@@ -70,6 +118,7 @@ impl FluidMaterial {
         Self {
             rest_density,
             rheology: CrossModel::newtonian(nu),
+            thermal: None,
         }
     }
 
@@ -77,12 +126,34 @@ impl FluidMaterial {
         Self {
             rest_density,
             rheology: CrossModel { nu0, nu_inf, i, n },
+            thermal: None,
+        }
+    }
+
+    /// The same fluid with a temperature dependence.
+    pub fn with_thermal(mut self, thermal: ThermalModel) -> Self {
+        self.thermal = Some(thermal);
+        self
+    }
+
+    /// ν(M, T) (m²/s): eq. 4 at shear rate `m` (1/s), times f(T) of the thermal model at
+    /// temperature `t` (K) if there is one.
+    #[inline]
+    pub fn viscosity(&self, m: f32, t: f32) -> f32 {
+        let nu = self.rheology.viscosity(m);
+        match &self.thermal {
+            Some(th) => nu * th.viscosity_factor(t),
+            None => nu,
         }
     }
 
     pub fn validate(&self) -> Result<(), SphError> {
         positive("material.rest_density", self.rest_density)?;
-        self.rheology.validate()
+        self.rheology.validate()?;
+        if let Some(t) = &self.thermal {
+            t.validate()?;
+        }
+        Ok(())
     }
 }
 

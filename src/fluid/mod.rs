@@ -8,5 +8,5 @@ pub mod relax;
 
 pub use block::{FluidBlock, FluidBlockError, FluidBlockSpawned};
 pub use emitter::{EmitterState, FluidEmitter};
-pub use material::{CrossModel, FluidMaterial};
-pub use particles::FluidParticles;
+pub use material::{CrossModel, FluidMaterial, ThermalModel};
+pub use particles::{DEFAULT_TEMPERATURE, FluidParticles};

@@ -7,6 +7,9 @@ use super::material::FluidMaterial;
 use crate::config::SphConfig;
 use crate::error::SphError;
 
+/// Temperature of fluid spawned without one (K): 20 °C.
+pub const DEFAULT_TEMPERATURE: f32 = 293.15;
+
 /// All fluid particles, one array per quantity (SoA). Index `i` is the same particle in
 /// every array; the order changes when the solver re-sorts particles in z-order.
 /// Mass is uniform per material: mᵢ = ρ0·Δ³.
@@ -22,6 +25,8 @@ pub struct FluidParticles {
     pub viscosity: Vec<f32>,
     /// Shear rate M (1/s), eq. 3 (zero when no material is shear-dependent).
     pub shear_rate: Vec<f32>,
+    /// Temperature T (K); changes only for materials with a [`super::ThermalModel`].
+    pub temperature: Vec<f32>,
     /// Pressure p (Pa) of the last step, p = (κ + κᵛ)ρ²/ρ0 from both DFSPH solvers (diagnostic).
     pub pressure: Vec<f32>,
     /// Index into [`Self::materials`].
@@ -71,6 +76,11 @@ impl FluidParticles {
             .any(|m| m.rheology.is_shear_dependent())
     }
 
+    /// Whether any material has a temperature dependence (the heat pass runs).
+    pub fn any_thermal(&self) -> bool {
+        self.materials.iter().any(|m| m.thermal.is_some())
+    }
+
     /// Registers `material` (validated) and returns its index.
     pub fn add_material(&mut self, material: FluidMaterial) -> Result<u16, SphError> {
         material.validate()?;
@@ -93,14 +103,20 @@ impl FluidParticles {
         Ok((self.materials.len() - 1) as u16)
     }
 
-    /// Appends one particle at rest state (ρ = ρ0, ν = ν0).
+    /// Appends one particle at rest state (ρ = ρ0, ν = ν0) at [`DEFAULT_TEMPERATURE`].
     pub fn push(&mut self, position: Vec3, velocity: Vec3, material: u16) {
+        self.push_at(position, velocity, material, DEFAULT_TEMPERATURE);
+    }
+
+    /// Like [`Self::push`] at temperature `temperature` (K); ν = ν(0, T).
+    pub fn push_at(&mut self, position: Vec3, velocity: Vec3, material: u16, temperature: f32) {
         let m = self.materials[material as usize];
         self.position.push(position);
         self.velocity.push(velocity);
         self.density.push(m.rest_density);
-        self.viscosity.push(m.rheology.nu0);
+        self.viscosity.push(m.viscosity(0.0, temperature));
         self.shear_rate.push(0.0);
+        self.temperature.push(temperature);
         self.pressure.push(0.0);
         self.material.push(material);
         self.factor.push(0.0);
@@ -124,6 +140,7 @@ impl FluidParticles {
         apply(&mut self.density, perm, &mut tmp.f);
         apply(&mut self.viscosity, perm, &mut tmp.f);
         apply(&mut self.shear_rate, perm, &mut tmp.f);
+        apply(&mut self.temperature, perm, &mut tmp.f);
         apply(&mut self.pressure, perm, &mut tmp.f);
         apply(&mut self.factor, perm, &mut tmp.f);
         apply(&mut self.kappa, perm, &mut tmp.f);
@@ -204,6 +221,7 @@ impl FluidParticles {
         filt(&mut self.density, keep);
         filt(&mut self.viscosity, keep);
         filt(&mut self.shear_rate, keep);
+        filt(&mut self.temperature, keep);
         filt(&mut self.pressure, keep);
         filt(&mut self.factor, keep);
         filt(&mut self.kappa, keep);

@@ -227,7 +227,17 @@ impl Check for SceneMaterial {
 impl Check for SceneFluid {
     fn check(&self) -> Result<(), String> {
         match self {
-            SceneFluid::Block { min, max, .. } => box_check(*min, *max),
+            SceneFluid::Block {
+                min,
+                max,
+                temperature,
+                ..
+            } => {
+                if let Some(t) = temperature {
+                    positive_value("temperature", *t)?;
+                }
+                box_check(*min, *max)
+            }
             SceneFluid::Emitter { .. } => self.to_emitter().map(|_| ()).map_err(|e| e.to_string()),
         }
     }
@@ -235,6 +245,9 @@ impl Check for SceneFluid {
 
 impl Check for SceneBody {
     fn check(&self) -> Result<(), String> {
+        if let Some(t) = self.temperature {
+            positive_value("temperature", t)?;
+        }
         match self.shape {
             SceneShape::Tank { min, max } => {
                 box_check(min, max)?;

@@ -118,6 +118,9 @@ pub enum SceneMaterial {
         #[serde(deserialize_with = "positive")]
         density: f32,
         nu: f32,
+        /// Temperature dependence (heat conduction, viscosity rising below the melting point).
+        #[serde(default)]
+        thermal: Option<SceneThermal>,
     },
     /// Cross model ν = ν∞ + (ν0 − ν∞)/(1 + (I·M)ⁿ); `i` is I (s), `n` is n.
     Cross {
@@ -127,7 +130,20 @@ pub enum SceneMaterial {
         nu_inf: f32,
         i: f32,
         n: f32,
+        #[serde(default)]
+        thermal: Option<SceneThermal>,
     },
+}
+
+/// [`crate::ThermalModel`] of a material: diffusivity (m²/s), melting point (K), hardening
+/// (1/K) and the largest viscosity factor.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneThermal {
+    pub diffusivity: f32,
+    pub melting_point: f32,
+    pub hardening: f32,
+    pub max_factor: f32,
 }
 
 /// Fluid in the scene.
@@ -144,6 +160,9 @@ pub enum SceneFluid {
         material: SceneMaterial,
         #[serde(default, deserialize_with = "finite3")]
         velocity: [f32; 3],
+        /// Initial temperature (K); default 293.15.
+        #[serde(default)]
+        temperature: Option<f32>,
     },
     /// A stream poured through the box `min..max` at `velocity` (along one axis) from
     /// `start` to `stop` (s).
@@ -190,6 +209,9 @@ pub struct SceneBody {
     /// Prescribed motion of a `Kinematic` body.
     #[serde(default)]
     pub motion: Option<SceneMotion>,
+    /// Fixed surface temperature (K) for heat conduction; default: insulated.
+    #[serde(default)]
+    pub temperature: Option<f32>,
 }
 
 /// Shapes. `Tank` is a closed container (static only, axis-aligned, lattice walls that give

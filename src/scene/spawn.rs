@@ -17,15 +17,29 @@ use crate::{BoundaryShape, SphBoundary, StaticBoundary};
 
 impl SceneMaterial {
     pub fn to_material(&self) -> FluidMaterial {
-        match *self {
-            SceneMaterial::Newtonian { density, nu } => FluidMaterial::newtonian(density, nu),
+        let (m, thermal) = match *self {
+            SceneMaterial::Newtonian {
+                density,
+                nu,
+                thermal,
+            } => (FluidMaterial::newtonian(density, nu), thermal),
             SceneMaterial::Cross {
                 density,
                 nu0,
                 nu_inf,
                 i,
                 n,
-            } => FluidMaterial::cross(density, nu0, nu_inf, i, n),
+                thermal,
+            } => (FluidMaterial::cross(density, nu0, nu_inf, i, n), thermal),
+        };
+        match thermal {
+            Some(t) => m.with_thermal(crate::fluid::ThermalModel {
+                diffusivity: t.diffusivity,
+                melting_point: t.melting_point,
+                hardening: t.hardening,
+                max_factor: t.max_factor,
+            }),
+            None => m,
         }
     }
 }
@@ -124,9 +138,11 @@ impl SceneFile {
                     max,
                     material,
                     velocity,
+                    temperature,
                 } => {
                     world.spawn(FluidBlock {
                         velocity: Vec3::from(*velocity),
+                        temperature: temperature.unwrap_or(crate::fluid::DEFAULT_TEMPERATURE),
                         ..FluidBlock::new(
                             Vec3::from(*min),
                             Vec3::from(*max),
@@ -187,7 +203,9 @@ fn spawn_body(world: &mut World, b: &SceneBody, dir: &Path) -> Result<(), String
                 Transform::from_translation(centre),
             ));
         }
-        world.spawn((name, s.with_friction(b.friction)));
+        let mut s = s.with_friction(b.friction);
+        s.temperature = b.temperature;
+        world.spawn((name, s));
         return Ok(());
     }
     let collider = match &b.shape {
@@ -211,6 +229,7 @@ fn spawn_body(world: &mut World, b: &SceneBody, dir: &Path) -> Result<(), String
         friction: b.friction,
         artificial_viscosity: b.artificial_viscosity,
         adhesion: b.adhesion,
+        temperature: b.temperature,
         ..default()
     };
     let transform = Transform::from_translation(position).with_rotation(rotation);

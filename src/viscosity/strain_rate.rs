@@ -20,6 +20,8 @@ use super::mirror_factor;
 /// it M depended on the arrangement: a Cross Poiseuille flow at 15 particles across ran 20 %
 /// slow (too high a viscosity) while 10 and 20 across were within 2 %. Where Kᵢ is nearly
 /// singular (det < 0.25, a sparse free surface) the plain sum is kept.
+///
+/// A material with a [`crate::ThermalModel`] has its ν scaled by f(Tᵢ) (not in the paper).
 #[allow(clippy::too_many_arguments)]
 pub fn strain_rate(
     lists: &NeighbourLists,
@@ -30,6 +32,7 @@ pub fn strain_rate(
     density: &[f32],
     material: &[u16],
     materials: &[FluidMaterial],
+    temperature: &[f32],
     spacing: f32,
     xb: &[Vec3],
     vb: &[Vec3],
@@ -65,7 +68,7 @@ pub fn strain_rate(
         let m = grad + grad.transpose();
         let mm = m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared();
         let rate = (0.5 * mm).sqrt();
-        let nu = materials[material[i] as usize].rheology.viscosity(rate);
+        let nu = materials[material[i] as usize].viscosity(rate, temperature[i]);
         (rate, nu)
     });
 }

@@ -1,0 +1,125 @@
+//! Heat conduction for fluids with a [`ThermalModel`] (butter on a hot plate): an explicit SPH
+//! Laplacian between fluid particles and from solids held at a fixed temperature, sub-cycled
+//! inside the fluid step so that it never limits the step.
+//!
+//! Not in the paper (its melting butter, experiment 5, gives no heat model); the form is
+//! Cleary & Monaghan (1999), "Conduction modelling using smoothed particle hydrodynamics",
+//! eq. 7 in diffusivity form for a fluid of uniform ρc_p. Assumed: no heat exchange with the
+//! air (the free surface is insulated), perfect contact with heated solids, insulated solids
+//! without a temperature, no latent heat.
+
+use bevy::math::Vec3;
+
+use crate::density::StepGeometry;
+use crate::fluid::FluidMaterial;
+use crate::neighbours::NeighbourLists;
+use crate::viscosity::mirror_factor;
+
+/// η² = `ETA2_FACTOR`·h² keeps 1/(r² + η²) finite for close pairs (Cleary & Monaghan).
+pub const ETA2_FACTOR: f32 = 0.01;
+
+/// Explicit stability limit of the heat sub-steps: Δt_heat ≤ `HEAT_DT_FACTOR`·h²/a_max.
+pub const HEAT_DT_FACTOR: f32 = 0.1;
+
+/// Most heat sub-steps in one fluid step (then the sub-step is longer than the limit: a
+/// warning-free cap that keeps a mis-set diffusivity from stalling the step).
+pub const MAX_HEAT_SUBSTEPS: u32 = 64;
+
+/// Number of heat sub-steps for a fluid step `dt` (s) at support `h` (m) and largest
+/// diffusivity `a_max` (m²/s); at least 1.
+pub fn heat_substeps(dt: f32, h: f32, a_max: f32) -> u32 {
+    if !(a_max > 0.0) {
+        return 1;
+    }
+    let limit = HEAT_DT_FACTOR * h * h / a_max;
+    ((dt / limit).ceil() as u32).clamp(1, MAX_HEAT_SUBSTEPS)
+}
+
+/// Per-particle diffusivity a (m²/s; 0 without a thermal model) into `out`.
+pub fn diffusivities(material: &[u16], materials: &[FluidMaterial], out: &mut Vec<f32>) {
+    out.clear();
+    out.extend(
+        material
+            .iter()
+            .map(|&m| materials[m as usize].thermal.map_or(0.0, |t| t.diffusivity)),
+    );
+}
+
+/// One explicit step of length `dt` (s) of ∂T/∂t = ∇·(a∇T) (Cleary & Monaghan 1999, eq. 7):
+///
+/// dTᵢ/dt = Σⱼ (mρ0/(ρᵢρⱼ))·2aᵢⱼ(Tᵢ − Tⱼ)·gᵢⱼrᵢⱼ²/(rᵢⱼ² + η²)
+///        + Σ_k (V_kρ0/ρᵢ)·2aᵢ(Tᵢ − T_k)·g_ik r_ik²/(r_ik² + η²)
+///
+/// with g = W′(r)/r (< 0), so xᵢⱼ·∇ᵢWᵢⱼ = g r², a = k/(ρ0c_p), aᵢⱼ = 2aᵢaⱼ/(aᵢ + aⱼ) (the
+/// harmonic mean: continuous flux between fluids of different diffusivity; 0 if either is 0),
+/// and the second sum over boundary samples whose body has a temperature
+/// (`sample_temperature[k]` finite; NaN: insulated), T_k extrapolated through the wall as
+/// the viscous term does with the wall velocity (Morris et al. 1997:
+/// Tᵢ − T_k → β(Tᵢ − T_k), β = [`mirror_factor`]), so the wall's temperature holds at its
+/// surface (without it the layer beside a hot plate lagged by 10 % of the difference). The fluid pair weight is symmetric, so
+/// the fluid's heat Σ mT changes only through heated solids. Reads `t`, writes `t_new` (K).
+#[allow(clippy::too_many_arguments)]
+pub fn conduct_heat(
+    lists: &NeighbourLists,
+    geo: &StepGeometry,
+    dt: f32,
+    x: &[Vec3],
+    density: &[f32],
+    rest_density: f32,
+    diffusivity: &[f32],
+    t: &[f32],
+    spacing: f32,
+    xb: &[Vec3],
+    volb: &[f32],
+    normalb: &[Vec3],
+    depthb: &[f32],
+    sample_temperature: &[f32],
+    t_new: &mut [f32],
+) {
+    let h = geo.kernel.support();
+    let eta2 = ETA2_FACTOR * h * h;
+    let mass = rest_density * geo.fluid_volume;
+    let (xv, rho, a, tv) = (
+        lists.fluid_view(x),
+        lists.fluid_view(density),
+        lists.fluid_view(diffusivity),
+        lists.fluid_view(t),
+    );
+    lists.par_map(t_new, |i, nb| {
+        let (xi, ai, ti) = (x[i], diffusivity[i], t[i]);
+        if ai == 0.0 {
+            return ti;
+        }
+        let weight = mass * rest_density / density[i];
+        let mut rate = 0.0f32;
+        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+            let aj = a.get(j);
+            if aj == 0.0 {
+                continue;
+            }
+            let r2 = geo.periodic.delta(xi, xv.get(j)).length_squared();
+            let aij = 2.0 * ai * aj / (ai + aj);
+            rate += weight / rho.get(j) * 2.0 * aij * (ti - tv.get(j)) * g * r2 / (r2 + eta2);
+        }
+        if !nb.boundary.is_empty() {
+            let to_volume = rest_density / density[i];
+            let (xbv, vbv, tb) = (
+                lists.boundary_view(xb),
+                lists.boundary_view(volb),
+                lists.boundary_view(sample_temperature),
+            );
+            let (nbv, dbv) = (lists.boundary_view(normalb), lists.boundary_view(depthb));
+            for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+                let tk = tb.get(b);
+                if tk.is_nan() {
+                    continue;
+                }
+                let d = geo.periodic.delta(xi, xbv.get(b));
+                let r2 = d.length_squared();
+                let beta = mirror_factor(d, nbv.get(b), dbv.get(b), 0.25 * spacing);
+                rate += vbv.get(b) * to_volume * 2.0 * ai * beta * (ti - tk) * g * r2 / (r2 + eta2);
+            }
+        }
+        ti + dt * rate
+    });
+}
