@@ -11,6 +11,13 @@ use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode, Velo
 use bevy_viscous_sph::prelude::*;
 use bevy_viscous_sph::probes::ProbeSeries;
 
+#[cfg(feature = "render")]
+pub mod surface;
+
+/// Example-specific results for the report's `extra` field, kept up to date by the example.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct ReportExtras(pub serde_json::Value);
+
 /// `--headless`, `--seconds S`, `--spacing M`, `--report PATH`, `--screenshot PATH`, and for
 /// the examples that take them, `--export DIR` and positional arguments (a scene file).
 #[derive(Clone, Debug, Resource)]
@@ -128,6 +135,8 @@ pub struct Report {
     pub bodies: Vec<BodyReport>,
     /// Probe time series (scenes with probes).
     pub probes: Vec<ProbeSeries>,
+    /// What the example itself measures ([`ReportExtras`]; null if nothing).
+    pub extra: serde_json::Value,
 }
 
 /// One rigid body in the report: pose, velocity and the fluid's load on it (SI units).
@@ -221,6 +230,7 @@ impl Report {
             error: d.error.as_ref().map(|e| e.to_string()),
             bodies: Vec::new(),
             probes: Vec::new(),
+            extra: serde_json::Value::Null,
         }
     }
 }
@@ -245,7 +255,67 @@ pub fn report(app: &mut App, example: &str, wall: f64) -> Report {
         .get_resource::<ProbeRecorder>()
         .map(|p| p.series.clone())
         .unwrap_or_default();
+    r.extra = w
+        .get_resource::<ReportExtras>()
+        .map(|e| e.0.clone())
+        .unwrap_or_default();
     r
+}
+
+/// Loads the example's scene file (`assets/scenes/{example}.ron`, or the positional argument)
+/// and builds the headless or windowed app for it with the common flags; the scene's own
+/// duration applies without `--seconds`. Exits with a message on bad flags or a bad scene.
+pub fn scene_example(
+    example: &str,
+    camera: impl FnOnce(&SceneFile) -> (Vec3, f32),
+) -> (App, Flags, SceneFile) {
+    let fail = |m: &str| -> ! {
+        eprintln!("{m}");
+        std::process::exit(2)
+    };
+    let mut flags = Flags::parse_with_extras(1.0).unwrap_or_else(|e| fail(&e));
+    if flags.export.is_some() {
+        fail("this example does not take --export (the scene example does)");
+    }
+    let file = match flags.positional.as_slice() {
+        [] => format!("{}/assets/scenes/{example}.ron", env!("CARGO_MANIFEST_DIR")),
+        [f] => f.clone(),
+        _ => fail("at most one scene file expected"),
+    };
+    let (scene, dir) = SceneFile::load(&file).unwrap_or_else(|e| fail(&e.to_string()));
+    if !flags.seconds_given {
+        flags.seconds = scene.duration;
+    }
+    let config = scene.config(flags.spacing);
+    let mut app = if flags.headless {
+        headless_app(config)
+    } else {
+        #[cfg(feature = "render")]
+        {
+            let (focus, radius) = camera(&scene);
+            window::windowed_app(config, &flags, example, focus, radius)
+        }
+        #[cfg(not(feature = "render"))]
+        {
+            let _ = camera;
+            unreachable!("headless without the render feature")
+        }
+    };
+    if let Err(e) = scene.apply(&mut app, &dir, flags.spacing) {
+        fail(&format!("{file}: {e}"));
+    }
+    app.insert_resource(flags.clone());
+    (app, flags, scene)
+}
+
+/// Runs an app from [`scene_example`]: headless to the end with the report, or the window.
+pub fn run_example(app: App, example: &str, flags: &Flags) {
+    if flags.headless {
+        run_headless(app, example, flags);
+    } else {
+        let mut app = app;
+        app.run();
+    }
 }
 
 pub fn write_report(path: &Option<PathBuf>, r: &Report) {
@@ -345,7 +415,14 @@ pub mod window {
         example: String,
         shot_frame: Option<u32>,
         frames_after: u32,
+        /// Frames drawn since start, and whether the report has been written.
+        frames: u32,
+        reported: bool,
     }
+
+    /// Frames drawn before a screenshot (the renderer compiles its pipelines over the first
+    /// frames; under lavapipe the first ones show nothing).
+    const SETTLE_FRAMES: u32 = 30;
 
     /// A windowed app showing the fluid; exits after `flags.seconds` of simulated time
     /// (writing the report, and the screenshot if asked).
@@ -376,6 +453,8 @@ pub mod window {
             example: example.into(),
             shot_frame: None,
             frames_after: 0,
+            frames: 0,
+            reported: false,
         });
         add_rapier(&mut app);
         app.add_plugins(SphPlugin::default())
@@ -434,8 +513,191 @@ pub mod window {
                     ));
                 },
             )
-            .add_systems(Update, (orbit_camera, sync_particles, finish));
+            .add_systems(Startup, spawn_hud)
+            .add_systems(
+                Update,
+                (
+                    orbit_camera,
+                    sync_particles,
+                    finish,
+                    update_hud,
+                    toggle_view,
+                    draw_bodies,
+                ),
+            );
         app
+    }
+
+    /// Draws the fluid as a reconstructed surface coloured by `colour` (`V` toggles between
+    /// the surface and the particles).
+    pub fn with_surface(app: &mut App, colour: surface::ColourBy) {
+        app.insert_resource(colour)
+            .add_systems(Startup, surface::setup_surface)
+            .add_systems(Update, surface::update_surface);
+    }
+
+    /// Marker: this boundary body has its mesh.
+    #[derive(Component)]
+    struct BodyDrawn;
+
+    /// Gives every solid a mesh: lattice boxes ([`StaticBoundary`] cuboids; tanks are left
+    /// open) and the rapier colliders of [`SphBoundary`] bodies (boxes, balls, capsules,
+    /// cylinders, triangle meshes), static ones stone-grey, moving ones brick-red.
+    fn draw_bodies(
+        mut commands: Commands,
+        mut meshes: ResMut<Assets<Mesh>>,
+        mut mats: ResMut<Assets<StandardMaterial>>,
+        statics: Query<(Entity, &StaticBoundary), Without<BodyDrawn>>,
+        colliders: Query<
+            (
+                Entity,
+                &bevy_rapier3d::prelude::Collider,
+                Option<&bevy_rapier3d::prelude::RigidBody>,
+            ),
+            (With<SphBoundary>, Without<BodyDrawn>),
+        >,
+    ) {
+        use bevy::asset::RenderAssetUsages;
+        use bevy::mesh::{Indices, PrimitiveTopology};
+        use bevy_rapier3d::prelude::RigidBody;
+        let stone = |mats: &mut Assets<StandardMaterial>, moving: bool| {
+            mats.add(StandardMaterial {
+                base_color: if moving {
+                    Color::srgb(0.62, 0.22, 0.16)
+                } else {
+                    Color::srgb(0.55, 0.55, 0.58)
+                },
+                perceptual_roughness: 0.8,
+                double_sided: true,
+                cull_mode: None,
+                ..default()
+            })
+        };
+        for (e, b) in &statics {
+            commands.entity(e).insert(BodyDrawn);
+            if let BoundaryShape::Cuboid { min, max } = b.shape {
+                commands.spawn((
+                    Mesh3d(meshes.add(Cuboid::from_size(max - min))),
+                    MeshMaterial3d(stone(&mut mats, false)),
+                    Transform::from_translation(0.5 * (min + max)),
+                ));
+            }
+        }
+        let v3 = |v: bevy_rapier3d::parry::math::Vector| Vec3::new(v.x, v.y, v.z);
+        for (e, c, rb) in &colliders {
+            let moving = !matches!(rb, None | Some(RigidBody::Fixed));
+            let shape = &*c.raw;
+            let mesh = if let Some(b) = shape.as_cuboid() {
+                Some(Mesh::from(Cuboid::from_size(2.0 * v3(b.half_extents))))
+            } else if let Some(b) = shape.as_ball() {
+                Some(Mesh::from(Sphere::new(b.radius)))
+            } else if let Some(cap) = shape.as_capsule() {
+                let len = (v3(cap.segment.b) - v3(cap.segment.a)).length();
+                Some(Mesh::from(Capsule3d::new(cap.radius, len)))
+            } else if let Some(cy) = shape.as_cylinder() {
+                Some(Mesh::from(Cylinder::new(cy.radius, 2.0 * cy.half_height)))
+            } else {
+                shape.as_trimesh().map(|t| {
+                    let pos: Vec<[f32; 3]> =
+                        t.vertices().iter().map(|&v| v3(v).to_array()).collect();
+                    let idx: Vec<u32> = t.indices().iter().flatten().copied().collect();
+                    Mesh::new(
+                        PrimitiveTopology::TriangleList,
+                        RenderAssetUsages::default(),
+                    )
+                    .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, pos)
+                    .with_inserted_indices(Indices::U32(idx))
+                    .with_computed_smooth_normals()
+                })
+            };
+            let mut ec = commands.entity(e);
+            ec.insert(BodyDrawn);
+            if let Some(m) = mesh {
+                ec.insert((
+                    Mesh3d(meshes.add(m)),
+                    MeshMaterial3d(stone(&mut mats, moving)),
+                ));
+            }
+        }
+    }
+
+    /// A line of the example's own (e.g. the spoon's load) under the HUD.
+    #[derive(Resource, Default)]
+    pub struct HudExtra(pub String);
+
+    #[derive(Component)]
+    struct Hud;
+
+    fn spawn_hud(mut commands: Commands) {
+        commands.spawn((
+            Hud,
+            Text::new(""),
+            Node {
+                position_type: PositionType::Absolute,
+                top: Val::Px(10.0),
+                left: Val::Px(12.0),
+                ..default()
+            },
+        ));
+    }
+
+    /// Simulated time, particles, wall ms per fluid step over the last second, density error.
+    fn update_hud(
+        diag: Res<SphDiagnostics>,
+        particles: Res<FluidParticles>,
+        surface: Option<Res<surface::SurfaceView>>,
+        extra: Option<Res<HudExtra>>,
+        mut last: Local<(f64, u64, f32, Option<Instant>)>,
+        mut text: Query<&mut Text, With<Hud>>,
+    ) {
+        let s = diag.seconds;
+        let busy = s.neighbour_search
+            + s.density
+            + s.divergence_solve
+            + s.viscosity
+            + s.pressure_solve
+            + s.friction
+            + s.integration
+            + s.heat;
+        let now = Instant::now();
+        let due = last
+            .3
+            .is_none_or(|t| now.duration_since(t).as_secs_f32() >= 1.0);
+        if due {
+            let steps = diag.steps.saturating_sub(last.1);
+            if steps > 0 {
+                last.2 = ((busy - last.0) / steps as f64 * 1000.0) as f32;
+            }
+            *last = (busy, diag.steps, last.2, Some(now));
+        }
+        let mut line = format!(
+            "t = {:.2} s   {} particles   {:.1} ms per step   density error {:.3} %",
+            diag.simulated_seconds,
+            particles.len(),
+            last.2,
+            diag.last.avg_density_error * 100.0
+        );
+        if let Some(sv) = surface.filter(|s| s.enabled) {
+            line += &format!("   surface {:.0} ms", sv.last_ms);
+        }
+        if let Some(e) = extra.filter(|e| !e.0.is_empty()) {
+            line += "\n";
+            line += &e.0;
+        }
+        for mut t in &mut text {
+            if t.0 != line {
+                t.0 = line.clone();
+            }
+        }
+    }
+
+    /// `V`: surface or particles.
+    fn toggle_view(keys: Res<ButtonInput<KeyCode>>, surface: Option<ResMut<surface::SurfaceView>>) {
+        if let Some(mut s) = surface {
+            if keys.just_pressed(KeyCode::KeyV) {
+                s.enabled = !s.enabled;
+            }
+        }
     }
 
     fn orbit_camera(
@@ -464,12 +726,19 @@ pub mod window {
         particles: Res<FluidParticles>,
         config: Res<SphConfig>,
         palette: Option<Res<Palette>>,
+        surface: Option<Res<surface::SurfaceView>>,
         mut views: Query<
             (&mut Transform, &mut MeshMaterial3d<StandardMaterial>),
             With<ParticleView>,
         >,
     ) {
         let Some(palette) = palette else { return };
+        if surface.as_ref().is_some_and(|s| s.enabled) {
+            for (mut t, _) in &mut views {
+                t.scale = Vec3::ZERO;
+            }
+            return;
+        }
         let n = particles.len();
         let have = views.iter().count();
         let scale = Vec3::splat(config.spacing);
@@ -499,6 +768,10 @@ pub mod window {
         }
     }
 
+    /// At the end of `--seconds`: writes the report and pauses the simulation; then, once the
+    /// view is drawn (at least [`SETTLE_FRAMES`] frames rendered, so that the renderer's
+    /// pipelines have compiled, and the fluid surface built if it is shown), takes the
+    /// screenshot and exits when it is on disk.
     fn finish(
         mut commands: Commands,
         flags: Res<Flags>,
@@ -508,18 +781,18 @@ pub mod window {
         samples: Res<BoundarySamples>,
         config: Res<SphConfig>,
         bodies: BodyQuery,
+        extras: Option<Res<ReportExtras>>,
+        surface: Option<Res<surface::SurfaceView>>,
+        mut time: ResMut<Time<Virtual>>,
         mut exit: MessageWriter<AppExit>,
     ) {
+        state.frames += 1;
         if diag.simulated_seconds < flags.seconds - 1e-9 && diag.error.is_none() {
             return;
         }
-        if state.shot_frame.is_none() {
-            if let Some(path) = &flags.screenshot {
-                commands
-                    .spawn(Screenshot::primary_window())
-                    .observe(save_to_disk(path.clone()));
-            }
-            state.shot_frame = Some(0);
+        if !state.reported {
+            state.reported = true;
+            time.pause();
             let mut r = Report::new(
                 &state.example,
                 &particles,
@@ -529,7 +802,23 @@ pub mod window {
                 state.start.elapsed().as_secs_f64(),
             );
             r.bodies = body_reports(bodies.iter());
+            r.extra = extras.map(|e| e.0.clone()).unwrap_or_default();
             write_report(&flags.report, &r);
+        }
+        let drawn =
+            state.frames >= SETTLE_FRAMES && surface.is_none_or(|s| !s.enabled || s.triangles > 0);
+        if state.shot_frame.is_none() {
+            if !drawn && state.frames_after < 1200 {
+                state.frames_after += 1;
+                return;
+            }
+            if let Some(path) = &flags.screenshot {
+                commands
+                    .spawn(Screenshot::primary_window())
+                    .observe(save_to_disk(path.clone()));
+            }
+            state.shot_frame = Some(state.frames);
+            state.frames_after = 0;
             return;
         }
         // Give the screenshot a few frames to reach the disk.
