@@ -89,6 +89,9 @@ pub struct SphDiagnostics {
     pub peak_viscosity_iterations: u32,
     /// Implicit viscosity solves that stopped on the iteration cap.
     pub unconverged_viscosity_solves: u64,
+    /// Substeps in which a dynamic body's velocity change from the fluid was capped at the
+    /// fastest fluid speed plus its own ([`crate::coupling`]'s guard against squeezed fluid).
+    pub capped_body_loads: u64,
     pub max_speed: f32,
     pub nan_count: u64,
     pub escaped: u64,

@@ -17,6 +17,7 @@
 //! | ref. 22 (Poisson-disk sampling of colliders) | [`boundary::poisson`], [`boundary::collider`] |
 //! | eq. 23–33 (DFSPH) | [`pressure`] |
 //! | eq. 30 (positions), time step | [`integration`] |
+//! | exp. 5 (melting; no model in the paper): heat conduction, ν(T) | [`heat`], [`fluid::ThermalModel`] |
 //!
 //! ## Use
 //! ```no_run

@@ -30,8 +30,9 @@ pub enum SphSystems {
     NeighbourSearch,
     /// Density with boundary Ψ (eq. 16), DFSPH factors, then the divergence-free solve.
     Density,
-    /// Strain rate and Cross viscosity (eq. 10, 3, 4; skipped when no material is
-    /// shear-dependent) and the predicted velocity v* with gravity and viscosity (eq. 25, 11).
+    /// Heat conduction (only with a [`crate::ThermalModel`] material), strain rate and Cross
+    /// viscosity (eq. 10, 3, 4; skipped when no material is shear-dependent or thermal) and the
+    /// predicted velocity v* with gravity and viscosity (eq. 25, 11).
     Viscosity,
     /// The DFSPH density solve (eq. 28–33).
     Pressure,

@@ -286,6 +286,8 @@ pub fn coupling_pass(
     let dt = time_step.dt;
     let rho0 = particles.rest_density();
     let loads = &state.loads;
+    let fluid_speed = state.max_speed;
+    let mut capped = 0u64;
     for (b, body) in samples.bodies.iter_mut().enumerate() {
         let (f, t) = (
             loads.force.get(b).copied().unwrap_or_default().as_vec3(),
@@ -313,6 +315,21 @@ pub fn coupling_pass(
                     let weight = m.gravity * (m.mass * dt);
                     handed = (handed + weight) * w - weight;
                     handed_angular *= w;
+                    // Guard (not in the paper): the fluid changes a body's velocity in one
+                    // substep by at most the fastest fluid speed plus the body's own speed (it
+                    // can at most carry the body along). Fluid squeezed between a light body
+                    // and a wall can otherwise spike: measured, a 1.6 t car pressed onto the
+                    // street by debris got 23.5 MN in one frame and flew off at 46 m/s.
+                    if m.mass > 0.0 {
+                        let cap = fluid_speed + m.linvel.length() + m.gravity.length() * dt;
+                        let dv = handed.length() / m.mass;
+                        if dv > cap {
+                            let k = cap / dv;
+                            handed *= k;
+                            handed_angular *= k;
+                            capped += 1;
+                        }
+                    }
                     m.linvel += m.gravity * dt;
                     m.apply_impulse(handed, handed_angular);
                     m.advance(dt);
@@ -324,6 +341,7 @@ pub fn coupling_pass(
         body.handed_impulse += handed;
         body.handed_angular_impulse += handed_angular;
     }
+    diag.capped_body_loads += capped;
     diag.passes.coupling += 1;
 }
 
