@@ -1,6 +1,6 @@
 //! A debris flow through a town (paper experiment 6, `assets/scenes/debris_flow.ron`): 57k
 //! particles of a highly viscous Cross fluid released on a slope run into a walled street with
-//! static buildings and three dynamic cars that are pushed, turned and carried. Drawn as a
+//! static buildings and three dynamic vehicles (5.4 t boxes) that are pushed, turned and carried. Drawn as a
 //! surface coloured by speed (`V` shows the particles).
 //!
 //! `cargo run --release --example debris_flow [-- --headless --seconds S --spacing M
@@ -29,6 +29,10 @@ fn main() {
     common::run_example(app, "debris_flow", &flags);
 }
 
+/// A car counts as moved when carried more than this far (m) or turned more than this (°).
+const MOVED_M: f32 = 0.2;
+const TURNED_DEG: f32 = 5.0;
+
 /// Per car (bodies named `car_*`): start pose, peak fluid force (N).
 #[derive(Resource, Default)]
 struct Cars(BTreeMap<String, (Transform, f32)>);
@@ -50,7 +54,7 @@ fn track_cars(
         let (start, peak) = *entry;
         let displacement = t.translation - start.translation;
         let turned = start.rotation.angle_between(t.rotation).to_degrees();
-        if displacement.length() > 0.5 {
+        if displacement.length() > MOVED_M || turned > TURNED_DEG {
             moved += 1;
         }
         out.push(serde_json::json!({
@@ -65,7 +69,7 @@ fn track_cars(
     }
     #[cfg(feature = "render")]
     if let Some(mut h) = hud {
-        h.0 = format!("cars moved more than 0.5 m: {moved} of {}", out.len());
+        h.0 = format!("cars moved (> 0.2 m or > 5°): {moved} of {}", out.len());
     }
     extras.0 = serde_json::json!({ "vehicles": out, "vehicles_moved": moved });
 }

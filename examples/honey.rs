@@ -63,7 +63,7 @@ fn log_spoon(
     #[cfg(feature = "render")]
     if let Some(mut h) = hud {
         h.0 = format!(
-            "spoon {speed:.2} rad/s (Up / Down)   fluid force {:.0} N   torque about the axis {:.0} N·m",
+            "spoon {speed:.2} rad/s (Up / Down)   fluid force {:.0} N   torque about the axis {:.0} N m",
             f.force.length(),
             about_axis
         );
