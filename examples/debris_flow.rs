@@ -21,7 +21,8 @@ fn main() {
     #[cfg(feature = "render")]
     if !flags.headless {
         common::window::with_surface(&mut app, common::surface::ColourBy::Speed);
-        app.init_resource::<common::window::HudExtra>();
+        app.init_resource::<common::window::HudExtra>()
+            .add_systems(PostStartup, look_down_the_street);
     }
     app.init_resource::<ReportExtras>()
         .init_resource::<Cars>()
@@ -69,7 +70,19 @@ fn track_cars(
     }
     #[cfg(feature = "render")]
     if let Some(mut h) = hud {
-        h.0 = format!("cars moved (> 0.2 m or > 5°): {moved} of {}", out.len());
+        h.0 = format!(
+            "vehicles moved (> 0.2 m or > 5 deg): {moved} of {}",
+            out.len()
+        );
     }
     extras.0 = serde_json::json!({ "vehicles": out, "vehicles_moved": moved });
+}
+
+/// The camera looks down the street from above the slope, over the side walls.
+#[cfg(feature = "render")]
+fn look_down_the_street(mut q: Query<&mut common::window::Orbit>) {
+    for mut o in &mut q {
+        o.yaw = -1.9;
+        o.pitch = 0.75;
+    }
 }
