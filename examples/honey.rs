@@ -27,6 +27,18 @@ fn main() {
     common::run_example(app, "honey", &flags);
 }
 
+/// Centre, axis and angular speed of a `Rotate` motion (the spoon's).
+fn rotation(km: &KinematicMotion) -> Option<(Vec3, Vec3, f32)> {
+    match km.motion {
+        Motion::Rotate {
+            center,
+            axis,
+            speed,
+        } => Some((center, axis, speed)),
+        Motion::Path { .. } => None,
+    }
+}
+
 /// The spoon's load every 0.1 s: (time s, |force| N, torque about the bowl's axis N·m).
 #[derive(Resource, Default)]
 struct SpoonLog {
@@ -47,12 +59,7 @@ fn log_spoon(
     let Some((_, f, tr, km)) = spoon.iter().find(|(n, ..)| n.as_str() == "spoon") else {
         return;
     };
-    let Motion::Rotate {
-        center,
-        axis,
-        speed,
-    } = km.motion.clone()
-    else {
+    let Some((center, axis, speed)) = rotation(km) else {
         return;
     };
     // Torque of the fluid's force about the bowl's axis (what the stirring hand feels).
@@ -99,12 +106,7 @@ fn spoon_keys(
     };
     let t = diag.simulated_seconds as f32;
     for (tr, mut km) in &mut spoon {
-        let Motion::Rotate {
-            center,
-            axis,
-            speed,
-        } = km.motion.clone()
-        else {
+        let Some((center, axis, speed)) = rotation(&km) else {
             continue;
         };
         let new_speed = (speed * factor).clamp(0.05, 5.0);

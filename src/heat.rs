@@ -13,7 +13,7 @@ use bevy::math::Vec3;
 use crate::density::StepGeometry;
 use crate::fluid::FluidMaterial;
 use crate::neighbours::NeighbourLists;
-use crate::viscosity::mirror_factor;
+use crate::viscosity::{fluid_coefficient, wall_coefficient};
 
 /// η² = `ETA2_FACTOR`·h² keeps 1/(r² + η²) finite for close pairs (Cleary & Monaghan).
 pub const ETA2_FACTOR: f32 = 0.01;
@@ -55,9 +55,13 @@ pub fn diffusivities(material: &[u16], materials: &[FluidMaterial], out: &mut Ve
 /// and the second sum over boundary samples whose body has a temperature
 /// (`sample_temperature[k]` finite; NaN: insulated), T_k extrapolated through the wall as
 /// the viscous term does with the wall velocity (Morris et al. 1997:
-/// Tᵢ − T_k → β(Tᵢ − T_k), β = [`mirror_factor`]), so the wall's temperature holds at its
+/// Tᵢ − T_k → β(Tᵢ − T_k), β = [`crate::viscosity::mirror_factor`]), so the wall's temperature holds at its
 /// surface (without it the layer beside a hot plate lagged by 10 % of the difference). The fluid pair weight is symmetric, so
 /// the fluid's heat Σ mT changes only through heated solids. Reads `t`, writes `t_new` (K).
+///
+/// These are the viscous coefficients of Morris et al. (1997) with the conductivity over the
+/// heat capacity, ρ0a, in place of μ = ρν: [`fluid_coefficient`] with νᵢ = ρ0aᵢⱼ/ρᵢ,
+/// νⱼ = ρ0aᵢⱼ/ρⱼ, and [`wall_coefficient`] with ν = aᵢ times ρ0/ρᵢ.
 #[allow(clippy::too_many_arguments)]
 pub fn conduct_heat(
     lists: &NeighbourLists,
@@ -90,16 +94,16 @@ pub fn conduct_heat(
         if ai == 0.0 {
             return ti;
         }
-        let weight = mass * rest_density / density[i];
         let mut rate = 0.0f32;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let aj = a.get(j);
             if aj == 0.0 {
                 continue;
             }
-            let r2 = geo.periodic.delta(xi, xv.get(j)).length_squared();
-            let aij = 2.0 * ai * aj / (ai + aj);
-            rate += weight / rho.get(j) * 2.0 * aij * (ti - tv.get(j)) * g * r2 / (r2 + eta2);
+            let (d, rho_i, rho_j) = (geo.periodic.delta(xi, xv.get(j)), density[i], rho.get(j));
+            let k = rest_density * 2.0 * ai * aj / (ai + aj);
+            let c = fluid_coefficient(d, g, rho_i, k / rho_i, rho_j, k / rho_j, mass, eta2);
+            rate -= c * (ti - tv.get(j));
         }
         if !nb.boundary.is_empty() {
             let to_volume = rest_density / density[i];
@@ -115,9 +119,9 @@ pub fn conduct_heat(
                     continue;
                 }
                 let d = geo.periodic.delta(xi, xbv.get(b));
-                let r2 = d.length_squared();
-                let beta = mirror_factor(d, nbv.get(b), dbv.get(b), 0.25 * spacing);
-                rate += vbv.get(b) * to_volume * 2.0 * ai * beta * (ti - tk) * g * r2 / (r2 + eta2);
+                let (n, depth) = (nbv.get(b), dbv.get(b));
+                let c = wall_coefficient(d, g, ai, vbv.get(b), n, depth, 0.25 * spacing, eta2);
+                rate -= to_volume * c * (ti - tk);
             }
         }
         ti + dt * rate

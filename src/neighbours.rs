@@ -434,8 +434,7 @@ pub struct Neighbours<'a> {
 /// cell.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn gather<T: RowTest>(
-    test: T,
+fn gather(
     grid: &Grid,
     rows: Option<&[(u32, u32)]>,
     xi: Vec3,
@@ -457,7 +456,7 @@ fn gather<T: RowTest>(
         }
         let (cj, cr) = (&mut cand[n..n + len], &mut cand_r2[n..n + len]);
         if !periodic.any {
-            n += test.open_row(row, xi, h2, skip, cj, cr);
+            n += open_row(row, xi, h2, skip, cj, cr);
             return;
         }
         // Squared distances of the whole row first (a loop over slices that vectorises)...
@@ -479,47 +478,22 @@ fn gather<T: RowTest>(
 }
 
 /// How [`gather`] tests one row of candidates of an open (non-periodic) domain: keeps those
-/// within √`h2` of `xi` (except `skip`) in front of `cj`/`cr` and returns how many.
-trait RowTest: Copy {
-    fn open_row(
-        self,
-        row: Row<'_>,
-        xi: Vec3,
-        h2: f32,
-        skip: u32,
-        cj: &mut [u32],
-        cr: &mut [f32],
-    ) -> usize;
-}
-
-/// The instructions every build target has (SSE on x86-64, plain loops elsewhere).
-#[derive(Clone, Copy, Debug)]
-struct Baseline;
-
-impl RowTest for Baseline {
-    #[inline(always)]
-    fn open_row(
-        self,
-        row: Row<'_>,
-        xi: Vec3,
-        h2: f32,
-        skip: u32,
-        cj: &mut [u32],
-        cr: &mut [f32],
-    ) -> usize {
-        #[cfg(target_arch = "x86_64")]
-        {
-            gather_open_sse(row, xi, h2, skip, cj, cr)
+/// within √`h2` of `xi` (except `skip`) in front of `cj`/`cr` and returns how many. SSE on
+/// x86-64 (part of its baseline), plain loops elsewhere.
+#[inline(always)]
+fn open_row(row: Row<'_>, xi: Vec3, h2: f32, skip: u32, cj: &mut [u32], cr: &mut [f32]) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        gather_open_sse(row, xi, h2, skip, cj, cr)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let len = row.index.len();
+        for (((r2, &x), &y), &z) in cr[..len].iter_mut().zip(row.x).zip(row.y).zip(row.z) {
+            let (dx, dy, dz) = (xi.x - x, xi.y - y, xi.z - z);
+            *r2 = dx * dx + dy * dy + dz * dz;
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let len = row.index.len();
-            for (((r2, &x), &y), &z) in cr[..len].iter_mut().zip(row.x).zip(row.y).zip(row.z) {
-                let (dx, dy, dz) = (xi.x - x, xi.y - y, xi.z - z);
-                *r2 = dx * dx + dy * dy + dz * dz;
-            }
-            compact(row.index, &mut cj[..len], &mut cr[..len], h2, skip)
-        }
+        compact(row.index, &mut cj[..len], &mut cr[..len], h2, skip)
     }
 }
 
@@ -649,74 +623,6 @@ fn append(
     }
 }
 
-/// What building one chunk's lists reads.
-struct ChunkJob<'a> {
-    fluid: &'a [Vec3],
-    fluid_grid: &'a Grid,
-    boundary_grid: Option<&'a Grid>,
-    kernel: &'a CubicSpline,
-    periodic: &'a Periodic,
-    h2: f32,
-}
-
-impl ChunkJob<'_> {
-    /// Rebuilds `chunk`'s lists for the particles `range`, testing rows with `test`.
-    #[inline(always)]
-    fn run<T: RowTest>(&self, test: T, chunk: &mut Chunk, range: std::ops::Range<usize>) {
-        let (start, end) = (range.start, range.end);
-        chunk.start = start;
-        chunk.fluid_offset.clear();
-        chunk.fluid.clear();
-        chunk.fluid_w.clear();
-        chunk.fluid_g.clear();
-        chunk.boundary_offset.clear();
-        chunk.boundary.clear();
-        chunk.boundary_w.clear();
-        chunk.boundary_g.clear();
-        chunk.fluid_offset.push(0);
-        chunk.boundary_offset.push(0);
-        let mut rows = [(0u32, 0u32); MAX_ROWS];
-        for i in start..end {
-            let xi = self.fluid[i];
-            let c = &mut *chunk;
-            let stencil = self
-                .fluid_grid
-                .stencil_rows(xi, &mut rows)
-                .map(|k| &rows[..k]);
-            let (cand, r2) = (&mut c.cand, &mut c.cand_r2);
-            let mut collect =
-                |grid: &Grid, skip: u32, out: (&mut Vec<u32>, &mut Vec<f32>, &mut Vec<f32>)| {
-                    let m = gather(
-                        test,
-                        grid,
-                        stencil,
-                        xi,
-                        skip,
-                        self.h2,
-                        self.periodic,
-                        cand,
-                        r2,
-                    );
-                    append(self.kernel, &cand[..m], &r2[..m], out.0, out.1, out.2);
-                };
-            collect(
-                self.fluid_grid,
-                i as u32,
-                (&mut c.fluid, &mut c.fluid_w, &mut c.fluid_g),
-            );
-            c.fluid_offset.push(c.fluid.len() as u32);
-            if let Some(bg) = self.boundary_grid {
-                collect(
-                    bg,
-                    u32::MAX,
-                    (&mut c.boundary, &mut c.boundary_w, &mut c.boundary_g),
-                );
-            }
-            c.boundary_offset.push(c.boundary.len() as u32);
-        }
-    }
-}
-
 /// CSR neighbour lists of all fluid particles (within the support h, self excluded).
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourLists {
@@ -733,13 +639,24 @@ pub struct NeighbourLists {
 #[derive(Clone, Copy, Debug)]
 pub struct ByNeighbour<'a, T>(&'a [T]);
 
+/// The one place a [`ByNeighbour`] is made: `values` must cover every index below `bound`.
+#[inline]
+fn checked_view<'a, T>(values: &'a [T], bound: usize, what: &str) -> ByNeighbour<'a, T> {
+    assert!(
+        values.len() >= bound,
+        "{what} array of {} for lists indexing {bound}",
+        values.len()
+    );
+    ByNeighbour(values)
+}
+
 impl<T: Copy> ByNeighbour<'_, T> {
     /// The element at neighbour index `j`.
     #[inline(always)]
     pub fn get(&self, j: u32) -> T {
         debug_assert!((j as usize) < self.0.len());
-        // SAFETY: a `ByNeighbour` is made only by `NeighbourLists::{fluid,boundary}_view`,
-        // which check that the slice is at least as long as the grid the lists' indices were
+        // SAFETY: a `ByNeighbour` is made only by `checked_view` (through
+        // `NeighbourLists::{fluid,boundary}_view`), which checks that the slice is at least as long as the grid the lists' indices were
         // taken from, and the lists (private) hold only entries of that grid.
         unsafe { *self.0.get_unchecked(j as usize) }
     }
@@ -755,26 +672,14 @@ impl NeighbourLists {
     /// Panics if `values` is shorter than the fluid grid the lists were built from.
     #[inline]
     pub fn fluid_view<'a, T>(&self, values: &'a [T]) -> ByNeighbour<'a, T> {
-        assert!(
-            values.len() >= self.fluid_bound,
-            "fluid array of {} for lists of {} particles",
-            values.len(),
-            self.fluid_bound
-        );
-        ByNeighbour(values)
+        checked_view(values, self.fluid_bound, "fluid")
     }
 
     /// `values` indexed by the lists' boundary indices without a check per pair.
     /// Panics if `values` is shorter than the boundary grid the lists were built from.
     #[inline]
     pub fn boundary_view<'a, T>(&self, values: &'a [T]) -> ByNeighbour<'a, T> {
-        assert!(
-            values.len() >= self.boundary_bound,
-            "boundary array of {} for lists of {} samples",
-            values.len(),
-            self.boundary_bound
-        );
-        ByNeighbour(values)
+        checked_view(values, self.boundary_bound, "boundary")
     }
 
     pub fn is_empty(&self) -> bool {
@@ -805,15 +710,53 @@ impl NeighbourLists {
             .for_each(|(ci, chunk)| {
                 let start = ci * CHUNK;
                 let end = (start + CHUNK).min(n);
-                let job = ChunkJob {
-                    fluid,
-                    fluid_grid,
-                    boundary_grid,
-                    kernel,
-                    periodic,
-                    h2,
-                };
-                job.run(Baseline, chunk, start..end);
+                chunk.start = start;
+                chunk.fluid_offset.clear();
+                chunk.fluid.clear();
+                chunk.fluid_w.clear();
+                chunk.fluid_g.clear();
+                chunk.boundary_offset.clear();
+                chunk.boundary.clear();
+                chunk.boundary_w.clear();
+                chunk.boundary_g.clear();
+                chunk.fluid_offset.push(0);
+                chunk.boundary_offset.push(0);
+                let mut rows = [(0u32, 0u32); MAX_ROWS];
+                for i in start..end {
+                    let xi = fluid[i];
+                    let c = &mut *chunk;
+                    let stencil = fluid_grid.stencil_rows(xi, &mut rows)
+                        .map(|k| &rows[..k]);
+                    let (cand, r2) = (&mut c.cand, &mut c.cand_r2);
+                    let mut collect =
+                        |grid: &Grid, skip: u32, out: (&mut Vec<u32>, &mut Vec<f32>, &mut Vec<f32>)| {
+                            let m = gather(
+                                grid,
+                                stencil,
+                                xi,
+                                skip,
+                                h2,
+                                periodic,
+                                cand,
+                                r2,
+                            );
+                            append(kernel, &cand[..m], &r2[..m], out.0, out.1, out.2);
+                        };
+                    collect(
+                        fluid_grid,
+                        i as u32,
+                        (&mut c.fluid, &mut c.fluid_w, &mut c.fluid_g),
+                    );
+                    c.fluid_offset.push(c.fluid.len() as u32);
+                    if let Some(bg) = boundary_grid {
+                        collect(
+                            bg,
+                            u32::MAX,
+                            (&mut c.boundary, &mut c.boundary_w, &mut c.boundary_g),
+                        );
+                    }
+                    c.boundary_offset.push(c.boundary.len() as u32);
+                }
             });
     }
 
