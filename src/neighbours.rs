@@ -484,7 +484,12 @@ fn gather(
 fn open_row(row: Row<'_>, xi: Vec3, h2: f32, skip: u32, cj: &mut [u32], cr: &mut [f32]) -> usize {
     #[cfg(target_arch = "x86_64")]
     {
-        gather_open_sse(row, xi, h2, skip, cj, cr)
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked just above; the answer is cached).
+            unsafe { gather_open_avx512(row, xi, h2, skip, cj, cr) }
+        } else {
+            gather_open_sse(row, xi, h2, skip, cj, cr)
+        }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -518,8 +523,9 @@ fn gather_open_sse(
     let mut m = 0usize;
     let mut k = 0usize;
     // SAFETY: SSE and SSE2 are part of the x86-64 baseline, so the intrinsics are available;
-    // the loads read k..k + 4 ≤ len of slices of length len (asserted above) and the store
-    // writes the four f32 of `lanes`.
+    // the loads read k..k + 4 ≤ len of slices of length len (asserted above), the store
+    // writes the four f32 of `lanes`, and the unchecked writes go to m ≤ k + l < len ≤ the
+    // lengths of `cj`, `cr` (m grows by at most one per lane read).
     unsafe {
         let (px, py, pz, ph) = (
             _mm_set1_ps(xi.x),
@@ -538,17 +544,18 @@ fn gather_open_sse(
                 _mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)),
                 _mm_mul_ps(dz, dz),
             );
-            let mut mask = _mm_movemask_ps(_mm_cmplt_ps(r2, ph)) as u32;
+            let mask = _mm_movemask_ps(_mm_cmplt_ps(r2, ph)) as u32;
             if mask != 0 {
+                // All four lanes written and the cursor advanced past the kept ones: no
+                // branch per lane (a data-dependent trip count mispredicts; measured 9 %
+                // less neighbour-search time than visiting the set bits).
                 let mut lanes = [0.0f32; 4];
                 _mm_storeu_ps(lanes.as_mut_ptr(), r2);
-                while mask != 0 {
-                    let l = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    let j = row.index[k + l];
-                    cj[m] = j;
-                    cr[m] = lanes[l];
-                    m += (j != skip) as usize;
+                let js: &[u32; 4] = row.index[k..k + 4].try_into().unwrap();
+                for (l, &j) in js.iter().enumerate() {
+                    *cj.get_unchecked_mut(m) = j;
+                    *cr.get_unchecked_mut(m) = lanes[l];
+                    m += (((mask >> l) & 1) as usize) & ((j != skip) as usize);
                 }
             }
             k += 4;
@@ -561,6 +568,83 @@ fn gather_open_sse(
         cj[m] = j;
         cr[m] = r2;
         m += ((r2 < h2) & (j != skip)) as usize;
+    }
+    m
+}
+
+/// [`gather_open_sse`] sixteen candidates at a time with AVX-512F: the kept ones are packed
+/// by `vcompress` and stored as a whole vector at the cursor, so no lane is visited one by
+/// one. The same squared distances as the SSE path (no fused multiply-add), so both keep the
+/// same neighbours.
+///
+/// # Safety
+/// The CPU must support AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn gather_open_avx512(
+    row: Row<'_>,
+    xi: Vec3,
+    h2: f32,
+    skip: u32,
+    cj: &mut [u32],
+    cr: &mut [f32],
+) -> usize {
+    use std::arch::x86_64::*;
+    let len = row.index.len();
+    assert!(row.x.len() == len && row.y.len() == len && row.z.len() == len);
+    assert!(cj.len() >= len && cr.len() >= len);
+    let (px, py, pz, ph) = (
+        _mm512_set1_ps(xi.x),
+        _mm512_set1_ps(xi.y),
+        _mm512_set1_ps(xi.z),
+        _mm512_set1_ps(h2),
+    );
+    let skip = _mm512_set1_epi32(skip as i32);
+    let mut m = 0usize;
+    let mut k = 0usize;
+    while k < len {
+        // Lanes k..k + 16 that exist: all but in the last block.
+        let live: __mmask16 = if k + 16 <= len {
+            0xffff
+        } else {
+            ((1u32 << (len - k)) - 1) as __mmask16
+        };
+        // SAFETY: AVX-512F is enabled for this function; the masked loads read only the live
+        // lanes, k..min(k + 16, len), of slices of length len (asserted above); the masked
+        // stores write the first popcount(keep) ≤ live lanes at m ≤ k, so within m..len,
+        // inside `cj` and `cr` (each at least len long): the cursor m grows by at most one
+        // per lane read.
+        unsafe {
+            let x = _mm512_maskz_loadu_ps(live, row.x.as_ptr().add(k));
+            let y = _mm512_maskz_loadu_ps(live, row.y.as_ptr().add(k));
+            let z = _mm512_maskz_loadu_ps(live, row.z.as_ptr().add(k));
+            let j = _mm512_maskz_loadu_epi32(live, row.index.as_ptr().add(k) as *const i32);
+            let (dx, dy, dz) = (
+                _mm512_sub_ps(px, x),
+                _mm512_sub_ps(py, y),
+                _mm512_sub_ps(pz, z),
+            );
+            let r2 = _mm512_add_ps(
+                _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                _mm512_mul_ps(dz, dz),
+            );
+            let keep = _mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(live, r2, ph)
+                & _mm512_cmpneq_epi32_mask(j, skip);
+            let count = keep.count_ones() as usize;
+            let store: __mmask16 = ((1u32 << count) - 1) as __mmask16;
+            _mm512_mask_storeu_epi32(
+                cj.as_mut_ptr().add(m) as *mut i32,
+                store,
+                _mm512_maskz_compress_epi32(keep, j),
+            );
+            _mm512_mask_storeu_ps(
+                cr.as_mut_ptr().add(m),
+                store,
+                _mm512_maskz_compress_ps(keep, r2),
+            );
+            m += count;
+        }
+        k += 16;
     }
     m
 }
@@ -623,11 +707,21 @@ fn append(
     }
 }
 
+/// One f32 per fluid neighbour pair, laid out like the [`NeighbourLists`] that filled it.
+#[derive(Clone, Debug, Default)]
+pub struct PairValues {
+    chunks: Vec<Vec<f32>>,
+    /// [`NeighbourLists::generation`] of the lists that filled it.
+    for_lists: Option<u64>,
+}
+
 /// CSR neighbour lists of all fluid particles (within the support h, self excluded).
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourLists {
     chunks: Vec<Chunk>,
     len: usize,
+    /// Counts the builds, so that [`PairValues`] can tell which lists they belong to.
+    generation: u64,
     /// Every fluid / boundary index in the lists is below these (the grids' point counts).
     fluid_bound: usize,
     boundary_bound: usize,
@@ -700,6 +794,7 @@ impl NeighbourLists {
         let nchunks = n.div_ceil(CHUNK);
         self.chunks.resize_with(nchunks, Chunk::default);
         self.len = n;
+        self.generation += 1;
         self.fluid_bound = fluid_grid.point_count();
         self.boundary_bound = boundary_grid.map_or(0, Grid::point_count);
         let h2 = kernel.support() * kernel.support();
@@ -788,6 +883,98 @@ impl NeighbourLists {
                     (*sa, *sb) = f(c.start + l, c.get(l));
                 }
             });
+    }
+
+    /// Like [`Self::par_map2`], where `f` also writes one value per fluid neighbour (in list
+    /// order) to its slice of `pairs`: coefficients computed once and read by every
+    /// iteration of a solve ([`Self::par_map_with_pairs`]).
+    pub fn par_map2_pairs<A: Send, B: Send>(
+        &self,
+        a: &mut [A],
+        b: &mut [B],
+        pairs: &mut PairValues,
+        f: impl Fn(usize, Neighbours<'_>, &mut [f32]) -> (A, B) + Sync,
+    ) {
+        pairs.chunks.resize_with(self.chunks.len(), Vec::new);
+        self.chunks
+            .par_iter()
+            .zip(pairs.chunks.par_iter_mut())
+            .zip(a.par_chunks_mut(CHUNK).zip(b.par_chunks_mut(CHUNK)))
+            .for_each(|((c, pv), (oa, ob))| {
+                pv.resize(c.fluid.len(), 0.0);
+                for (l, (sa, sb)) in oa.iter_mut().zip(ob.iter_mut()).enumerate() {
+                    let (s, e) = (c.fluid_offset[l] as usize, c.fluid_offset[l + 1] as usize);
+                    (*sa, *sb) = f(c.start + l, c.get(l), &mut pv[s..e]);
+                }
+            });
+        pairs.for_lists = Some(self.generation);
+    }
+
+    /// Like [`Self::par_map`], with each particle's slice of `pairs` (filled by
+    /// [`Self::par_map2_pairs`] from these lists).
+    pub fn par_map_with_pairs<T: Send>(
+        &self,
+        out: &mut [T],
+        pairs: &PairValues,
+        f: impl Fn(usize, Neighbours<'_>, &[f32]) -> T + Sync,
+    ) {
+        assert_eq!(
+            pairs.for_lists,
+            Some(self.generation),
+            "pair values of other neighbour lists"
+        );
+        self.chunks
+            .par_iter()
+            .zip(pairs.chunks.par_iter())
+            .zip(out.par_chunks_mut(CHUNK))
+            .for_each(|((c, pv), o)| {
+                for (l, slot) in o.iter_mut().enumerate() {
+                    let (s, e) = (c.fluid_offset[l] as usize, c.fluid_offset[l + 1] as usize);
+                    *slot = f(c.start + l, c.get(l), &pv[s..e]);
+                }
+            });
+    }
+
+    /// Like [`Self::par_map`] with four outputs.
+    pub fn par_map4<A: Send, B: Send, C: Send, D: Send>(
+        &self,
+        out: (&mut [A], &mut [B], &mut [C], &mut [D]),
+        f: impl Fn(usize, Neighbours<'_>) -> (A, B, C, D) + Sync,
+    ) {
+        let (a, b, c, d) = out;
+        self.chunks
+            .par_iter()
+            .zip(a.par_chunks_mut(CHUNK).zip(b.par_chunks_mut(CHUNK)))
+            .zip(c.par_chunks_mut(CHUNK).zip(d.par_chunks_mut(CHUNK)))
+            .for_each(|((ch, (oa, ob)), (oc, od))| {
+                let slots = oa.iter_mut().zip(ob.iter_mut()).zip(oc.iter_mut().zip(od));
+                for (l, ((sa, sb), (sc, sd))) in slots.enumerate() {
+                    (*sa, *sb, *sc, *sd) = f(ch.start + l, ch.get(l));
+                }
+            });
+    }
+
+    /// Like [`Self::par_map_stats`] with two outputs.
+    pub fn par_map2_stats<A: Send, B: Send>(
+        &self,
+        a: &mut [A],
+        b: &mut [B],
+        f: impl Fn(usize, Neighbours<'_>) -> (A, B, f32) + Sync,
+    ) -> (f64, f32) {
+        self.chunks
+            .par_iter()
+            .zip(a.par_chunks_mut(CHUNK).zip(b.par_chunks_mut(CHUNK)))
+            .map(|(c, (oa, ob))| {
+                let (mut sum, mut max) = (0.0f64, 0.0f32);
+                for (l, (sa, sb)) in oa.iter_mut().zip(ob.iter_mut()).enumerate() {
+                    let (x, y, e) = f(c.start + l, c.get(l));
+                    (*sa, *sb) = (x, y);
+                    sum += e as f64;
+                    max = max.max(e);
+                }
+                (sum, max)
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)))
     }
 
     /// Like [`Self::par_map`], where `f` also returns a value whose sum (f64) and maximum
@@ -920,5 +1107,63 @@ mod tests {
                 assert_eq!(brute, got, "particle {i}, periodic {periodic:?}");
             }
         }
+    }
+
+    /// The SSE and the AVX-512 row tests keep the same candidates in the same order, with
+    /// the same squared distances, for every row length up to 40 (both block tails).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn row_tests_agree() {
+        let mut seed = 777u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            (seed >> 33) as f32 / (1u64 << 31) as f32
+        };
+        let xi = Vec3::new(0.5, 0.5, 0.5);
+        let h2 = 0.3f32 * 0.3;
+        let mut kept_any = 0;
+        for len in 0..41usize {
+            let index: Vec<u32> = (0..len as u32).map(|k| 3 * k + 1).collect();
+            let (x, y, z): (Vec<f32>, Vec<f32>, Vec<f32>) =
+                (0..len).map(|_| (rnd(), rnd(), rnd())).fold(
+                    (vec![], vec![], vec![]),
+                    |(mut a, mut b, mut c), (p, q, r)| {
+                        a.push(p);
+                        b.push(q);
+                        c.push(r);
+                        (a, b, c)
+                    },
+                );
+            let row = Row {
+                index: &index,
+                x: &x,
+                y: &y,
+                z: &z,
+            };
+            let skip = if len > 2 { index[2] } else { u32::MAX };
+            let (mut j1, mut r1) = (vec![0u32; len], vec![0f32; len]);
+            let m1 = gather_open_sse(row, xi, h2, skip, &mut j1, &mut r1);
+            kept_any += m1;
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                let (mut j2, mut r2) = (vec![0u32; len], vec![0f32; len]);
+                // SAFETY: AVX-512F detected.
+                let m2 = unsafe { gather_open_avx512(row, xi, h2, skip, &mut j2, &mut r2) };
+                assert_eq!(
+                    (&j1[..m1], &r1[..m1]),
+                    (&j2[..m2], &r2[..m2]),
+                    "row of {len}"
+                );
+            }
+            // Against the plain definition.
+            let want: Vec<u32> = (0..len)
+                .filter(|&k| {
+                    let d = xi - Vec3::new(x[k], y[k], z[k]);
+                    (d.x * d.x + d.y * d.y) + d.z * d.z < h2 && index[k] != skip
+                })
+                .map(|k| index[k])
+                .collect();
+            assert_eq!(&j1[..m1], &want[..], "row of {len}");
+        }
+        assert!(kept_any > 50, "the rows kept {kept_any} candidates");
     }
 }

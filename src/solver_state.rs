@@ -26,6 +26,12 @@ pub struct SolverState {
     pub(crate) keys: Vec<(u64, u32)>,
     pub(crate) perm: Vec<u32>,
     pub(crate) v_tmp: Vec<Vec3>,
+    /// Density rate per particle at the step's start, then after the divergence solve (1/s).
+    pub(crate) start_rate: Vec<f32>,
+    /// The density solve's estimate of its start error (fraction), for its warm start.
+    pub(crate) density_gate: Vec<f32>,
+    /// The density solve's raw errors at its end (fraction).
+    pub(crate) solve_errors: Vec<f32>,
     pub(crate) implicit: ImplicitScratch,
     pub(crate) keep: Vec<bool>,
     /// Heat pass buffers: diffusivity per particle, the next temperatures, and the fixed

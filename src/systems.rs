@@ -11,14 +11,14 @@ use crate::boundary::contact::{CONTACT_CFL, CONTACT_GAP, limit_wall_approach};
 use crate::boundary::friction::coulomb_friction;
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
 use crate::config::SphConfig;
-use crate::density::density_and_factor;
+use crate::density::{StartRates, density_and_factor};
 use crate::diagnostics::{SphDiagnostics, StepStats, debug_assert_finite};
 use crate::fluid::relax::PendingRelaxation;
 use crate::fluid::{FluidBlock, FluidBlockError, FluidBlockSpawned, FluidParticles};
 use crate::heat::{conduct_heat, diffusivities, heat_substeps};
 use crate::integration::integrate_positions;
 use crate::neighbours::z_order;
-use crate::pressure::{SolverInput, solve_density, solve_divergence};
+use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density, solve_divergence};
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
 use crate::viscosity::{
@@ -150,6 +150,10 @@ pub fn density_pass(
     let geo = st.geometry();
     let p = &mut *particles;
     let rho0 = p.rest_density();
+    let n = p.len();
+    st.start_rate.resize(n, 0.0);
+    st.density_gate.resize(n, 0.0);
+    st.solve_errors.resize(n, 0.0);
     density_and_factor(
         &st.lists,
         &geo,
@@ -159,6 +163,15 @@ pub fn density_pass(
         &boundary.volume,
         &mut p.density,
         &mut p.factor,
+        Some(StartRates {
+            v: &p.velocity,
+            vb: &boundary.velocity,
+            gravity: config.gravity,
+            dt: time_step.dt,
+            max_correction: config.max_density_correction,
+            rate: &mut st.start_rate,
+            gate_base: &mut st.density_gate,
+        }),
     );
     debug_assert_finite("density", "density", &p.density);
     debug_assert_finite("density", "factor α", &p.factor);
@@ -186,12 +199,21 @@ pub fn density_pass(
             max_iterations: config.max_divergence_iterations,
             max_correction: config.max_density_correction,
         };
+        // No warm start: the density pass gave the start errors, so one iteration (the
+        // usual count) costs two sweeps instead of five. Measured in the dam break: 1.01
+        // iterations instead of 1.00 and 3.83 density iterations instead of 3.77, the
+        // divergence solve 40 % cheaper. After it `start_rate` holds the rates at the
+        // solved velocities, for the density solve's warm start.
         let r = solve_divergence(
             &input,
+            Start::ColdGiven,
             &mut p.velocity,
-            &mut p.kappa_v,
-            &mut p.scratch,
-            &mut st.v_tmp,
+            SolverBuffers {
+                kappa: &mut p.kappa_v,
+                delta: &mut p.scratch,
+                errors: &mut st.start_rate,
+                v_tmp: &mut st.v_tmp,
+            },
         );
         st.pending.divergence_iterations = r.iterations;
         debug_assert_finite("divergence solve", "velocity", &p.velocity);
@@ -446,12 +468,23 @@ pub fn pressure_pass(
         max_iterations: config.max_pressure_iterations,
         max_correction: config.max_density_correction,
     };
+    // The warm start's "compressed now" estimate: the start error at the velocities of the
+    // divergence solve (or of the step's start) plus gravity, without the viscous change.
+    let dt = time_step.dt;
+    st.density_gate
+        .par_iter_mut()
+        .zip(st.start_rate.par_iter())
+        .for_each(|(g, &r)| *g += dt * r);
     let r = solve_density(
         &input,
+        Start::WarmWhere(&st.density_gate),
         &mut p.velocity,
-        &mut p.kappa,
-        &mut p.scratch,
-        &mut st.v_tmp,
+        SolverBuffers {
+            kappa: &mut p.kappa,
+            delta: &mut p.scratch,
+            errors: &mut st.solve_errors,
+            v_tmp: &mut st.v_tmp,
+        },
     );
     // Eq. 17 and its reaction (eq. 19): the two solves changed vᵢ by
     // −dt(κᵢ + κᵛᵢ)Σ_k V_k∇W_ik through the samples (both with this step's positions), so

@@ -53,8 +53,8 @@ fn mean_height(p: &FluidParticles) -> f64 {
 
 /// A 1 m column of a viscous liquid (ν = 0.05 m²/s, so the settling of the cubic start
 /// lattice is damped) in a closed tank with lattice walls. After settling for 3 s and then
-/// 2 s more: the interior pressure slope, averaged over the last second, within 2 % of ρ0·g,
-/// mean density error of the run ≤ 0.1 %, mean height drift over the last 2 s ≤ 0.1 % of the
+/// 3 s more: the interior pressure slope, averaged over those 3 s, within 2 % of ρ0·g,
+/// mean density error of the run ≤ 0.1 %, mean height drift over the first 2 s ≤ 0.1 % of the
 /// column height, speeds below 3 % of √(gH), and particle count and mass unchanged.
 #[test]
 fn hydrostatic_column_at_rest() {
@@ -66,27 +66,33 @@ fn hydrostatic_column_at_rest() {
     run_until(&mut app, SETTLE);
     let h0 = mean_height(&particles(&app));
     let config = app.world().resource::<SphConfig>().clone();
-    run_until(&mut app, SETTLE + 2.0);
 
     // Least-squares slope of p against y over particles at least h from every wall and from
-    // the surface, averaged over the frames of the last second (DFSPH pressures carry
-    // step-to-step noise at the 0.1 % tolerance).
+    // the surface, averaged over every frame of the 3 s after settling. DFSPH pressures
+    // carry step-to-step noise at the 0.1 % tolerance: one frame's slope lies within ±5 %,
+    // and a mean over one second moved by 1.5 % with the rounding of the density sums.
     let h = config.support_radius();
     let mut slopes = Vec::new();
-    for _ in 0..40 {
+    let mut drift = None;
+    while diagnostics(&app).simulated_seconds < SETTLE + 3.0 - 1e-9 {
         app.update();
         slopes.push(pressure_slope(&particles(&app), h));
+        if drift.is_none() && diagnostics(&app).simulated_seconds >= SETTLE + 2.0 - 1e-9 {
+            drift = Some(((mean_height(&particles(&app)) - h0) / H as f64).abs());
+        }
     }
+    let drift = drift.unwrap();
     let slope = slopes.iter().sum::<f64>() / slopes.len() as f64;
+    let spread = slopes.iter().map(|s| (s - slope).abs()).fold(0.0, f64::max);
     let d = diagnostics(&app);
     let p = particles(&app);
     assert_eq!(p.len(), p0.len());
     assert_eq!(p.total_mass(&config), p0.total_mass(&config));
     let expected = -1000.0 * 9.81;
     let slope_err = ((slope - expected) / expected).abs();
-    let drift = ((mean_height(&p) - h0) / H as f64).abs();
     println!(
-        "pressure slope {slope:.1} Pa/m (expected {expected:.1}, error {:.2} %), avg density error {:.4} %, max {:.4} %, height drift {:.4} %, max speed {:.2e} m/s, avg iterations {:.2}",
+        "pressure slope {slope:.1} Pa/m over {} frames (expected {expected:.1}, error {:.2} %, largest frame deviation {spread:.0}), avg density error {:.4} %, max {:.4} %, height drift {:.4} %, max speed {:.2e} m/s, avg iterations {:.2}",
+        slopes.len(),
         slope_err * 100.0,
         d.avg_density_error() * 100.0,
         d.max_density_error * 100.0,

@@ -153,7 +153,7 @@ fn probes_read_the_hydrostatic_column() {
         fluids: [Block(min: (0.0, 0.0, 0.0), max: (0.5, 1.0, 0.5),
                        material: Newtonian(density: 1000.0, nu: 0.05))],
         bodies: [(name: "tank", shape: Tank(min: (0.0, 0.0, 0.0), max: (0.5, 1.5, 0.5)))],
-        probes: (interval: 0.25, list: [
+        probes: (interval: 0.05, list: [
             Pressure(name: "p", at: (0.25, 0.5, 0.25)),
             Pressure(name: "p_low", at: (0.25, 0.3, 0.25)),
             Pressure(name: "p_high", at: (0.25, 0.7, 0.25)),
@@ -168,7 +168,8 @@ fn probes_read_the_hydrostatic_column() {
     run_until(&mut app, scene.duration);
     assert_clean(&app);
     let rec = app.world().resource::<ProbeRecorder>();
-    // Mean of the samples from t = 3 s on.
+    // Mean of the samples from t = 3 s on (41 of them: with the 9 of a 0.25 s interval the
+    // mean pressure difference moved by 1.3 % with the rounding of the density sums).
     let last = |name: &str| {
         let s = rec.series(name).unwrap();
         assert!(s.times.len() >= 20, "{name}: {} samples", s.times.len());

@@ -8,7 +8,7 @@ use crate::boundary::contact::limit_wall_approach;
 use crate::config::SphConfig;
 use crate::density::density_and_factor;
 use crate::fluid::FluidParticles;
-use crate::pressure::{SolverInput, solve_density};
+use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density};
 use crate::solver_state::SolverState;
 
 /// Set when particles were added; [`relax_new_fluid`] then checks for overlaps once.
@@ -55,6 +55,7 @@ pub fn relax_overlaps(
     let mut displacement = vec![Vec3::ZERO; n];
     let mut kappa = vec![0.0f32; n];
     let mut scratch = vec![0.0f32; n];
+    let mut errors = vec![0.0f32; n];
     let mut tmp = Vec::new();
     let mut limited = Vec::new();
     for pass in 0..200 {
@@ -72,6 +73,7 @@ pub fn relax_overlaps(
             &boundary.volume,
             &mut p.density,
             &mut p.factor,
+            None,
         );
         let max = p
             .density
@@ -106,10 +108,14 @@ pub fn relax_overlaps(
         };
         solve_density(
             &input,
+            Start::Cold,
             &mut displacement,
-            &mut kappa,
-            &mut scratch,
-            &mut tmp,
+            SolverBuffers {
+                kappa: &mut kappa,
+                delta: &mut scratch,
+                errors: &mut errors,
+                v_tmp: &mut tmp,
+            },
         );
         // No move brings a particle nearer than Δ/2 to a static wall's surface: the pressure
         // of a doubled density pushes the wall's neighbours into it (measured: 44 of 1024

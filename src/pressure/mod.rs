@@ -10,7 +10,15 @@
 //! |---|---|---|
 //! | [`solve_density`] | ρ*/ρ0 = 1 (eq. 28, 31–33) | mean of max(ρ*/ρ0 − 1, 0) |
 //! | [`solve_divergence`] | Dρ/Dt = 0 | mean of max(Dρ/Dt/ρ0, 0)·dt |
+//!
+//! How each starts ([`Start`]) decides how many sweeps over the neighbour lists a step takes
+//! (one iteration = an update sweep and an error sweep). The plugin starts the divergence
+//! solve cold, with its start errors computed by the density pass
+//! ([`crate::density::StartRates`]), and the density solve warm, from an estimate of its
+//! start errors (the divergence solve's last rates plus gravity) instead of a sweep.
 
 mod solvers;
 
-pub use solvers::{SolverInput, SolverResult, solve_density, solve_divergence};
+pub use solvers::{
+    SolverBuffers, SolverInput, SolverResult, Start, solve_density, solve_divergence,
+};

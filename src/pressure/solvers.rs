@@ -94,42 +94,92 @@ fn apply_stiffness<I: Image>(
     });
 }
 
-/// Shared Jacobi loop: `error(i, nb, v)` gives a particle's error (≥ 0, fraction) and
-/// `to_kappa` turns it into a stiffness increment δκ = error·αᵢ·`to_kappa`.
+/// How a solve starts: which stiffness it carries over from the last step and whether the
+/// error at the start is already known.
+#[derive(Clone, Copy, Debug)]
+pub enum Start<'a> {
+    /// κ = 0, and `errors` holds each particle's error at the start (computed by an earlier
+    /// pass with the same velocities), so the first error sweep is saved.
+    ColdGiven,
+    /// κ = 0; a sweep computes the errors at the start.
+    Cold,
+    /// κ = ½κ of the last step where `estimate[i] > 0`, the caller's estimate of the error at
+    /// the start: SPlisHSPlasH's warm start (which keeps ½κ where the start error, found by
+    /// a sweep, is positive) without that sweep.
+    WarmWhere(&'a [f32]),
+}
+
+/// Per-particle buffers of a solve: the stiffness κ (kept between steps for a warm start),
+/// its increment, the raw errors (in: the start errors for [`Start::ColdGiven`]; out: the
+/// errors at the end, before clamping to ≥ 0 and before leaving out the free surface), and
+/// a velocity buffer.
+pub struct SolverBuffers<'a> {
+    pub kappa: &'a mut [f32],
+    pub delta: &'a mut [f32],
+    pub errors: &'a mut [f32],
+    pub v_tmp: &'a mut Vec<Vec3>,
+}
+
+/// Shared Jacobi loop: `error(i, nb, v)` gives a particle's raw error (fraction) and
+/// `counted(nb)` whether it takes part; δκ = max(error, 0)·αᵢ·`to_kappa`.
 #[allow(clippy::too_many_arguments)]
 fn iterate<I: Image>(
     img: I,
     inp: &SolverInput<'_>,
+    start: Start<'_>,
     to_kappa: f32,
     error: impl Fn(usize, Neighbours<'_>, &[Vec3]) -> f32 + Sync,
+    counted: impl Fn(Neighbours<'_>) -> bool + Sync,
     error_scale: f32,
     v: &mut Vec<Vec3>,
-    kappa: &mut [f32],
-    delta: &mut [f32],
-    v_tmp: &mut Vec<Vec3>,
+    buf: SolverBuffers<'_>,
 ) -> SolverResult {
+    let SolverBuffers {
+        kappa,
+        delta,
+        errors,
+        v_tmp,
+    } = buf;
     let n = v.len();
+    assert!(kappa.len() == n && delta.len() == n && errors.len() == n);
     v_tmp.resize(n, Vec3::ZERO);
     // Warm start (as SPlisHSPlasH): half of the last step's stiffness, only for particles
     // that are compressed now; a particle that has left the compressed region keeps none.
-    // (Deciding "compressed" by ρ > ρ0 alone, without this pass, saves a pass per solve
-    // but moved the hydrostatic pressure slope from 1.6 % to 2.6 %.)
-    inp.lists.par_map(delta, |i, nb| {
-        if error(i, nb, v) > 0.0 {
-            0.5 * kappa[i]
-        } else {
-            0.0
+    let mut given = false;
+    match start {
+        Start::ColdGiven => {
+            kappa.fill(0.0);
+            given = true;
         }
-    });
-    kappa.copy_from_slice(delta);
-    apply_stiffness(img, inp, kappa, v, v_tmp);
-    std::mem::swap(v, v_tmp);
+        Start::Cold => kappa.fill(0.0),
+        Start::WarmWhere(estimate) => {
+            assert_eq!(estimate.len(), n, "one warm-start estimate per particle");
+            kappa
+                .par_iter_mut()
+                .zip(estimate.par_iter())
+                .for_each(|(k, &e)| *k = if e > 0.0 { 0.5 * *k } else { 0.0 });
+            apply_stiffness(img, inp, kappa, v, v_tmp);
+            std::mem::swap(v, v_tmp);
+        }
+    }
     let mut result = SolverResult::default();
     loop {
-        let (sum, max) = inp.lists.par_map_stats(delta, |i, nb| {
-            let e = error(i, nb, v).max(0.0);
+        let increment = |i: usize, nb: Neighbours<'_>, e: f32| {
+            let e = if counted(nb) { e.max(0.0) } else { 0.0 };
             (e * inp.factor[i] * to_kappa, e * error_scale)
-        });
+        };
+        let (sum, max) = if given {
+            given = false;
+            let errors = &*errors;
+            inp.lists
+                .par_map_stats(delta, |i, nb| increment(i, nb, errors[i]))
+        } else {
+            inp.lists.par_map2_stats(delta, errors, |i, nb| {
+                let e = error(i, nb, v);
+                let (d, s) = increment(i, nb, e);
+                (d, e, s)
+            })
+        };
         result.avg_error = if n > 0 { (sum / n as f64) as f32 } else { 0.0 };
         result.max_error = max;
         if (result.iterations >= inp.min_iterations
@@ -161,85 +211,79 @@ fn iterate<I: Image>(
 /// and escaping particles within 0.1 s of two overlapping blocks).
 pub fn solve_density(
     inp: &SolverInput<'_>,
+    start: Start<'_>,
     v: &mut Vec<Vec3>,
-    kappa: &mut [f32],
-    delta: &mut [f32],
-    v_tmp: &mut Vec<Vec3>,
+    buf: SolverBuffers<'_>,
 ) -> SolverResult {
     if inp.geo.periodic.is_periodic() {
-        density_solve(inp.geo.periodic, inp, v, kappa, delta, v_tmp)
+        density_solve(inp.geo.periodic, inp, start, v, buf)
     } else {
-        density_solve(Open, inp, v, kappa, delta, v_tmp)
+        density_solve(Open, inp, start, v, buf)
     }
 }
 
 fn density_solve<I: Image>(
     img: I,
     inp: &SolverInput<'_>,
+    start: Start<'_>,
     v: &mut Vec<Vec3>,
-    kappa: &mut [f32],
-    delta: &mut [f32],
-    v_tmp: &mut Vec<Vec3>,
+    buf: SolverBuffers<'_>,
 ) -> SolverResult {
-    let inv_rho0 = 1.0 / inp.rest_density;
     let dt = inp.dt;
     iterate(
         img,
         inp,
+        start,
         1.0 / (dt * dt),
-        |i, nb, v| {
-            (inp.density[i] * inv_rho0 - 1.0).min(inp.max_correction)
-                + dt * density_rate(img, inp, i, nb, v)
-        },
+        |i, nb, v| density_start_error(inp, i) + dt * density_rate(img, inp, i, nb, v),
+        |_| true,
         1.0,
         v,
-        kappa,
-        delta,
-        v_tmp,
+        buf,
     )
+}
+
+/// The part of the density solve's error that does not depend on the velocities:
+/// min(ρᵢ/ρ0 − 1, `max_correction`).
+#[inline(always)]
+fn density_start_error(inp: &SolverInput<'_>, i: usize) -> f32 {
+    (inp.density[i] / inp.rest_density - 1.0).min(inp.max_correction)
 }
 
 /// Divergence-free solve (Bender & Koschier 2017): iterate until the mean compressive
 /// density rate times dt is below the tolerance. Particles with fewer than 20 neighbours
-/// (the free surface) are left alone, as in SPlisHSPlasH.
+/// (the free surface) are left alone, as in SPlisHSPlasH. The raw errors are the density
+/// rates Dρᵢ/Dt/ρ0 (1/s), of every particle.
 pub fn solve_divergence(
     inp: &SolverInput<'_>,
+    start: Start<'_>,
     v: &mut Vec<Vec3>,
-    kappa: &mut [f32],
-    delta: &mut [f32],
-    v_tmp: &mut Vec<Vec3>,
+    buf: SolverBuffers<'_>,
 ) -> SolverResult {
     if inp.geo.periodic.is_periodic() {
-        divergence_solve(inp.geo.periodic, inp, v, kappa, delta, v_tmp)
+        divergence_solve(inp.geo.periodic, inp, start, v, buf)
     } else {
-        divergence_solve(Open, inp, v, kappa, delta, v_tmp)
+        divergence_solve(Open, inp, start, v, buf)
     }
 }
 
 fn divergence_solve<I: Image>(
     img: I,
     inp: &SolverInput<'_>,
+    start: Start<'_>,
     v: &mut Vec<Vec3>,
-    kappa: &mut [f32],
-    delta: &mut [f32],
-    v_tmp: &mut Vec<Vec3>,
+    buf: SolverBuffers<'_>,
 ) -> SolverResult {
     let dt = inp.dt;
     iterate(
         img,
         inp,
+        start,
         1.0 / dt,
-        |i, nb, v| {
-            if nb.fluid.len() + nb.boundary.len() < 20 {
-                0.0
-            } else {
-                density_rate(img, inp, i, nb, v)
-            }
-        },
+        |i, nb, v| density_rate(img, inp, i, nb, v),
+        |nb| nb.fluid.len() + nb.boundary.len() >= 20,
         dt,
         v,
-        kappa,
-        delta,
-        v_tmp,
+        buf,
     )
 }

@@ -2,7 +2,7 @@ use bevy::math::Vec3;
 use rayon::prelude::*;
 
 use crate::density::StepGeometry;
-use crate::neighbours::NeighbourLists;
+use crate::neighbours::{NeighbourLists, PairValues};
 
 use super::{fluid_coefficient, wall_coefficients};
 
@@ -15,6 +15,8 @@ pub struct ImplicitScratch {
     z: Vec<Vec3>,
     p: Vec<Vec3>,
     q: Vec<Vec3>,
+    /// cᵢⱼ of every fluid pair, computed once per solve.
+    coefficients: PairValues,
 }
 
 /// Outcome of one implicit viscosity solve.
@@ -38,9 +40,10 @@ pub struct ImplicitResult {
 /// (symmetric, ≥ 0) and the wall coefficient c_ik = 2νᵢV_kβ|x·∇W|/(|x|² + 0.01h²) of a boundary
 /// sample moving with v_k (known, so it goes to the right-hand side). The matrix is symmetric
 /// and diagonally dominant, hence positive definite: Jacobi-preconditioned conjugate gradients
-/// on the three velocity components at once, matrix-free (the coefficients are recomputed
-/// from the neighbour lists in each product), starting from one Jacobi step off the inviscid
-/// velocity and stopping at ‖r‖ ≤ `tolerance`·‖r0‖, r0 the inviscid velocity's residual
+/// on the three velocity components at once, with the pair coefficients computed once per
+/// solve and kept beside the neighbour lists ([`PairValues`], one f32 per pair; recomputing
+/// them in every product made a butter step 77 ms instead of 51), starting from one Jacobi
+/// step off the inviscid velocity and stopping at ‖r‖ ≤ `tolerance`·‖r0‖, r0 the inviscid velocity's residual
 /// (dt times the explicit viscous acceleration; relative to ‖b‖ instead, a thin fluid's whole
 /// viscous change sat below the tolerance and was skipped), f64 sums, or after
 /// `max_iterations`, where the last iterate is kept.
@@ -85,47 +88,53 @@ pub fn implicit_viscosity(
         buf.resize(n, Vec3::ZERO);
     }
     // Diagonal D = 1 + dt(Σⱼ cᵢⱼ + Σ_k c_ik) and right-hand side b.
-    lists.par_map2(&mut s.diagonal, &mut s.b, |i, nb| {
-        let (xi, nui, rho_i) = (x[i], nu[i], density[i]);
-        let mut sum = 0.0f32;
-        let mut moment = Vec3::ZERO;
-        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            let j = j as usize;
-            let d = geo.periodic.delta(xi, x[j]);
-            let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
-            sum += c;
-            moment += d * c;
-        }
-        let mut wall = Vec3::ZERO;
-        for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-            let b = b as usize;
-            let d = geo.periodic.delta(xi, xb[b]);
-            let (c, plain) =
-                wall_coefficients(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
-            sum += c;
-            wall += vb[b] * c;
-            moment += d * plain;
-        }
-        (
-            1.0 + dt * sum,
-            v[i] + dt * (gravity + wall + rotation.cross(moment)),
-        )
-    });
+    // The pair coefficients are kept for the products of the iterations.
+    let s = &mut *s;
+    lists.par_map2_pairs(
+        &mut s.diagonal,
+        &mut s.b,
+        &mut s.coefficients,
+        |i, nb, cs| {
+            let (xi, nui, rho_i) = (x[i], nu[i], density[i]);
+            let mut sum = 0.0f32;
+            let mut moment = Vec3::ZERO;
+            for ((&j, &g), slot) in nb.fluid.iter().zip(nb.fluid_g).zip(cs) {
+                let j = j as usize;
+                let d = geo.periodic.delta(xi, x[j]);
+                let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+                *slot = c;
+                sum += c;
+                moment += d * c;
+            }
+            let mut wall = Vec3::ZERO;
+            for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+                let b = b as usize;
+                let d = geo.periodic.delta(xi, xb[b]);
+                let (c, plain) =
+                    wall_coefficients(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
+                sum += c;
+                wall += vb[b] * c;
+                moment += d * plain;
+            }
+            (
+                1.0 + dt * sum,
+                v[i] + dt * (gravity + wall + rotation.cross(moment)),
+            )
+        },
+    );
     // x_nv: the velocity without viscosity; its residual r0 = b − A·x_nv is dt times the
     // explicit viscous acceleration, the scale of what the solve has to find.
     v_new
         .par_iter_mut()
         .zip(v.par_iter())
         .for_each(|(vn, &vi)| *vn = vi + dt * gravity);
+    let coefficients = &s.coefficients;
     let apply = |input: &[Vec3], out: &mut [Vec3], diagonal: &[f32]| {
-        lists.par_map(out, |i, nb| {
-            let (xi, nui, rho_i) = (x[i], nu[i], density[i]);
+        let inp = lists.fluid_view(input);
+        lists.par_map_with_pairs(out, coefficients, |i, nb, cs| {
             let mut off = Vec3::ZERO;
-            for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-                let j = j as usize;
-                let d = geo.periodic.delta(xi, x[j]);
-                off +=
-                    input[j] * fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+            for (&j, &c) in nb.fluid.iter().zip(cs) {
+                off += inp.get(j) * c;
             }
             input[i] * diagonal[i] - off * dt
         });

@@ -5,7 +5,7 @@
 //! |---|---|
 //! | [`strain_rate`] | ∇v (eq. 10), M = ∇v + ∇vᵀ, shear rate M = √(½ M:M) (eq. 3), ν (eq. 4) |
 //! | [`viscous_acceleration`] | (1/ρ)∇·φ with φ = ρν(M)M (eq. 2, 11; Morris et al. 1997 pairwise form), plus gravity, explicit step |
-//! | [`implicit_viscosity`] | the same operator, backward Euler, matrix-free conjugate gradients (stiff fluids) |
+//! | [`implicit_viscosity`] | the same operator, backward Euler, conjugate gradients with the pair coefficients kept for the solve (stiff fluids) |
 
 mod acceleration;
 mod implicit;
@@ -91,7 +91,8 @@ pub fn fluid_coefficient(
     eta2: f32,
 ) -> f32 {
     let r2 = d.length_squared();
-    -(rho_i * nu_i + rho_j * nu_j) * (mass / (rho_i * rho_j)) * g * r2 / (r2 + eta2)
+    // One division per pair (this runs for every pair of every viscosity and heat pass).
+    -(rho_i * nu_i + rho_j * nu_j) * mass * g * r2 / (rho_i * rho_j * (r2 + eta2))
 }
 
 /// Viscous coefficient c_ik ≥ 0 (1/s) of a fluid particle and a wall sample of volume V_k:
