@@ -349,11 +349,13 @@ pub fn viscosity_pass(
             config.viscosity_tolerance,
             config.max_viscosity_iterations,
             &mut st.implicit,
+            &mut p.viscous_change,
             &mut p.accel,
         );
         st.pending.viscosity_iterations = r.iterations;
         st.pending.viscosity_residual = r.residual;
         st.pending.viscosity_unconverged = !r.converged;
+        st.pending.viscosity_warm_started = r.warm_started;
         diag.passes.implicit_viscosity += 1;
     } else {
         viscous_acceleration(

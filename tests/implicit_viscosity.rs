@@ -135,10 +135,20 @@ fn implicit_cross_poiseuille_matches_reference() {
     let u_ref_max =
         reference::shear_thinning_poiseuille(model, F as f64, L as f64, 0.5 * L as f64) as f32;
     println!(
-        "steps {}, mean CG iterations {:.1}",
+        "steps {}, mean CG iterations {:.1}, warm starts {}",
         d.steps,
-        d.avg_viscosity_iterations()
+        d.avg_viscosity_iterations(),
+        d.warm_viscosity_solves
     );
+    // Every solve after the first starts from the last one's viscous change, and the
+    // steady flow then needs few iterations (6.7–7 per step from the Jacobi start).
+    assert!(
+        d.warm_viscosity_solves + 1 >= d.steps,
+        "{} warm of {}",
+        d.warm_viscosity_solves,
+        d.steps
+    );
+    assert!(d.avg_viscosity_iterations() < 5.0);
     for (u, y) in layers(&app) {
         let r = reference::shear_thinning_poiseuille(model, F as f64, L as f64, y as f64) as f32;
         let err = (u - r).abs() / u_ref_max;

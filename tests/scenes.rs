@@ -73,7 +73,7 @@ fn parse_with(from: &str, to: &str) -> bevy_viscous_sph::SceneError {
 fn bad_files_name_the_line_and_the_field() {
     SceneFile::parse(VALID).expect("the base file is valid");
     // (replace, with, line, field, words in the message)
-    let cases: [(&str, &str, usize, &str, &str); 8] = [
+    let cases: [(&str, &str, usize, &str, &str); 9] = [
         (
             "duration: 1.0",
             "duration: \"long\"",
@@ -102,6 +102,13 @@ fn bad_files_name_the_line_and_the_field() {
             9,
             "fluids[0]",
             "exceed",
+        ),
+        (
+            "material: Newtonian(density: 1000.0, nu: 1e-6),",
+            "within: (center: (0.25, 0.25, 0.25), radius: -0.2), material: Newtonian(density: 1000.0, nu: 1e-6),",
+            9,
+            "fluids[0]",
+            "within.radius",
         ),
         (
             "(name: \"tank\",",

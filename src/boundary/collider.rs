@@ -225,7 +225,10 @@ fn rounded(inner: &dyn Shape, border: f32, radius: f32) -> Result<Vec<(Vec3, Vec
 }
 
 /// Poisson-disk samples of a triangulation, with the winding fixed so that normals point out
-/// (a closed mesh of negative signed volume is flipped).
+/// of a closed mesh (one of negative signed volume is flipped). An open mesh (a bowl, a
+/// sheet) has no inside: its winding is kept, and its normals must point to the fluid's side.
+/// Flipping an open mesh by its signed volume (as the first version did) turned the bowl of
+/// the honey example inside out: samples inset towards the fluid, wall terms on the far side.
 fn mesh_samples(
     (vertices, triangles): (Vec<Vec3>, Vec<[u32; 3]>),
     radius: f32,
@@ -234,7 +237,7 @@ fn mesh_samples(
         vertices,
         triangles,
     };
-    if mesh.signed_volume() < 0.0 {
+    if is_closed(&mesh.triangles) && mesh.signed_volume() < 0.0 {
         for t in &mut mesh.triangles {
             t.swap(1, 2);
         }
@@ -245,10 +248,91 @@ fn mesh_samples(
     Ok(poisson_disk_samples(&mesh, radius, CANDIDATES))
 }
 
+/// Whether every edge of `triangles` is shared by exactly two of them (a closed surface).
+fn is_closed(triangles: &[[u32; 3]]) -> bool {
+    let mut edges = std::collections::HashMap::<(u32, u32), u32>::new();
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    !edges.is_empty() && edges.values().all(|&c| c == 2)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use bevy_rapier3d::prelude::Collider;
+
+    /// An open hemisphere (a bowl, rim at y = 0) wound with its normals into the bowl keeps
+    /// them: every sample's normal points to the centre. The same triangles closed by a lid
+    /// and wound inward are flipped to point out.
+    #[test]
+    fn open_meshes_keep_their_winding() {
+        let (rings, segments, r) = (12u32, 24u32, 1.0f32);
+        let mut vertices = Vec::new();
+        for i in 0..rings {
+            let th = std::f32::consts::FRAC_PI_2 * i as f32 / rings as f32;
+            for j in 0..segments {
+                let ph = std::f32::consts::TAU * j as f32 / segments as f32;
+                vertices.push(Vec3::new(
+                    r * th.cos() * ph.cos(),
+                    -r * th.sin(),
+                    r * th.cos() * ph.sin(),
+                ));
+            }
+        }
+        let pole = vertices.len() as u32;
+        vertices.push(Vec3::new(0.0, -r, 0.0));
+        let at = |i: u32, j: u32| i * segments + j % segments;
+        let mut triangles = Vec::new();
+        for i in 0..rings - 1 {
+            for j in 0..segments {
+                triangles.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
+                triangles.push([at(i + 1, j), at(i, j + 1), at(i + 1, j + 1)]);
+            }
+        }
+        for j in 0..segments {
+            triangles.push([at(rings - 1, j), at(rings - 1, j + 1), pole]);
+        }
+        // Which way this winding points: the first triangle's normal against its centre.
+        let [a, b, c] = triangles[0].map(|k| vertices[k as usize]);
+        let inward = (b - a).cross(c - a).dot(-(a + b + c)) > 0.0;
+        if !inward {
+            for t in &mut triangles {
+                t.swap(1, 2);
+            }
+        }
+        assert!(!is_closed(&triangles));
+        let bowl = mesh_samples((vertices.clone(), triangles.clone()), 0.05).unwrap();
+        assert!(bowl.len() > 100);
+        assert!(
+            bowl.iter().all(|(p, n)| n.dot(-*p) > 0.9 * p.length()),
+            "an open bowl's normals must keep pointing into it"
+        );
+        // Close it with a lid at y = 0 (a fan around a centre vertex), wound the same way
+        // (normals into the closed volume): now it is flipped.
+        let centre = vertices.len() as u32;
+        vertices.push(Vec3::ZERO);
+        for j in 0..segments {
+            triangles.push([at(0, j + 1), at(0, j), centre]);
+        }
+        let [a, b, c] = triangles.last().unwrap().map(|k| vertices[k as usize]);
+        if (b - a).cross(c - a).y > 0.0 {
+            let lid = triangles.len() - segments as usize;
+            for t in &mut triangles[lid..] {
+                t.swap(1, 2);
+            }
+        }
+        assert!(is_closed(&triangles));
+        let closed = mesh_samples((vertices, triangles), 0.05).unwrap();
+        let curved: Vec<_> = closed.iter().filter(|(p, _)| p.y < -0.05).collect();
+        assert!(
+            curved.iter().all(|(p, n)| n.dot(*p) > 0.9 * p.length()),
+            "a closed mesh's normals must point out"
+        );
+    }
 
     fn check(collider: &Collider, inside: impl Fn(Vec3) -> f32, area: f32) {
         let r = 0.05;

@@ -10,7 +10,8 @@ use crate::error::SphError;
 
 /// Spawn this component to add a box of fluid, axis-aligned from `min` to `max` (m).
 /// Particles sit on a cubic lattice of spacing Δ, the first at `min + Δ/2`, so the block
-/// holds ⌊(max − min)/Δ⌋ particles along each axis. The plugin turns the component into
+/// holds ⌊(max − min)/Δ⌋ particles along each axis ([`Self::within_sphere`] keeps only those
+/// inside a sphere, to fill a round container at rest). The plugin turns the component into
 /// particles once (the entity keeps a [`FluidBlockSpawned`] marker, or a
 /// [`FluidBlockError`] when the block is invalid).
 #[derive(Component, Clone, Debug, PartialEq)]
@@ -22,6 +23,8 @@ pub struct FluidBlock {
     pub velocity: Vec3,
     /// Initial temperature (K).
     pub temperature: f32,
+    /// Keep only the lattice points inside this sphere (centre, radius in m).
+    pub sphere: Option<(Vec3, f32)>,
 }
 
 /// Marker: the block's particles were added; `count` particles.
@@ -42,7 +45,16 @@ impl FluidBlock {
             material,
             velocity: Vec3::ZERO,
             temperature: crate::fluid::particles::DEFAULT_TEMPERATURE,
+            sphere: None,
         }
+    }
+
+    /// The same block, keeping only the lattice points within `radius` (m) of `center`: with
+    /// `radius` one half spacing short of a round container's wall, the fluid starts at rest
+    /// in it instead of falling in as a box.
+    pub fn within_sphere(mut self, center: Vec3, radius: f32) -> Self {
+        self.sphere = Some((center, radius));
+        self
     }
 
     /// The same block at temperature `t` (K).
@@ -58,11 +70,14 @@ impl FluidBlock {
             .max(Vec3::ZERO)
             .as_uvec3();
         let start = self.min + Vec3::splat(0.5 * spacing);
-        (0..n.x).flat_map(move |x| {
-            (0..n.y).flat_map(move |y| {
-                (0..n.z).map(move |z| start + Vec3::new(x as f32, y as f32, z as f32) * spacing)
+        let sphere = self.sphere;
+        (0..n.x)
+            .flat_map(move |x| {
+                (0..n.y).flat_map(move |y| {
+                    (0..n.z).map(move |z| start + Vec3::new(x as f32, y as f32, z as f32) * spacing)
+                })
             })
-        })
+            .filter(move |p| sphere.is_none_or(|(c, r)| p.distance_squared(c) <= r * r))
     }
 
     /// Validates the block against `config` and appends its particles; returns how many.
@@ -77,6 +92,14 @@ impl FluidBlock {
             ));
         }
         crate::error::positive("fluid block temperature", self.temperature)?;
+        if let Some((c, r)) = self.sphere {
+            if !c.is_finite() {
+                return Err(SphError::InvalidScene(
+                    "fluid block: the sphere's centre must be finite".into(),
+                ));
+            }
+            crate::error::positive("fluid block sphere radius", r)?;
+        }
         if !self.max.cmpgt(self.min).all() {
             return Err(SphError::InvalidScene(format!(
                 "fluid block: max {} must exceed min {} on every axis",
@@ -103,5 +126,36 @@ impl FluidBlock {
             particles.push_at(p, self.velocity, mat, self.temperature);
         }
         Ok(count)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sphere of radius 10Δ cut from a block around it keeps the lattice points inside it
+    /// and only those: their count is the sphere's volume over Δ³ within 2 % (a lattice sum of
+    /// a ball of radius 10 differs from 4π/3·1000 by the surface's rounding).
+    #[test]
+    fn within_sphere_keeps_the_points_inside_only() {
+        let (dx, r, c) = (0.1f32, 1.0f32, Vec3::splat(1.5));
+        let block = FluidBlock::new(Vec3::ZERO, Vec3::splat(3.0), FluidMaterial::water());
+        let all: Vec<Vec3> = block.lattice(dx).collect();
+        let inside: Vec<Vec3> = block.clone().within_sphere(c, r).lattice(dx).collect();
+        assert!(inside.iter().all(|p| p.distance(c) <= r));
+        let expected = all.iter().filter(|p| p.distance(c) <= r).count();
+        assert_eq!(inside.len(), expected);
+        let volume = 4.0 / 3.0 * std::f32::consts::PI * r.powi(3) / dx.powi(3);
+        let ratio = inside.len() as f32 / volume;
+        assert!(
+            (ratio - 1.0).abs() < 0.02,
+            "{} points, volume {volume}",
+            inside.len()
+        );
+        let bad = block.within_sphere(c, -1.0);
+        let e = bad
+            .spawn_into(&mut FluidParticles::default(), &SphConfig::default())
+            .unwrap_err();
+        assert!(e.to_string().contains("sphere radius"), "{e}");
     }
 }

@@ -41,6 +41,8 @@ pub struct FluidParticles {
     pub(crate) scratch: Vec<f32>,
     /// Scratch: acceleration (m/s²).
     pub(crate) accel: Vec<Vec3>,
+    /// Velocity change of the last implicit viscosity solve (m/s), its next start.
+    pub(crate) viscous_change: Vec<Vec3>,
     /// Materials in use (at most u16::MAX). All share one rest density.
     pub materials: Vec<FluidMaterial>,
 }
@@ -124,6 +126,7 @@ impl FluidParticles {
         self.kappa_v.push(0.0);
         self.scratch.push(0.0);
         self.accel.push(Vec3::ZERO);
+        self.viscous_change.push(Vec3::ZERO);
     }
 
     /// Applies `perm` (new index k holds old particle perm[k]) to every array that carries
@@ -145,6 +148,7 @@ impl FluidParticles {
         apply(&mut self.factor, perm, &mut tmp.f);
         apply(&mut self.kappa, perm, &mut tmp.f);
         apply(&mut self.kappa_v, perm, &mut tmp.f);
+        apply(&mut self.viscous_change, perm, &mut tmp.v3);
         apply(&mut self.material, perm, &mut tmp.u);
     }
 
@@ -226,6 +230,7 @@ impl FluidParticles {
         filt(&mut self.factor, keep);
         filt(&mut self.kappa, keep);
         filt(&mut self.kappa_v, keep);
+        filt(&mut self.viscous_change, keep);
         filt(&mut self.scratch, keep);
         filt(&mut self.material, keep);
     }

@@ -149,6 +149,7 @@ pub fn relax_overlaps(
     // The solver's own state starts clean.
     particles.kappa.fill(0.0);
     particles.kappa_v.fill(0.0);
+    particles.viscous_change.fill(Vec3::ZERO);
     state.steps_since_sort = 0;
     out
 }

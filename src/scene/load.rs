@@ -231,10 +231,14 @@ impl Check for SceneFluid {
                 min,
                 max,
                 temperature,
+                within,
                 ..
             } => {
                 if let Some(t) = temperature {
                     positive_value("temperature", *t)?;
+                }
+                if let Some(s) = within {
+                    positive_value("within.radius", s.radius)?;
                 }
                 box_check(*min, *max)
             }
@@ -248,6 +252,7 @@ impl Check for SceneBody {
         if let Some(t) = self.temperature {
             positive_value("temperature", t)?;
         }
+        positive_value("spacing_factor", self.spacing_factor)?;
         match self.shape {
             SceneShape::Tank { min, max } => {
                 box_check(min, max)?;

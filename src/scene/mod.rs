@@ -163,6 +163,9 @@ pub enum SceneFluid {
         /// Initial temperature (K); default 293.15.
         #[serde(default)]
         temperature: Option<f32>,
+        /// Keep only the lattice points inside this sphere (to fill a round container).
+        #[serde(default)]
+        within: Option<SceneSphere>,
     },
     /// A stream poured through the box `min..max` at `velocity` (along one axis) from
     /// `start` to `stop` (s).
@@ -179,6 +182,15 @@ pub enum SceneFluid {
         start: f64,
         stop: f64,
     },
+}
+
+/// A sphere, `center` and `radius` (m).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneSphere {
+    #[serde(deserialize_with = "finite3")]
+    pub center: [f32; 3],
+    pub radius: f32,
 }
 
 /// A solid in the scene.
@@ -212,6 +224,10 @@ pub struct SceneBody {
     /// Fixed surface temperature (K) for heat conduction; default: insulated.
     #[serde(default)]
     pub temperature: Option<f32>,
+    /// Sample spacing of a collider-sampled body relative to the default
+    /// ([`crate::SphBoundary::spacing_factor`]); below 1 for a thin shell holding deep fluid.
+    #[serde(default = "one")]
+    pub spacing_factor: f32,
 }
 
 /// Shapes. `Tank` is a closed container (static only, axis-aligned, lattice walls that give

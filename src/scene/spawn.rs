@@ -139,10 +139,12 @@ impl SceneFile {
                     material,
                     velocity,
                     temperature,
+                    within,
                 } => {
                     world.spawn(FluidBlock {
                         velocity: Vec3::from(*velocity),
                         temperature: temperature.unwrap_or(crate::fluid::DEFAULT_TEMPERATURE),
+                        sphere: within.map(|s| (Vec3::from(s.center), s.radius)),
                         ..FluidBlock::new(
                             Vec3::from(*min),
                             Vec3::from(*max),
@@ -230,6 +232,7 @@ fn spawn_body(world: &mut World, b: &SceneBody, dir: &Path) -> Result<(), String
         artificial_viscosity: b.artificial_viscosity,
         adhesion: b.adhesion,
         temperature: b.temperature,
+        spacing_factor: b.spacing_factor,
         ..default()
     };
     let transform = Transform::from_translation(position).with_rotation(rotation);

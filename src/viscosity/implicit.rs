@@ -28,6 +28,8 @@ pub struct ImplicitResult {
     pub residual: f32,
     /// Whether the residual reached the tolerance within the iteration cap.
     pub converged: bool,
+    /// Whether the solve started from the last solve's viscous change.
+    pub warm_started: bool,
 }
 
 /// Viscous velocity update solved implicitly (backward Euler):
@@ -76,9 +78,11 @@ pub fn implicit_viscosity(
     tolerance: f32,
     max_iterations: u32,
     s: &mut ImplicitScratch,
+    warm: &mut Vec<Vec3>,
     v_new: &mut [Vec3],
 ) -> ImplicitResult {
     let n = v.len();
+    warm.resize(n, Vec3::ZERO);
     let h = geo.kernel.support();
     let eta2 = 0.01 * h * h;
     let mass = rest_density * geo.fluid_volume;
@@ -152,20 +156,44 @@ pub fn implicit_viscosity(
         iterations: 0,
         residual: 0.0,
         converged: r0 <= 1e-30,
+        warm_started: false,
     };
     if result.converged {
+        warm.fill(Vec3::ZERO);
         return result;
     }
-    // Start from one Jacobi step, x0 = x_nv + D⁻¹r0 (never overshoots, unlike the explicit
-    // step when ν·dt/h² is large).
-    v_new
-        .par_iter_mut()
-        .zip(s.r.par_iter().zip(s.diagonal.par_iter()))
-        .for_each(|(x, (r, d))| *x += *r / *d);
-    let mut r_norm = residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+    // Start from the last solve's viscous change, x0 = x_nv + Δv_prev (a slowly changing,
+    // creeping flow needs few iterations from there), unless its residual is no smaller than
+    // the inviscid one; then from one Jacobi step, x0 = x_nv + D⁻¹r0 (never overshoots,
+    // unlike the explicit step when ν·dt/h² is large).
+    let mut r_norm = f64::INFINITY;
+    if warm.iter().any(|w| *w != Vec3::ZERO) {
+        v_new
+            .par_iter_mut()
+            .zip(warm.par_iter())
+            .for_each(|(x, w)| *x += *w);
+        r_norm = residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+        if r_norm >= r0 {
+            v_new
+                .par_iter_mut()
+                .zip(v.par_iter())
+                .for_each(|(x, &vi)| *x = vi + dt * gravity);
+            residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+        } else {
+            result.warm_started = true;
+        }
+    }
+    if !result.warm_started {
+        v_new
+            .par_iter_mut()
+            .zip(s.r.par_iter().zip(s.diagonal.par_iter()))
+            .for_each(|(x, (r, d))| *x += *r / *d);
+        r_norm = residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+    }
     result.residual = (r_norm / scale) as f32;
     if r_norm <= tolerance as f64 * scale {
         result.converged = true;
+        keep_change(v_new, v, dt * gravity, warm);
         return result;
     }
     precondition(&s.r, &s.diagonal, &mut s.z);
@@ -200,7 +228,15 @@ pub fn implicit_viscosity(
             .zip(s.z.par_iter())
             .for_each(|(p, z)| *p = *z + *p * beta);
     }
+    keep_change(v_new, v, dt * gravity, warm);
     result
+}
+
+/// Stores the solve's viscous velocity change v′ − (v + dt·g) as the next solve's start.
+fn keep_change(v_new: &[Vec3], v: &[Vec3], gravity_change: Vec3, warm: &mut [Vec3]) {
+    warm.par_iter_mut()
+        .zip(v_new.par_iter().zip(v.par_iter()))
+        .for_each(|(w, (vn, vi))| *w = *vn - *vi - gravity_change);
 }
 
 fn precondition(r: &[Vec3], diagonal: &[f32], z: &mut [Vec3]) {
