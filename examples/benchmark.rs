@@ -7,8 +7,9 @@
 //!
 //! `cargo run --release --example benchmark -- [--seconds S] [--spacing M]` (default 0.5 s
 //! simulated per solver and size; `--spacing` runs one size). `BENCH_SKIP_SALVA=1` and
-//! `BENCH_SKIP_BODIES=1` leave those runs out. Run it on a quiet machine; ratios are only
-//! meaningful within one run.
+//! `BENCH_SKIP_BODIES=1` leave those runs out; `BENCH_TOLERANCE=0.0005` sets our density
+//! tolerance θ (default 0.001; 0.0005 is SPlisHSPlasH's). Run it on a quiet machine; ratios
+//! are only meaningful within one run.
 
 mod common;
 
@@ -55,7 +56,13 @@ fn spawn_bodies(app: &mut App) {
 }
 
 fn run_ours(spacing: f32, seconds: f64, bodies: bool) -> Row {
-    let (config, boundary, column) = dam_break::dam_break_scene(spacing);
+    let (mut config, boundary, column) = dam_break::dam_break_scene(spacing);
+    if let Some(t) = std::env::var("BENCH_TOLERANCE")
+        .ok()
+        .and_then(|t| t.parse::<f32>().ok())
+    {
+        config.density_tolerance = t;
+    }
     let mut app = common::headless_app(config);
     app.world_mut().spawn(boundary);
     app.world_mut().spawn(column);

@@ -36,7 +36,9 @@ pub struct SphBoundary {
     pub adhesion: f32,
     /// Sample spacing relative to the fluid spacing Δ: samples are at least
     /// `spacing_factor`·0.8·Δ apart (Poisson-disk radius; the default 1 gives ≈ 1.1 samples per
-    /// Δ², dense enough that no fluid particle passes between them).
+    /// Δ², with gaps of up to ≈ 0.95Δ between them). Enough for bodies in the fluid; a thin
+    /// shell holding deep fluid needs less: under 2–3 m of honey (the honey example's bowl)
+    /// a particle was pushed through such a gap every second or so, none in 15 s at 0.6.
     pub spacing_factor: f32,
     /// Depth of the sample layer below the collider surface, as a fraction of Δ. Fluid keeps
     /// about a spacing from boundary samples, so samples on the surface itself would make the

@@ -44,8 +44,10 @@ pub struct ImplicitResult {
 /// and diagonally dominant, hence positive definite: Jacobi-preconditioned conjugate gradients
 /// on the three velocity components at once, with the pair coefficients computed once per
 /// solve and kept beside the neighbour lists ([`PairValues`], one f32 per pair; recomputing
-/// them in every product made a butter step 77 ms instead of 51), starting from one Jacobi
-/// step off the inviscid velocity and stopping at ‖r‖ ≤ `tolerance`·‖r0‖, r0 the inviscid velocity's residual
+/// them in every product made a butter step 77 ms instead of 51), starting from the last
+/// solve's viscous change `warm` (per particle, permuted with the particles; overwritten with
+/// this solve's), or from one Jacobi step off the inviscid velocity where that start's residual
+/// is no smaller, and stopping at ‖r‖ ≤ `tolerance`·‖r0‖, r0 the inviscid velocity's residual
 /// (dt times the explicit viscous acceleration; relative to ‖b‖ instead, a thin fluid's whole
 /// viscous change sat below the tolerance and was skipped), f64 sums, or after
 /// `max_iterations`, where the last iterate is kept.
