@@ -31,6 +31,9 @@ fn main() {
             },
         );
         app.init_resource::<common::window::HudExtra>();
+        // Interactive: the fluid takes at most 12 ms of a frame (at least one substep) and
+        // runs slower than real time when that is not enough (no dynamic body to keep in step).
+        app.world_mut().resource_mut::<SphConfig>().frame_budget = Some(0.012);
     }
     app.init_resource::<ReportExtras>()
         .init_resource::<History>()

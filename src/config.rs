@@ -80,6 +80,11 @@ pub struct SphConfig {
     pub max_frame_time: f32,
     /// Most substeps per frame; past it the fluid runs slower than real time.
     pub max_substeps: u32,
+    /// Wall-clock seconds the fluid may spend per frame (`None`: no limit, the default, which
+    /// tests and offline runs need). Once spent, after at least one substep, the rest of the
+    /// frame's time is dropped (counted in `SphDiagnostics::dropped_seconds`): the fluid runs
+    /// slower than real time instead of stretching the frame (an interactive window).
+    pub frame_budget: Option<f32>,
     /// Density solver tolerance θ: average density error (fraction, paper: 0.1 %).
     pub density_tolerance: f32,
     /// Divergence solver on (Bender & Koschier's DFSPH) and its tolerance: average
@@ -122,6 +127,7 @@ impl Default for SphConfig {
             min_dt: 1.0e-7,
             max_frame_time: 0.1,
             max_substeps: 400,
+            frame_budget: None,
             density_tolerance: 1.0e-3,
             divergence_solver: true,
             divergence_tolerance: 1.0e-3,
@@ -203,6 +209,9 @@ impl SphConfig {
             ));
         }
         positive("max_frame_time", self.max_frame_time)?;
+        if let Some(b) = self.frame_budget {
+            positive("frame_budget", b)?;
+        }
         if self.max_substeps == 0 {
             return Err(SphError::param("max_substeps", 0.0, "must be >= 1"));
         }

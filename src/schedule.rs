@@ -77,7 +77,8 @@ pub fn next_substep(remaining: f32, dt_max: f32) -> f32 {
 }
 
 /// Exclusive driver: clamps the frame time (a spike becomes at most `max_frame_time`) and
-/// runs [`SphSubstep`] until the frame is covered or `max_substeps` is reached.
+/// runs [`SphSubstep`] until the frame is covered, `max_substeps` is reached or the
+/// `frame_budget` of wall time is spent.
 pub fn advance_fluid(world: &mut World) {
     let frame = world.resource::<Time>().delta_secs();
     let config = world.resource::<SphConfig>().clone();
@@ -98,7 +99,15 @@ pub fn advance_fluid(world: &mut World) {
     let mut remaining = frame.min(config.max_frame_time);
     let dropped = (frame - remaining).max(0.0) as f64;
     let mut substeps = 0;
+    let started = std::time::Instant::now();
     while remaining > 1e-7 && substeps < config.max_substeps {
+        if substeps > 0
+            && config
+                .frame_budget
+                .is_some_and(|b| started.elapsed().as_secs_f32() >= b)
+        {
+            break;
+        }
         let speed = world
             .resource::<SolverState>()
             .max_speed

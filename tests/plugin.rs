@@ -104,6 +104,40 @@ fn frame_spike_is_clamped() {
     assert_clean(&app);
 }
 
+/// With a frame budget of wall time already spent by the first substep, each frame runs one
+/// substep and drops the rest of its time; without one, frames are covered in full.
+#[test]
+fn frame_budget_limits_the_substeps_per_frame() {
+    let run = |budget: Option<f32>| {
+        let mut app = small_scene(FluidMaterial::water(), 0.0);
+        app.world_mut().resource_mut::<SphConfig>().frame_budget = budget;
+        start(&mut app);
+        let before = diagnostics(&app);
+        for _ in 0..5 {
+            app.update();
+        }
+        let d = diagnostics(&app);
+        assert_clean(&app);
+        (
+            d.steps - before.steps,
+            d.simulated_seconds - before.simulated_seconds,
+            d.dropped_seconds,
+        )
+    };
+    let (steps, simulated, dropped) = run(Some(1e-9));
+    assert_eq!(steps, 5, "one substep per frame");
+    assert!(
+        dropped > 0.0 && simulated < 5.0 * FRAME - 1e-4,
+        "simulated {simulated}, dropped {dropped}"
+    );
+    let (steps, simulated, dropped) = run(None);
+    assert!(steps > 5, "{steps} substeps");
+    assert!(
+        (simulated - 5.0 * FRAME).abs() < 1e-4 && dropped == 0.0,
+        "simulated {simulated}, dropped {dropped}"
+    );
+}
+
 /// Every invalid parameter is reported by `validate` with its field name.
 #[test]
 fn invalid_parameters_return_errors_naming_the_field() {
@@ -198,6 +232,13 @@ fn invalid_parameters_return_errors_naming_the_field() {
                 ..default()
             },
             "max_substeps",
+        ),
+        (
+            SphConfig {
+                frame_budget: Some(-0.01),
+                ..default()
+            },
+            "frame_budget",
         ),
         (
             SphConfig {

@@ -125,6 +125,8 @@ pub struct Report {
     pub implicit_viscosity_steps: u64,
     pub avg_viscosity_iterations: f64,
     pub peak_viscosity_iterations: u32,
+    /// Implicit viscosity solves started from the last solve's viscous change.
+    pub warm_viscosity_solves: u64,
     /// Mean time step (s).
     pub mean_dt: f64,
     pub max_speed: f32,
@@ -139,6 +141,10 @@ pub struct Report {
     pub probes: Vec<ProbeSeries>,
     /// What the example itself measures ([`ReportExtras`]; null if nothing).
     pub extra: serde_json::Value,
+    /// Windowed runs: frames drawn and their mean rate (frames per wall second) up to the
+    /// report; null headless.
+    pub frames: Option<u64>,
+    pub frames_per_second: Option<f64>,
 }
 
 /// One rigid body in the report: pose, velocity and the fluid's load on it (SI units).
@@ -225,6 +231,7 @@ impl Report {
             implicit_viscosity_steps: d.passes.implicit_viscosity,
             avg_viscosity_iterations: d.avg_viscosity_iterations(),
             peak_viscosity_iterations: d.peak_viscosity_iterations,
+            warm_viscosity_solves: d.warm_viscosity_solves,
             mean_dt: d.mean_dt(),
             max_speed: d.max_speed,
             nan_count: d.nan_count,
@@ -234,6 +241,8 @@ impl Report {
             bodies: Vec::new(),
             probes: Vec::new(),
             extra: serde_json::Value::Null,
+            frames: None,
+            frames_per_second: None,
         }
     }
 }
@@ -450,6 +459,13 @@ pub mod window {
         }))
         .insert_resource(config)
         .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
+        // At most one fixed step (fluid and rapier) per drawn frame: a frame slower than
+        // FRAME makes the simulation run slower than real time instead of piling up more
+        // fixed steps into the next frame (at the default 0.25 s cap a slow scene spiralled
+        // down to 15 fixed steps per frame).
+        .insert_resource(Time::<Virtual>::from_max_delta(Duration::from_secs_f64(
+            FRAME,
+        )))
         .insert_resource(flags.clone())
         .insert_resource(RunState {
             start: Instant::now(),
@@ -483,6 +499,7 @@ pub mod window {
                     commands.insert_resource(Palette(palette, meshes.add(Sphere::new(0.5))));
                     commands.spawn((
                         Camera3d::default(),
+                        Msaa::Off,
                         Transform::default(),
                         Orbit {
                             focus,
@@ -509,6 +526,9 @@ pub mod window {
                         MeshMaterial3d(mats.add(StandardMaterial {
                             base_color: Color::srgb(0.25, 0.26, 0.28),
                             perceptual_roughness: 0.9,
+                            // Unlit: the floor fills most of the window, and under a software
+                            // renderer its lit shading was most of the frame.
+                            unlit: true,
                             ..default()
                         })),
                         Transform::from_translation(Vec3::new(floor.x, floor_y, floor.z))
@@ -806,6 +826,8 @@ pub mod window {
             );
             r.bodies = body_reports(bodies.iter());
             r.extra = extras.map(|e| e.0.clone()).unwrap_or_default();
+            r.frames = Some(state.frames as u64);
+            r.frames_per_second = Some(state.frames as f64 / r.wall_seconds.max(1e-9));
             write_report(&flags.report, &r);
         }
         let drawn =

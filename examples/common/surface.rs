@@ -66,6 +66,8 @@ pub struct SurfaceView {
     /// Wall time of the last reconstruction (ms) and its triangle count.
     pub last_ms: f32,
     pub triangles: usize,
+    /// Simulated time (s) of the particles of the last reconstruction started.
+    started_at: f64,
 }
 
 struct SurfaceMesh {
@@ -108,6 +110,7 @@ pub fn setup_surface(
         task: None,
         last_ms: 0.0,
         triangles: 0,
+        started_at: f64::NEG_INFINITY,
     });
 }
 
@@ -120,6 +123,7 @@ pub fn update_surface(
     colour: Res<ColourBy>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut shown: Query<&mut Visibility, With<SurfaceEntity>>,
+    diag: Res<SphDiagnostics>,
 ) {
     for mut v in &mut shown {
         *v = if view.enabled {
@@ -151,6 +155,13 @@ pub fn update_surface(
     if !view.enabled || particles.len() < 4 {
         return;
     }
+    // A new surface only once the fluid has moved on by a frame of simulated time (when the
+    // fluid runs slower than real time, re-meshing the same particles only takes CPU from it).
+    let t = diag.simulated_seconds;
+    if view.triangles > 0 && (t - view.started_at).abs() < 1.0 / 30.0 {
+        return;
+    }
+    view.started_at = t;
     let positions: Vec<Vector3<f32>> = particles
         .position
         .iter()
@@ -178,6 +189,9 @@ fn reconstruct(
     let mut params = Parameters::new(radius, 4.0 * radius, 0.75 * radius);
     params.rest_density = rho0;
     params.global_neighborhood_list = false;
+    // One thread: with rayon's pool shared, the reconstruction's jobs ran inside the fluid
+    // step's parallel loops (the windowed butter drew 1.8 frames per second).
+    params.enable_multi_threading = false;
     let surface = reconstruct_surface::<i64, f32>(positions, &params).ok()?;
     let mesh = &surface.mesh;
     if mesh.triangles.is_empty() {

@@ -41,7 +41,7 @@ pub struct FluidParticles {
     pub(crate) scratch: Vec<f32>,
     /// Scratch: acceleration (m/s²).
     pub(crate) accel: Vec<Vec3>,
-    /// Velocity change of the last implicit viscosity solve (m/s), its next start.
+    /// Viscous acceleration of the last implicit viscosity solve (m/s²), the next one's start.
     pub(crate) viscous_change: Vec<Vec3>,
     /// Materials in use (at most u16::MAX). All share one rest density.
     pub materials: Vec<FluidMaterial>,

@@ -45,8 +45,8 @@ pub struct ImplicitResult {
 /// on the three velocity components at once, with the pair coefficients computed once per
 /// solve and kept beside the neighbour lists ([`PairValues`], one f32 per pair; recomputing
 /// them in every product made a butter step 77 ms instead of 51), starting from the last
-/// solve's viscous change `warm` (per particle, permuted with the particles; overwritten with
-/// this solve's), or from one Jacobi step off the inviscid velocity where that start's residual
+/// solve's viscous acceleration `warm` (m/s², per particle, permuted with the particles;
+/// overwritten with this solve's) times dt, or from one Jacobi step off the inviscid velocity where that start's residual
 /// is no smaller, and stopping at ‖r‖ ≤ `tolerance`·‖r0‖, r0 the inviscid velocity's residual
 /// (dt times the explicit viscous acceleration; relative to ‖b‖ instead, a thin fluid's whole
 /// viscous change sat below the tolerance and was skipped), f64 sums, or after
@@ -164,7 +164,7 @@ pub fn implicit_viscosity(
         warm.fill(Vec3::ZERO);
         return result;
     }
-    // Start from the last solve's viscous change, x0 = x_nv + Δv_prev (a slowly changing,
+    // Start from the last solve's viscous acceleration, x0 = x_nv + dt·a_prev (a slowly changing,
     // creeping flow needs few iterations from there), unless its residual is no smaller than
     // the inviscid one; then from one Jacobi step, x0 = x_nv + D⁻¹r0 (never overshoots,
     // unlike the explicit step when ν·dt/h² is large).
@@ -173,7 +173,7 @@ pub fn implicit_viscosity(
         v_new
             .par_iter_mut()
             .zip(warm.par_iter())
-            .for_each(|(x, w)| *x += *w);
+            .for_each(|(x, w)| *x += *w * dt);
         r_norm = residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
         if r_norm >= r0 {
             v_new
@@ -195,7 +195,7 @@ pub fn implicit_viscosity(
     result.residual = (r_norm / scale) as f32;
     if r_norm <= tolerance as f64 * scale {
         result.converged = true;
-        keep_change(v_new, v, dt * gravity, warm);
+        keep_change(v_new, v, dt, gravity, warm);
         return result;
     }
     precondition(&s.r, &s.diagonal, &mut s.z);
@@ -230,15 +230,17 @@ pub fn implicit_viscosity(
             .zip(s.z.par_iter())
             .for_each(|(p, z)| *p = *z + *p * beta);
     }
-    keep_change(v_new, v, dt * gravity, warm);
+    keep_change(v_new, v, dt, gravity, warm);
     result
 }
 
-/// Stores the solve's viscous velocity change v′ − (v + dt·g) as the next solve's start.
-fn keep_change(v_new: &[Vec3], v: &[Vec3], gravity_change: Vec3, warm: &mut [Vec3]) {
+/// Stores the solve's viscous acceleration (v′ − v − dt·g)/dt as the next solve's start (an
+/// acceleration, so that the start suits a step of another length: a frame's substeps differ).
+fn keep_change(v_new: &[Vec3], v: &[Vec3], dt: f32, gravity: Vec3, warm: &mut [Vec3]) {
+    let inv = 1.0 / dt;
     warm.par_iter_mut()
         .zip(v_new.par_iter().zip(v.par_iter()))
-        .for_each(|(w, (vn, vi))| *w = *vn - *vi - gravity_change);
+        .for_each(|(w, (vn, vi))| *w = (*vn - *vi) * inv - gravity);
 }
 
 fn precondition(r: &[Vec3], diagonal: &[f32], z: &mut [Vec3]) {
