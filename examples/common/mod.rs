@@ -579,6 +579,7 @@ pub mod window {
             ),
             (With<SphBoundary>, Without<BodyDrawn>),
         >,
+        config: Res<SphConfig>,
     ) {
         use bevy::asset::RenderAssetUsages;
         use bevy::mesh::{Indices, PrimitiveTopology};
@@ -621,9 +622,37 @@ pub mod window {
                 Some(Mesh::from(Cylinder::new(cy.radius, 2.0 * cy.half_height)))
             } else {
                 shape.as_trimesh().map(|t| {
-                    let pos: Vec<[f32; 3]> =
-                        t.vertices().iter().map(|&v| v3(v).to_array()).collect();
-                    let idx: Vec<u32> = t.indices().iter().flatten().copied().collect();
+                    // The mesh and a copy one spacing behind it (against the winding's
+                    // normals, away from the fluid's side): a zero-thickness shell such as
+                    // the honey bowl would show the fluid's reconstructed surface, which ends
+                    // about half a spacing past the particles, poking through it.
+                    let verts: Vec<Vec3> = t.vertices().iter().map(|&v| v3(v)).collect();
+                    let tris = t.indices();
+                    let mut normals = vec![Vec3::ZERO; verts.len()];
+                    for tri in tris {
+                        let [a, b, c] = tri.map(|k| verts[k as usize]);
+                        let n = (b - a).cross(c - a);
+                        for &k in tri {
+                            normals[k as usize] += n;
+                        }
+                    }
+                    let back = verts
+                        .iter()
+                        .zip(&normals)
+                        .map(|(&v, n)| v - n.normalize_or_zero() * config.spacing);
+                    let pos: Vec<[f32; 3]> = verts
+                        .iter()
+                        .copied()
+                        .chain(back)
+                        .map(|v| v.to_array())
+                        .collect();
+                    let offset = verts.len() as u32;
+                    let idx: Vec<u32> = tris
+                        .iter()
+                        .flatten()
+                        .copied()
+                        .chain(tris.iter().flatten().map(|&k| k + offset))
+                        .collect();
                     Mesh::new(
                         PrimitiveTopology::TriangleList,
                         RenderAssetUsages::default(),
