@@ -935,6 +935,36 @@ impl NeighbourLists {
             });
     }
 
+    /// Like [`Self::par_map_with_pairs`], also returning the sum (f64) of the second value
+    /// `f` gives per particle (a dot product fused into the pass that makes its terms).
+    pub fn par_map_with_pairs_sum<T: Send>(
+        &self,
+        out: &mut [T],
+        pairs: &PairValues,
+        f: impl Fn(usize, Neighbours<'_>, &[f32]) -> (T, f64) + Sync,
+    ) -> f64 {
+        assert_eq!(
+            pairs.for_lists,
+            Some(self.generation),
+            "pair values of other neighbour lists"
+        );
+        self.chunks
+            .par_iter()
+            .zip(pairs.chunks.par_iter())
+            .zip(out.par_chunks_mut(CHUNK))
+            .map(|((c, pv), o)| {
+                let mut sum = 0.0f64;
+                for (l, slot) in o.iter_mut().enumerate() {
+                    let (s, e) = (c.fluid_offset[l] as usize, c.fluid_offset[l + 1] as usize);
+                    let (t, x) = f(c.start + l, c.get(l), &pv[s..e]);
+                    *slot = t;
+                    sum += x;
+                }
+                sum
+            })
+            .sum()
+    }
+
     /// Like [`Self::par_map`] with four outputs.
     pub fn par_map4<A: Send, B: Send, C: Send, D: Send>(
         &self,

@@ -201,29 +201,44 @@ pub fn implicit_viscosity(
     precondition(&s.r, &s.diagonal, &mut s.z);
     s.p.copy_from_slice(&s.z);
     let mut rz = dot(&s.r, &s.z);
+    // Three passes per iteration: q = A·p with p·q; x, r and z = D⁻¹r with r·r and r·z;
+    // p = z + βp. Unfused, the eight passes made butter's step 28.5 ms instead of 21.6 (for
+    // 5 202 particles the passes' start-up cost counts). Keeping A·p by the recurrence
+    // A·z + β·A·p_old, which would fold the last pass into the first, gave no more.
     while result.iterations < max_iterations {
-        apply(&s.p, &mut s.q, &s.diagonal);
-        let pq = dot(&s.p, &s.q);
+        let pq = {
+            let inp = lists.fluid_view(&s.p);
+            let (p, diagonal) = (&s.p, &s.diagonal);
+            lists.par_map_with_pairs_sum(&mut s.q, coefficients, |i, nb, cs| {
+                let mut off = Vec3::ZERO;
+                for (&j, &c) in nb.fluid.iter().zip(cs) {
+                    off += inp.get(j) * c;
+                }
+                let q = p[i] * diagonal[i] - off * dt;
+                (q, p[i].dot(q) as f64)
+            })
+        };
         if !(pq > 0.0) {
             break;
         }
         let alpha = (rz / pq) as f32;
-        v_new
-            .par_iter_mut()
-            .zip(s.p.par_iter())
-            .for_each(|(x, p)| *x += *p * alpha);
-        s.r.par_iter_mut()
-            .zip(s.q.par_iter())
-            .for_each(|(r, q)| *r -= *q * alpha);
+        let (rr, rz_new) = (&mut *v_new, &mut s.r, &mut s.z)
+            .into_par_iter()
+            .zip((&s.p, &s.q, &s.diagonal).into_par_iter())
+            .map(|((x, r, z), (p, q, d))| {
+                *x += *p * alpha;
+                *r -= *q * alpha;
+                *z = *r / *d;
+                (r.dot(*r) as f64, r.dot(*z) as f64)
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
         result.iterations += 1;
-        r_norm = norm2(&s.r).sqrt();
+        r_norm = rr.sqrt();
         result.residual = (r_norm / scale) as f32;
         if r_norm <= tolerance as f64 * scale {
             result.converged = true;
             break;
         }
-        precondition(&s.r, &s.diagonal, &mut s.z);
-        let rz_new = dot(&s.r, &s.z);
         let beta = (rz_new / rz) as f32;
         rz = rz_new;
         s.p.par_iter_mut()
