@@ -502,6 +502,17 @@ fn open_row(row: Row<'_>, xi: Vec3, h2: f32, skip: u32, cj: &mut [u32], cr: &mut
     }
 }
 
+/// The row's length, after checking that its arrays and the outputs `cj`, `cr` are long
+/// enough for it (the invariant the SIMD row tests' unchecked loads and stores rely on).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn checked_row_len(row: &Row<'_>, cj: &[u32], cr: &[f32]) -> usize {
+    let len = row.index.len();
+    assert!(row.x.len() == len && row.y.len() == len && row.z.len() == len);
+    assert!(cj.len() >= len && cr.len() >= len);
+    len
+}
+
 /// The open-domain case of [`gather`]'s row loop with SSE (part of the x86-64 baseline): four
 /// squared distances per instruction, a `movmskps` bit mask of those inside √`h2`, and only
 /// the set bits visited. Writes the kept candidates (except `skip`) to the front of `cj`/`cr`
@@ -517,13 +528,11 @@ fn gather_open_sse(
     cr: &mut [f32],
 ) -> usize {
     use std::arch::x86_64::*;
-    let len = row.index.len();
-    assert!(row.x.len() == len && row.y.len() == len && row.z.len() == len);
-    assert!(cj.len() >= len && cr.len() >= len);
+    let len = checked_row_len(&row, cj, cr);
     let mut m = 0usize;
     let mut k = 0usize;
     // SAFETY: SSE and SSE2 are part of the x86-64 baseline, so the intrinsics are available;
-    // the loads read k..k + 4 ≤ len of slices of length len (asserted above), the store
+    // the loads read k..k + 4 ≤ len of slices of length len (checked by `checked_row_len`), the store
     // writes the four f32 of `lanes`, and the unchecked writes go to m ≤ k + l < len ≤ the
     // lengths of `cj`, `cr` (m grows by at most one per lane read).
     unsafe {
@@ -590,9 +599,7 @@ unsafe fn gather_open_avx512(
     cr: &mut [f32],
 ) -> usize {
     use std::arch::x86_64::*;
-    let len = row.index.len();
-    assert!(row.x.len() == len && row.y.len() == len && row.z.len() == len);
-    assert!(cj.len() >= len && cr.len() >= len);
+    let len = checked_row_len(&row, cj, cr);
     let (px, py, pz, ph) = (
         _mm512_set1_ps(xi.x),
         _mm512_set1_ps(xi.y),
@@ -610,7 +617,7 @@ unsafe fn gather_open_avx512(
             ((1u32 << (len - k)) - 1) as __mmask16
         };
         // SAFETY: AVX-512F is enabled for this function; the masked loads read only the live
-        // lanes, k..min(k + 16, len), of slices of length len (asserted above); the masked
+        // lanes, k..min(k + 16, len), of slices of length len (checked by `checked_row_len`); the masked
         // stores write the first popcount(keep) ≤ live lanes at m ≤ k, so within m..len,
         // inside `cj` and `cr` (each at least len long): the cursor m grows by at most one
         // per lane read.
