@@ -894,7 +894,7 @@ impl NeighbourLists {
 
     /// Like [`Self::par_map2`], where `f` also writes one value per fluid neighbour (in list
     /// order) to its slice of `pairs`: coefficients computed once and read by every
-    /// iteration of a solve ([`Self::par_map_with_pairs`]).
+    /// iteration of a solve ([`Self::par_map_with_pairs_sum`]).
     pub fn par_map2_pairs<A: Send, B: Send>(
         &self,
         a: &mut [A],
@@ -918,32 +918,8 @@ impl NeighbourLists {
     }
 
     /// Like [`Self::par_map`], with each particle's slice of `pairs` (filled by
-    /// [`Self::par_map2_pairs`] from these lists).
-    pub fn par_map_with_pairs<T: Send>(
-        &self,
-        out: &mut [T],
-        pairs: &PairValues,
-        f: impl Fn(usize, Neighbours<'_>, &[f32]) -> T + Sync,
-    ) {
-        assert_eq!(
-            pairs.for_lists,
-            Some(self.generation),
-            "pair values of other neighbour lists"
-        );
-        self.chunks
-            .par_iter()
-            .zip(pairs.chunks.par_iter())
-            .zip(out.par_chunks_mut(CHUNK))
-            .for_each(|((c, pv), o)| {
-                for (l, slot) in o.iter_mut().enumerate() {
-                    let (s, e) = (c.fluid_offset[l] as usize, c.fluid_offset[l + 1] as usize);
-                    *slot = f(c.start + l, c.get(l), &pv[s..e]);
-                }
-            });
-    }
-
-    /// Like [`Self::par_map_with_pairs`], also returning the sum (f64) of the second value
-    /// `f` gives per particle (a dot product fused into the pass that makes its terms).
+    /// [`Self::par_map2_pairs`] from these lists), also returning the sum (f64) of the second
+    /// value `f` gives per particle (a dot product fused into the pass that makes its terms).
     pub fn par_map_with_pairs_sum<T: Send>(
         &self,
         out: &mut [T],

@@ -135,24 +135,15 @@ pub fn implicit_viscosity(
         .zip(v.par_iter())
         .for_each(|(vn, &vi)| *vn = vi + dt * gravity);
     let coefficients = &s.coefficients;
-    let apply = |input: &[Vec3], out: &mut [Vec3], diagonal: &[f32]| {
-        let inp = lists.fluid_view(input);
-        lists.par_map_with_pairs(out, coefficients, |i, nb, cs| {
-            let mut off = Vec3::ZERO;
-            for (&j, &c) in nb.fluid.iter().zip(cs) {
-                off += inp.get(j) * c;
-            }
-            input[i] * diagonal[i] - off * dt
-        });
+    // r = b − A·x and ‖r‖ in one pass.
+    let residual = |x: &[Vec3], r: &mut [Vec3], diagonal: &[f32], b: &[Vec3]| {
+        product(lists, coefficients, dt, x, diagonal, r, |i, ax| {
+            let ri = b[i] - ax;
+            (ri, ri.dot(ri) as f64)
+        })
+        .sqrt()
     };
-    let residual = |x: &[Vec3], q: &mut [Vec3], r: &mut [Vec3], diagonal: &[f32], b: &[Vec3]| {
-        apply(x, q, diagonal);
-        r.par_iter_mut()
-            .zip(b.par_iter().zip(q.par_iter()))
-            .for_each(|(r, (b, q))| *r = *b - *q);
-        norm2(r).sqrt()
-    };
-    let r0 = residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+    let r0 = residual(v_new, &mut s.r, &s.diagonal, &s.b);
     let scale = r0.max(1e-30);
     let mut result = ImplicitResult {
         iterations: 0,
@@ -174,13 +165,13 @@ pub fn implicit_viscosity(
             .par_iter_mut()
             .zip(warm.par_iter())
             .for_each(|(x, w)| *x += *w * dt);
-        r_norm = residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+        r_norm = residual(v_new, &mut s.r, &s.diagonal, &s.b);
         if r_norm >= r0 {
             v_new
                 .par_iter_mut()
                 .zip(v.par_iter())
                 .for_each(|(x, &vi)| *x = vi + dt * gravity);
-            residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+            residual(v_new, &mut s.r, &s.diagonal, &s.b);
         } else {
             result.warm_started = true;
         }
@@ -190,7 +181,7 @@ pub fn implicit_viscosity(
             .par_iter_mut()
             .zip(s.r.par_iter().zip(s.diagonal.par_iter()))
             .for_each(|(x, (r, d))| *x += *r / *d);
-        r_norm = residual(v_new, &mut s.q, &mut s.r, &s.diagonal, &s.b);
+        r_norm = residual(v_new, &mut s.r, &s.diagonal, &s.b);
     }
     result.residual = (r_norm / scale) as f32;
     if r_norm <= tolerance as f64 * scale {
@@ -206,18 +197,10 @@ pub fn implicit_viscosity(
     // 5 202 particles the passes' start-up cost counts). Keeping A·p by the recurrence
     // A·z + β·A·p_old, which would fold the last pass into the first, gave no more.
     while result.iterations < max_iterations {
-        let pq = {
-            let inp = lists.fluid_view(&s.p);
-            let (p, diagonal) = (&s.p, &s.diagonal);
-            lists.par_map_with_pairs_sum(&mut s.q, coefficients, |i, nb, cs| {
-                let mut off = Vec3::ZERO;
-                for (&j, &c) in nb.fluid.iter().zip(cs) {
-                    off += inp.get(j) * c;
-                }
-                let q = p[i] * diagonal[i] - off * dt;
-                (q, p[i].dot(q) as f64)
-            })
-        };
+        let p = &s.p;
+        let pq = product(lists, coefficients, dt, p, &s.diagonal, &mut s.q, |i, q| {
+            (q, p[i].dot(q) as f64)
+        });
         if !(pq > 0.0) {
             break;
         }
@@ -258,6 +241,28 @@ fn keep_change(v_new: &[Vec3], v: &[Vec3], dt: f32, gravity: Vec3, warm: &mut [V
         .for_each(|(w, (vn, vi))| *w = (*vn - *vi) * inv - gravity);
 }
 
+/// out_i, sum_i = finish(i, (A·x)_i) over all particles, A = I·D − dt·C with the pair
+/// coefficients C kept beside `lists`; returns the sum of the second values (a dot product
+/// fused into the pass that makes its terms).
+fn product(
+    lists: &NeighbourLists,
+    coefficients: &PairValues,
+    dt: f32,
+    x: &[Vec3],
+    diagonal: &[f32],
+    out: &mut [Vec3],
+    finish: impl Fn(usize, Vec3) -> (Vec3, f64) + Sync,
+) -> f64 {
+    let inx = lists.fluid_view(x);
+    lists.par_map_with_pairs_sum(out, coefficients, |i, nb, cs| {
+        let mut off = Vec3::ZERO;
+        for (&j, &c) in nb.fluid.iter().zip(cs) {
+            off += inx.get(j) * c;
+        }
+        finish(i, x[i] * diagonal[i] - off * dt)
+    })
+}
+
 fn precondition(r: &[Vec3], diagonal: &[f32], z: &mut [Vec3]) {
     z.par_iter_mut()
         .zip(r.par_iter().zip(diagonal.par_iter()))
@@ -269,8 +274,4 @@ fn dot(a: &[Vec3], b: &[Vec3]) -> f64 {
         .zip(b.par_iter())
         .map(|(a, b)| a.dot(*b) as f64)
         .sum()
-}
-
-fn norm2(a: &[Vec3]) -> f64 {
-    dot(a, a)
 }
