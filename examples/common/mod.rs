@@ -12,6 +12,8 @@ use bevy_viscous_sph::prelude::*;
 use bevy_viscous_sph::probes::ProbeSeries;
 
 #[cfg(feature = "render")]
+pub mod matte;
+#[cfg(feature = "render")]
 pub mod surface;
 
 /// Example-specific results for the report's `extra` field, kept up to date by the example.
@@ -406,9 +408,10 @@ pub mod window {
     use super::*;
     use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
     use bevy::render::view::screenshot::{Screenshot, save_to_disk};
+    use super::matte::{Matte, MattePlugin};
 
     #[derive(Resource)]
-    struct Palette(Vec<Handle<StandardMaterial>>, Handle<Mesh>);
+    struct Palette(Vec<Handle<Matte>>, Handle<Mesh>);
 
     #[derive(Component)]
     struct ParticleView;
@@ -476,24 +479,23 @@ pub mod window {
             reported: false,
         });
         add_rapier(&mut app);
-        app.add_plugins(SphPlugin::default())
+        app.add_plugins((MattePlugin, SphPlugin::default()))
             .add_systems(
                 Startup,
                 move |mut commands: Commands,
                       mut meshes: ResMut<Assets<Mesh>>,
-                      mut mats: ResMut<Assets<StandardMaterial>>| {
+                      mut mats: ResMut<Assets<Matte>>| {
                     let palette = (0..8)
                         .map(|k| {
                             let t = k as f32 / 7.0;
-                            mats.add(StandardMaterial {
-                                base_color: Color::srgb(
+                            mats.add(
+                                Matte::new(Color::srgb(
                                     0.1 + 0.9 * t,
                                     0.35 + 0.4 * t,
                                     0.9 - 0.6 * t,
-                                ),
-                                perceptual_roughness: 0.3,
-                                ..default()
-                            })
+                                ))
+                                .glossy(0.25, 24.0),
+                            )
                         })
                         .collect();
                     commands.insert_resource(Palette(palette, meshes.add(Sphere::new(0.5))));
@@ -523,14 +525,7 @@ pub mod window {
                     // Floor under the domain.
                     commands.spawn((
                         Mesh3d(meshes.add(Plane3d::default().mesh().size(1.0, 1.0))),
-                        MeshMaterial3d(mats.add(StandardMaterial {
-                            base_color: Color::srgb(0.25, 0.26, 0.28),
-                            perceptual_roughness: 0.9,
-                            // Unlit: the floor fills most of the window, and under a software
-                            // renderer its lit shading was most of the frame.
-                            unlit: true,
-                            ..default()
-                        })),
+                        MeshMaterial3d(mats.add(Matte::new(Color::srgb(0.25, 0.26, 0.28)))),
                         Transform::from_translation(Vec3::new(floor.x, floor_y, floor.z))
                             .with_scale(Vec3::new(floor_size.x, 1.0, floor_size.z)),
                     ));
@@ -569,7 +564,7 @@ pub mod window {
     fn draw_bodies(
         mut commands: Commands,
         mut meshes: ResMut<Assets<Mesh>>,
-        mut mats: ResMut<Assets<StandardMaterial>>,
+        mut mats: ResMut<Assets<Matte>>,
         statics: Query<(Entity, &StaticBoundary), Without<BodyDrawn>>,
         colliders: Query<
             (
@@ -584,18 +579,12 @@ pub mod window {
         use bevy::asset::RenderAssetUsages;
         use bevy::mesh::{Indices, PrimitiveTopology};
         use bevy_rapier3d::prelude::RigidBody;
-        let stone = |mats: &mut Assets<StandardMaterial>, moving: bool| {
-            mats.add(StandardMaterial {
-                base_color: if moving {
-                    Color::srgb(0.62, 0.22, 0.16)
-                } else {
-                    Color::srgb(0.55, 0.55, 0.58)
-                },
-                perceptual_roughness: 0.8,
-                double_sided: true,
-                cull_mode: None,
-                ..default()
-            })
+        let stone = |mats: &mut Assets<Matte>, moving: bool| {
+            mats.add(Matte::new(if moving {
+                Color::srgb(0.62, 0.22, 0.16)
+            } else {
+                Color::srgb(0.55, 0.55, 0.58)
+            }))
         };
         for (e, b) in &statics {
             commands.entity(e).insert(BodyDrawn);
@@ -780,7 +769,7 @@ pub mod window {
         palette: Option<Res<Palette>>,
         surface: Option<Res<surface::SurfaceView>>,
         mut views: Query<
-            (&mut Transform, &mut MeshMaterial3d<StandardMaterial>),
+            (&mut Transform, &mut MeshMaterial3d<Matte>),
             With<ParticleView>,
         >,
     ) {

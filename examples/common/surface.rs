@@ -85,7 +85,7 @@ pub struct SurfaceEntity;
 pub fn setup_surface(
     mut commands: Commands,
     mut meshes: ResMut<Assets<Mesh>>,
-    mut mats: ResMut<Assets<StandardMaterial>>,
+    mut mats: ResMut<Assets<super::matte::Matte>>,
 ) {
     let mesh = meshes.add(Mesh::new(
         PrimitiveTopology::TriangleList,
@@ -94,14 +94,7 @@ pub fn setup_surface(
     commands.spawn((
         SurfaceEntity,
         Mesh3d(mesh.clone()),
-        MeshMaterial3d(mats.add(StandardMaterial {
-            base_color: Color::WHITE,
-            perceptual_roughness: 0.22,
-            reflectance: 0.6,
-            double_sided: true,
-            cull_mode: None,
-            ..default()
-        })),
+        MeshMaterial3d(mats.add(super::matte::Matte::new(Color::WHITE).glossy(0.35, 40.0))),
         Transform::default(),
     ));
     commands.insert_resource(SurfaceView {
