@@ -69,10 +69,14 @@ pub struct SphConfig {
     pub viscous_dt_factor: f32,
     /// Explicit, implicit, or chosen per step ([`ViscositySolver::Auto`]).
     pub viscosity_solver: ViscositySolver,
-    /// Implicit viscosity: conjugate gradients stop at ‖r‖ ≤ this × ‖b‖, or after
+    /// Implicit viscosity: conjugate gradients stop at ‖r‖ ≤ this × ‖r0‖ (r0: the inviscid
+    /// velocity's residual, dt times the explicit viscous acceleration), or after
     /// `max_viscosity_iterations` (the step then goes on with the last iterate).
     pub viscosity_tolerance: f32,
     pub max_viscosity_iterations: u32,
+    /// Implicit viscosity: add the two-level (coarse) preconditioner to stiff solves
+    /// ([`crate::viscosity::CoarseCorrection`]); off, Jacobi alone.
+    pub viscosity_coarse_correction: bool,
     /// Largest and smallest time step (s).
     pub max_dt: f32,
     pub min_dt: f32,
@@ -123,6 +127,7 @@ impl Default for SphConfig {
             viscosity_solver: ViscositySolver::Auto,
             viscosity_tolerance: 1.0e-4,
             max_viscosity_iterations: 200,
+            viscosity_coarse_correction: true,
             max_dt: 5.0e-3,
             min_dt: 1.0e-7,
             max_frame_time: 0.1,

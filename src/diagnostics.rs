@@ -22,6 +22,8 @@ pub struct StepStats {
     pub viscosity_unconverged: bool,
     /// The implicit viscosity solve started from the last solve's viscous change.
     pub viscosity_warm_started: bool,
+    /// The implicit viscosity solve used the coarse correction (a stiff fluid).
+    pub viscosity_coarse: bool,
     /// Largest particle speed (m/s) and kinetic energy ½Σm|v|² (J) after the step.
     pub max_speed: f32,
     pub kinetic_energy: f64,
@@ -93,6 +95,8 @@ pub struct SphDiagnostics {
     pub unconverged_viscosity_solves: u64,
     /// Implicit viscosity solves that started from the last solve's viscous change.
     pub warm_viscosity_solves: u64,
+    /// Implicit viscosity solves preconditioned with the coarse correction.
+    pub coarse_viscosity_solves: u64,
     /// Substeps in which a dynamic body's velocity change from the fluid was capped at the
     /// fastest fluid speed plus its own ([`crate::coupling`]'s guard against squeezed fluid).
     pub capped_body_loads: u64,
@@ -165,6 +169,7 @@ impl SphDiagnostics {
         self.peak_viscosity_iterations = self.peak_viscosity_iterations.max(s.viscosity_iterations);
         self.unconverged_viscosity_solves += s.viscosity_unconverged as u64;
         self.warm_viscosity_solves += s.viscosity_warm_started as u64;
+        self.coarse_viscosity_solves += s.viscosity_coarse as u64;
         self.max_speed = self.max_speed.max(s.max_speed);
         self.nan_count += s.nan_count as u64;
         self.escaped += s.escaped as u64;

@@ -122,6 +122,10 @@ pub struct Grid {
     /// slices and the distance test vectorises.
     sorted: [Vec<f32>; 3],
     cell_of: Vec<u32>,
+    /// Lowest and highest linear cell holding a point in the last build: a build rewrites
+    /// `cell_start` only over this build's and the last one's range (below it the starts are
+    /// 0, above it the entry count), so a small fluid in a large domain costs little.
+    occupied: Option<(u32, u32)>,
 }
 
 impl Grid {
@@ -174,6 +178,7 @@ impl Grid {
             entries: Vec::new(),
             sorted: Default::default(),
             cell_of: Vec::new(),
+            occupied: None,
         }
     }
 
@@ -214,21 +219,45 @@ impl Grid {
         spread(u(c[0])) | spread(u(c[1])) << 1 | spread(u(c[2])) << 2
     }
 
-    /// Counting sort of `points` into cells (sequential, O(n + cells)).
+    /// Counting sort of `points` into cells (sequential, O(n + cells spanned)): the cell
+    /// starts are rewritten only between the lowest and the highest occupied linear cell of
+    /// this build and the last (butter, 5 202 particles in a 32 m domain of 1.1 M cells:
+    /// the whole-array passes were 15 % of a step).
     pub fn build(&mut self, points: &[Vec3]) {
-        self.cell_start.fill(0);
+        let old_total = self.entries.len() as u32;
         self.cell_of.clear();
+        let (mut lo, mut hi) = (u32::MAX, 0u32);
         for &p in points {
             let c = self.linear(self.coords(p)).unwrap_or(OUTSIDE);
             self.cell_of.push(c);
             if c != OUTSIDE {
+                lo = lo.min(c);
+                hi = hi.max(c);
+            }
+        }
+        let now = (lo <= hi).then_some((lo, hi));
+        let span = match (self.occupied, now) {
+            (Some(a), Some(b)) => Some((a.0.min(b.0), a.1.max(b.1))),
+            (a, b) => a.or(b),
+        };
+        self.occupied = now;
+        let (r0, r1) = span.map_or((0, 0), |(a, b)| (a as usize, b as usize));
+        // Counts at c + 1, then starts, over [r0, r1 + 1]; cell_start[r0] is 0 (no point
+        // below r0, now or before) and above r1 + 1 every start is the entry count.
+        self.cell_start[r0 + 1..=r1 + 1].fill(0);
+        for &c in &self.cell_of {
+            if c != OUTSIDE {
                 self.cell_start[c as usize + 1] += 1;
             }
         }
-        for c in 1..self.cell_start.len() {
+        for c in r0 + 1..=r1 + 1 {
             self.cell_start[c] += self.cell_start[c - 1];
         }
-        let total = *self.cell_start.last().unwrap() as usize;
+        if self.cell_start[r1 + 1] != old_total {
+            let total = self.cell_start[r1 + 1];
+            self.cell_start[r1 + 2..].fill(total);
+        }
+        let total = self.cell_start[r1 + 1] as usize;
         self.entries.clear();
         self.entries.resize(total, 0);
         for axis in &mut self.sorted {
@@ -246,10 +275,10 @@ impl Grid {
                 *slot += 1;
             }
         }
-        for c in (1..self.cell_start.len()).rev() {
+        for c in (r0 + 1..=r1).rev() {
             self.cell_start[c] = self.cell_start[c - 1];
         }
-        self.cell_start[0] = 0;
+        self.cell_start[r0] = 0;
     }
 
     /// The (y, z) rows of cells that reach within h of `p`, each as an inclusive range of
@@ -1039,6 +1068,34 @@ impl NeighbourLists {
             });
     }
 
+    /// [`Self::par_accumulate`] with each particle's slice of `pairs` (filled by
+    /// [`Self::par_map2_pairs`] from these lists).
+    pub fn par_accumulate_with_pairs<T: Send>(
+        &self,
+        acc_all: &mut [T],
+        stride: usize,
+        pairs: &PairValues,
+        f: impl Fn(usize, Neighbours<'_>, &[f32], &mut [T]) + Sync,
+    ) {
+        assert_eq!(
+            pairs.for_lists,
+            Some(self.generation),
+            "pair values of other neighbour lists"
+        );
+        debug_assert_eq!(acc_all.len(), self.chunks.len() * stride);
+        self.chunks
+            .par_iter()
+            .zip(pairs.chunks.par_iter())
+            .zip(acc_all.par_chunks_mut(stride))
+            .for_each(|((c, pv), acc)| {
+                let n = c.fluid_offset.len() - 1;
+                for l in 0..n {
+                    let (s, e) = (c.fluid_offset[l] as usize, c.fluid_offset[l + 1] as usize);
+                    f(c.start + l, c.get(l), &pv[s..e], acc);
+                }
+            });
+    }
+
     /// Neighbours of particle `i` (sequential access, for tests and diagnostics).
     pub fn of(&self, i: usize) -> Neighbours<'_> {
         self.chunks[i / CHUNK].get(i % CHUNK)
@@ -1119,6 +1176,56 @@ mod tests {
                 got.sort();
                 assert_eq!(brute, got, "particle {i}, periodic {periodic:?}");
             }
+        }
+    }
+
+    /// One grid rebuilt from point sets that move, grow, shrink and leave (the range-limited
+    /// rewrite of the cell starts) gives the same cells as a grid built once from each.
+    #[test]
+    fn rebuilt_grid_matches_a_fresh_one() {
+        let domain = Domain {
+            min: Vec3::ZERO,
+            max: Vec3::new(3.0, 2.0, 2.5),
+            periodic: [false; 3],
+        };
+        let h = 0.1;
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            (seed >> 33) as f32 / (1u64 << 31) as f32
+        };
+        // A clump at several places and sizes, an empty set, points outside the domain.
+        let sets: Vec<Vec<Vec3>> = [
+            (Vec3::new(0.5, 0.5, 0.5), 300),
+            (Vec3::new(2.2, 1.4, 1.9), 500),
+            (Vec3::new(1.0, 0.2, 0.3), 40),
+            (Vec3::ZERO, 0),
+            (Vec3::new(1.5, 1.0, 1.2), 200),
+            (Vec3::new(9.0, 9.0, 9.0), 50),
+            (Vec3::new(0.1, 1.8, 2.3), 120),
+        ]
+        .iter()
+        .map(|&(c, n)| {
+            (0..n)
+                .map(|_| c + Vec3::new(rnd(), rnd(), rnd()) * 0.4)
+                .collect()
+        })
+        .collect();
+        let mut reused = Grid::new(&domain, h);
+        for pts in &sets {
+            reused.build(pts);
+            let mut fresh = Grid::new(&domain, h);
+            fresh.build(pts);
+            assert_eq!(reused.cell_start, fresh.cell_start);
+            assert_eq!(reused.entries, fresh.entries);
+            // And both are the plain definition: start(c) = points in cells below c.
+            let mut below = vec![0u32; reused.cell_start.len()];
+            for &c in reused.cell_of.iter().filter(|&&c| c != OUTSIDE) {
+                for b in &mut below[c as usize + 1..] {
+                    *b += 1;
+                }
+            }
+            assert_eq!(reused.cell_start, below);
         }
     }
 

@@ -348,6 +348,7 @@ pub fn viscosity_pass(
             rotation,
             config.viscosity_tolerance,
             config.max_viscosity_iterations,
+            config.viscosity_coarse_correction,
             &mut st.implicit,
             &mut p.viscous_change,
             &mut p.accel,
@@ -356,6 +357,7 @@ pub fn viscosity_pass(
         st.pending.viscosity_residual = r.residual;
         st.pending.viscosity_unconverged = !r.converged;
         st.pending.viscosity_warm_started = r.warm_started;
+        st.pending.viscosity_coarse = r.coarse;
         diag.passes.implicit_viscosity += 1;
     } else {
         viscous_acceleration(

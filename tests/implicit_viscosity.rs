@@ -3,7 +3,7 @@
 
 mod common;
 
-use bevy::prelude::App;
+use bevy::prelude::{App, Vec3, default};
 use bevy_viscous_sph::prelude::*;
 use bevy_viscous_sph::reference;
 use common::*;
@@ -158,4 +158,78 @@ fn implicit_cross_poiseuille_matches_reference() {
         );
         assert!(err < 0.02, "y = {y}: {u} vs {r}");
     }
+}
+
+/// A stiff half (ν = 500 m²/s, dt·ν/Δ² ≈ 4 000) slumping onto a thin half (ν = 0.5 m²/s)
+/// in a tank, Δ = 2.5 cm, 16³ particles: coefficients a thousand times apart, as in the
+/// butter melting from below, are what Jacobi alone is slow on (58 iterations per step
+/// here). With the coarse correction every solve uses it and takes under 60 % of the
+/// Jacobi-only iterations (31.5), and after 0.2 s the block is where the Jacobi-only run
+/// put it (measured 0.3 % of Δ apart; asserted: centroid and top within 1 % of Δ, mean
+/// speed within 2 %).
+#[test]
+fn coarse_correction_cuts_the_iterations_of_a_stiff_solve() {
+    let dx = 0.025;
+    let run = |coarse: bool| {
+        let tank = Vec3::new(0.8, 0.8, 0.8);
+        let config = SphConfig {
+            spacing: dx,
+            domain: Domain::new(Vec3::ZERO, tank),
+            viscosity_solver: ViscositySolver::Implicit,
+            viscosity_coarse_correction: coarse,
+            ..default()
+        };
+        let mut app = build_app(config);
+        app.world_mut()
+            .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+        // A thin lower half under a stiff upper half (like butter melting from below).
+        app.world_mut().spawn(FluidBlock::new(
+            Vec3::new(0.2, 0.0, 0.2),
+            Vec3::new(0.6, 0.2, 0.6),
+            FluidMaterial::newtonian(1000.0, 0.5),
+        ));
+        app.world_mut().spawn(FluidBlock::new(
+            Vec3::new(0.2, 0.2, 0.2),
+            Vec3::new(0.6, 0.4, 0.6),
+            FluidMaterial::newtonian(1000.0, 500.0),
+        ));
+        start(&mut app);
+        run_until(&mut app, 0.2);
+        assert_clean(&app);
+        (particles(&app), diagnostics(&app))
+    };
+    let (with, dc) = run(true);
+    let (without, dj) = run(false);
+    // The runs sort their particles by position, so compare what does not depend on order:
+    // centroid, top and mean speed.
+    let summary = |p: &FluidParticles| {
+        let n = p.len() as f32;
+        let centroid = p.position.iter().copied().sum::<Vec3>() / n;
+        let top = p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
+        let speed = p.velocity.iter().map(|v| v.length()).sum::<f32>() / n;
+        (centroid, top, speed)
+    };
+    let ((ca, ta, sa), (cb, tb, sb)) = (summary(&with), summary(&without));
+    println!(
+        "{} particles, steps {} / {}, mean CG iterations {:.1} with the coarse correction, {:.1} without; centroid {ca:?} / {cb:?}, top {ta:.5} / {tb:.5} m, mean speed {sa:.4e} / {sb:.4e} m/s",
+        with.len(),
+        dc.steps,
+        dj.steps,
+        dc.avg_viscosity_iterations(),
+        dj.avg_viscosity_iterations(),
+    );
+    assert_eq!(dc.coarse_viscosity_solves, dc.steps);
+    assert_eq!(dj.coarse_viscosity_solves, 0);
+    assert!(
+        dc.avg_viscosity_iterations() < 0.6 * dj.avg_viscosity_iterations(),
+        "{} vs {}",
+        dc.avg_viscosity_iterations(),
+        dj.avg_viscosity_iterations()
+    );
+    assert!((ca - cb).length() < 1e-2 * dx, "centroid {ca} vs {cb}");
+    assert!((ta - tb).abs() < 1e-2 * dx, "top {ta} vs {tb}");
+    assert!(
+        sa > 0.0 && (sa - sb).abs() < 0.02 * sb,
+        "mean speed {sa} vs {sb}"
+    );
 }

@@ -4,9 +4,9 @@
 //! ambient and an optional highlight per pixel and nothing else.
 
 use bevy::asset::uuid_handle;
-use bevy::prelude::*;
 use bevy::mesh::MeshVertexBufferLayoutRef;
 use bevy::pbr::{MaterialPipeline, MaterialPipelineKey};
+use bevy::prelude::*;
 use bevy::render::render_resource::{
     AsBindGroup, RenderPipelineDescriptor, SpecializedMeshPipelineError,
 };

@@ -129,6 +129,11 @@ pub struct Report {
     pub peak_viscosity_iterations: u32,
     /// Implicit viscosity solves started from the last solve's viscous change.
     pub warm_viscosity_solves: u64,
+    /// Implicit viscosity solves with the coarse correction (stiff fluids).
+    pub coarse_viscosity_solves: u64,
+    /// Wall milliseconds per step of each pass (neighbour search, density, divergence
+    /// solve, viscosity, pressure solve, friction, integration, heat).
+    pub pass_ms_per_step: [f64; 8],
     /// Mean time step (s).
     pub mean_dt: f64,
     pub max_speed: f32,
@@ -234,6 +239,21 @@ impl Report {
             avg_viscosity_iterations: d.avg_viscosity_iterations(),
             peak_viscosity_iterations: d.peak_viscosity_iterations,
             warm_viscosity_solves: d.warm_viscosity_solves,
+            coarse_viscosity_solves: d.coarse_viscosity_solves,
+            pass_ms_per_step: {
+                let s = &d.seconds;
+                [
+                    s.neighbour_search,
+                    s.density,
+                    s.divergence_solve,
+                    s.viscosity,
+                    s.pressure_solve,
+                    s.friction,
+                    s.integration,
+                    s.heat,
+                ]
+                .map(|t| t * 1000.0 / d.steps.max(1) as f64)
+            },
             mean_dt: d.mean_dt(),
             max_speed: d.max_speed,
             nan_count: d.nan_count,
@@ -405,10 +425,10 @@ pub mod window {
     //! Windowed viewer: particles as small spheres coloured by speed, orbit camera
     //! (drag with the left mouse button, scroll to zoom), optional screenshot then exit.
 
+    use super::matte::{Matte, MattePlugin};
     use super::*;
     use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
     use bevy::render::view::screenshot::{Screenshot, save_to_disk};
-    use super::matte::{Matte, MattePlugin};
 
     #[derive(Resource)]
     struct Palette(Vec<Handle<Matte>>, Handle<Mesh>);
@@ -768,10 +788,7 @@ pub mod window {
         config: Res<SphConfig>,
         palette: Option<Res<Palette>>,
         surface: Option<Res<surface::SurfaceView>>,
-        mut views: Query<
-            (&mut Transform, &mut MeshMaterial3d<Matte>),
-            With<ParticleView>,
-        >,
+        mut views: Query<(&mut Transform, &mut MeshMaterial3d<Matte>), With<ParticleView>>,
     ) {
         let Some(palette) = palette else { return };
         if surface.as_ref().is_some_and(|s| s.enabled) {

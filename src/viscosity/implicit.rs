@@ -2,9 +2,15 @@ use bevy::math::Vec3;
 use rayon::prelude::*;
 
 use crate::density::StepGeometry;
-use crate::neighbours::{NeighbourLists, PairValues};
+use crate::neighbours::{CHUNK, NeighbourLists, PairValues};
 
+use super::coarse::{CoarseCorrection, sum};
 use super::{fluid_coefficient, wall_coefficients};
+
+/// Jacobi-scaled stiffness max Dᵢ = 1 + dt·Σcᵢⱼ above which the solve adds the coarse
+/// correction of [`CoarseCorrection`] (below it Jacobi converges in a few iterations and the
+/// factorisation would cost more than it saves).
+pub const COARSE_STIFFNESS: f32 = 20.0;
 
 /// Reused buffers of [`implicit_viscosity`] (one entry per particle; resized, never shrunk).
 #[derive(Clone, Debug, Default)]
@@ -17,6 +23,8 @@ pub struct ImplicitScratch {
     q: Vec<Vec3>,
     /// cᵢⱼ of every fluid pair, computed once per solve.
     coefficients: PairValues,
+    /// Two-level preconditioner of stiff solves.
+    coarse: CoarseCorrection,
 }
 
 /// Outcome of one implicit viscosity solve.
@@ -30,6 +38,8 @@ pub struct ImplicitResult {
     pub converged: bool,
     /// Whether the solve started from the last solve's viscous change.
     pub warm_started: bool,
+    /// Whether the coarse correction preconditioned it (max Dᵢ above [`COARSE_STIFFNESS`]).
+    pub coarse: bool,
 }
 
 /// Viscous velocity update solved implicitly (backward Euler):
@@ -41,8 +51,10 @@ pub struct ImplicitResult {
 /// (L v)ᵢ = Σⱼ cᵢⱼ(vᵢ − vⱼ) + Σ_k c_ik vᵢ with cᵢⱼ = m(μᵢ + μⱼ)/(ρᵢρⱼ)·|xᵢⱼ·∇Wᵢⱼ|/(|xᵢⱼ|² + 0.01h²)
 /// (symmetric, ≥ 0) and the wall coefficient c_ik = 2νᵢV_kβ|x·∇W|/(|x|² + 0.01h²) of a boundary
 /// sample moving with v_k (known, so it goes to the right-hand side). The matrix is symmetric
-/// and diagonally dominant, hence positive definite: Jacobi-preconditioned conjugate gradients
-/// on the three velocity components at once, with the pair coefficients computed once per
+/// and diagonally dominant, hence positive definite: preconditioned conjugate gradients on
+/// the three velocity components at once (Jacobi; plus the coarse correction of
+/// [`CoarseCorrection`] when `coarse_correction` is on and max Dᵢ > [`COARSE_STIFFNESS`]:
+/// butter, ν up to 2000 m²/s, 60 → 31 iterations per step), with the pair coefficients computed once per
 /// solve and kept beside the neighbour lists ([`PairValues`], one f32 per pair; recomputing
 /// them in every product made a butter step 77 ms instead of 51), starting from the last
 /// solve's viscous acceleration `warm` (m/s², per particle, permuted with the particles;
@@ -79,6 +91,7 @@ pub fn implicit_viscosity(
     rotation: Vec3,
     tolerance: f32,
     max_iterations: u32,
+    coarse_correction: bool,
     s: &mut ImplicitScratch,
     warm: &mut Vec<Vec3>,
     v_new: &mut [Vec3],
@@ -150,6 +163,7 @@ pub fn implicit_viscosity(
         residual: 0.0,
         converged: r0 <= 1e-30,
         warm_started: false,
+        coarse: false,
     };
     if result.converged {
         warm.fill(Vec3::ZERO);
@@ -189,13 +203,24 @@ pub fn implicit_viscosity(
         keep_change(v_new, v, dt, gravity, warm);
         return result;
     }
-    precondition(&s.r, &s.diagonal, &mut s.z);
+    let stiffness = s.diagonal.par_iter().copied().reduce(|| 0.0, f32::max);
+    result.coarse = coarse_correction
+        && stiffness > COARSE_STIFFNESS
+        && s.coarse.factor(lists, coefficients, &s.diagonal, dt);
+    let mut rz = if result.coarse {
+        s.coarse.restrict_into(&s.r);
+        s.coarse.apply(&s.r, &s.diagonal, &mut s.z)
+    } else {
+        precondition(&s.r, &s.diagonal, &mut s.z);
+        dot(&s.r, &s.z)
+    };
     s.p.copy_from_slice(&s.z);
-    let mut rz = dot(&s.r, &s.z);
-    // Three passes per iteration: q = A·p with p·q; x, r and z = D⁻¹r with r·r and r·z;
-    // p = z + βp. Unfused, the eight passes made butter's step 28.5 ms instead of 21.6 (for
-    // 5 202 particles the passes' start-up cost counts). Keeping A·p by the recurrence
-    // A·z + β·A·p_old, which would fold the last pass into the first, gave no more.
+    // Three passes per iteration with Jacobi: q = A·p with p·q; x, r and z = D⁻¹r with r·r
+    // and r·z; p = z + βp. Unfused, the eight passes made butter's step 28.5 ms instead of
+    // 21.6 (for 5 202 particles the passes' start-up cost counts). Keeping A·p by the
+    // recurrence A·z + β·A·p_old, which would fold the last pass into the first, gave no
+    // more. With the coarse correction the second pass sums Pᵀr instead of making z, and
+    // z = D⁻¹r + P·A_c⁻¹Pᵀr with r·z is a pass of its own.
     while result.iterations < max_iterations {
         let p = &s.p;
         let pq = product(lists, coefficients, dt, p, &s.diagonal, &mut s.q, |i, q| {
@@ -205,16 +230,38 @@ pub fn implicit_viscosity(
             break;
         }
         let alpha = (rz / pq) as f32;
-        let (rr, rz_new) = (&mut *v_new, &mut s.r, &mut s.z)
-            .into_par_iter()
-            .zip((&s.p, &s.q, &s.diagonal).into_par_iter())
-            .map(|((x, r, z), (p, q, d))| {
-                *x += *p * alpha;
-                *r -= *q * alpha;
-                *z = *r / *d;
-                (r.dot(*r) as f64, r.dot(*z) as f64)
-            })
-            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let (rr, rz_new) = if result.coarse {
+            let size = s.coarse.size();
+            let rr = v_new
+                .par_chunks_mut(size)
+                .zip(s.r.par_chunks_mut(size))
+                .zip(s.p.par_chunks(size).zip(s.q.par_chunks(size)))
+                .zip(s.coarse.restricted_mut().par_iter_mut())
+                .with_min_len(CHUNK / size)
+                .map(|(((x, r), (p, q)), rc)| {
+                    let mut rr = 0.0f64;
+                    for (((x, r), p), q) in x.iter_mut().zip(r.iter_mut()).zip(p).zip(q) {
+                        *x += *p * alpha;
+                        *r -= *q * alpha;
+                        rr += r.dot(*r) as f64;
+                    }
+                    *rc = sum(r);
+                    rr
+                })
+                .sum::<f64>();
+            (rr, s.coarse.apply(&s.r, &s.diagonal, &mut s.z))
+        } else {
+            (&mut *v_new, &mut s.r, &mut s.z)
+                .into_par_iter()
+                .zip((&s.p, &s.q, &s.diagonal).into_par_iter())
+                .map(|((x, r, z), (p, q, d))| {
+                    *x += *p * alpha;
+                    *r -= *q * alpha;
+                    *z = *r / *d;
+                    (r.dot(*r) as f64, r.dot(*z) as f64)
+                })
+                .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+        };
         result.iterations += 1;
         r_norm = rr.sqrt();
         result.residual = (r_norm / scale) as f32;

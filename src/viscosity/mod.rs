@@ -6,13 +6,16 @@
 //! | [`strain_rate`] | ∇v (eq. 10), M = ∇v + ∇vᵀ, shear rate M = √(½ M:M) (eq. 3), ν (eq. 4) |
 //! | [`viscous_acceleration`] | (1/ρ)∇·φ with φ = ρν(M)M (eq. 2, 11; Morris et al. 1997 pairwise form), plus gravity, explicit step |
 //! | [`implicit_viscosity`] | the same operator, backward Euler, conjugate gradients with the pair coefficients kept for the solve (stiff fluids) |
+//! | [`CoarseCorrection`] | two-level preconditioner of stiff implicit solves (aggregates of z-ordered particles, dense coarse Cholesky) |
 
 mod acceleration;
+mod coarse;
 mod implicit;
 mod strain_rate;
 
 pub use acceleration::{viscous_acceleration, viscous_wall_loads};
-pub use implicit::{ImplicitResult, ImplicitScratch, implicit_viscosity};
+pub use coarse::CoarseCorrection;
+pub use implicit::{COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, implicit_viscosity};
 pub use strain_rate::strain_rate;
 
 use bevy::math::{DMat3, DVec3, Vec3};
