@@ -15,8 +15,14 @@ use rayon::prelude::*;
 
 use crate::neighbours::{CHUNK, NeighbourLists, PairValues};
 
-/// Largest number of aggregates: the factorisation is m³/3 multiply-adds once per solve.
+/// Aggregates aimed at: the smallest aggregates whose count stays at or below this (the
+/// factorisation is m³/6 multiply-adds once per solve, the coarse solve m² per iteration).
 const MAX_AGGREGATES: usize = 96;
+
+/// Most aggregates at all: an aggregate holds at most one chunk of [`CHUNK`] particles, so a
+/// fluid of more than `MAX_CHUNKS` chunks (102 400 particles) is preconditioned by Jacobi
+/// alone (the factorisation would cost more than the iterations it saves).
+const MAX_CHUNKS: usize = 400;
 
 /// The factored coarse operator and the per-iteration buffers (resized, never shrunk).
 #[derive(Clone, Debug, Default)]
@@ -41,8 +47,9 @@ impl CoarseCorrection {
     }
 
     /// Builds A_c = PᵀAP from the solve's matrix A = D − dt·C, where D is `diagonal` and C
-    /// holds the fluid pair coefficients `pairs`, and factors it. Returns false if A_c is not
-    /// numerically positive definite; the solve then uses Jacobi alone.
+    /// holds the fluid pair coefficients `pairs`, and factors it. Returns false, and the solve
+    /// uses Jacobi alone, if the fluid has more than [`MAX_CHUNKS`] chunks or A_c is not
+    /// numerically positive definite.
     pub fn factor(
         &mut self,
         lists: &NeighbourLists,
@@ -52,6 +59,9 @@ impl CoarseCorrection {
     ) -> bool {
         let n = diagonal.len();
         let chunks = lists.chunk_count();
+        if chunks > MAX_CHUNKS || chunks == 0 {
+            return false;
+        }
         // The smallest aggregates (the best coarse space) whose count stays in bounds.
         let mut size = 16;
         while size < CHUNK && chunks * (CHUNK / size) > MAX_AGGREGATES {
