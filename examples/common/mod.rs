@@ -148,8 +148,9 @@ pub struct Report {
     pub probes: Vec<ProbeSeries>,
     /// What the example itself measures ([`ReportExtras`]; null if nothing).
     pub extra: serde_json::Value,
-    /// Windowed runs: frames drawn and their mean rate (frames per wall second) up to the
-    /// report; null headless.
+    /// Windowed runs: frames drawn up to the report and their mean rate (frames per wall
+    /// second) after the first 30 (the renderer compiles its pipelines over those); null
+    /// headless.
     pub frames: Option<u64>,
     pub frames_per_second: Option<f64>,
 }
@@ -452,6 +453,8 @@ pub mod window {
         frames_after: u32,
         /// Frames drawn since start, and whether the report has been written.
         frames: u32,
+        /// When frame [`SETTLE_FRAMES`] was drawn.
+        settled: Option<Instant>,
         reported: bool,
     }
 
@@ -496,6 +499,7 @@ pub mod window {
             shot_frame: None,
             frames_after: 0,
             frames: 0,
+            settled: None,
             reported: false,
         });
         add_rapier(&mut app);
@@ -845,6 +849,9 @@ pub mod window {
         mut exit: MessageWriter<AppExit>,
     ) {
         state.frames += 1;
+        if state.frames == SETTLE_FRAMES {
+            state.settled = Some(Instant::now());
+        }
         if diag.simulated_seconds < flags.seconds - 1e-9 && diag.error.is_none() {
             return;
         }
@@ -862,7 +869,9 @@ pub mod window {
             r.bodies = body_reports(bodies.iter());
             r.extra = extras.map(|e| e.0.clone()).unwrap_or_default();
             r.frames = Some(state.frames as u64);
-            r.frames_per_second = Some(state.frames as f64 / r.wall_seconds.max(1e-9));
+            r.frames_per_second = state.settled.map(|t| {
+                (state.frames - SETTLE_FRAMES) as f64 / t.elapsed().as_secs_f64().max(1e-9)
+            });
             write_report(&flags.report, &r);
         }
         let drawn =
