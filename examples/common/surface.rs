@@ -66,8 +66,10 @@ pub struct SurfaceView {
     /// Wall time of the last reconstruction (ms) and its triangle count.
     pub last_ms: f32,
     pub triangles: usize,
-    /// Simulated time (s) of the particles of the last reconstruction started.
+    /// Simulated time (s) of the particles of the last reconstruction started, and when
+    /// (wall clock) it started.
     started_at: f64,
+    started_wall: Option<std::time::Instant>,
 }
 
 struct SurfaceMesh {
@@ -104,6 +106,7 @@ pub fn setup_surface(
         last_ms: 0.0,
         triangles: 0,
         started_at: f64::NEG_INFINITY,
+        started_wall: None,
     });
 }
 
@@ -154,6 +157,16 @@ pub fn update_surface(
     if view.triangles > 0 && (t - view.started_at).abs() < 1.0 / 30.0 {
         return;
     }
+    // And at most a quarter of one core on average: the next one starts no sooner than four
+    // times the last one's duration after it (butter: the reconstruction every 8 frames had
+    // taken 40 % of a core from the fluid and the renderer; 18-20 -> 20-21 fps).
+    if view
+        .started_wall
+        .is_some_and(|w| w.elapsed().as_secs_f32() * 1000.0 < 4.0 * view.last_ms)
+    {
+        return;
+    }
+    view.started_wall = Some(std::time::Instant::now());
     view.started_at = t;
     let positions: Vec<Vector3<f32>> = particles
         .position
