@@ -34,6 +34,7 @@ fn rotation(km: &KinematicMotion) -> Option<(Vec3, Vec3, f32)> {
             center,
             axis,
             speed,
+            ..
         } => Some((center, axis, speed)),
         Motion::Path { .. } => None,
     }
@@ -116,10 +117,12 @@ fn spoon_keys(
             rotation: back * tr.rotation,
             scale: tr.scale,
         });
+        // After a key the new speed holds at once (no second spin-up).
         km.motion = Motion::Rotate {
             center,
             axis,
             speed: new_speed,
+            spin_up: 0.0,
         };
     }
 }

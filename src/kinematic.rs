@@ -10,11 +10,13 @@ use crate::diagnostics::SphDiagnostics;
 #[derive(Clone, Debug, PartialEq)]
 pub enum Motion {
     /// Rigid rotation about the axis through `center` (m) along `axis`, at `speed` rad/s
-    /// (right-handed). A body off the axis travels on a circle and turns with it.
+    /// (right-handed), reached by a linear rise over the first `spin_up` seconds (0: at full
+    /// speed from the start). A body off the axis travels on a circle and turns with it.
     Rotate {
         center: Vec3,
         axis: Vec3,
         speed: f32,
+        spin_up: f32,
     },
     /// Translation through the waypoints (time s, position m), linear between them; the body
     /// rests at the last one, or starts over when `repeat`.
@@ -49,9 +51,15 @@ impl KinematicMotion {
                 center,
                 axis,
                 speed,
+                spin_up,
             } => {
                 if !(center.is_finite() && axis.is_finite() && speed.is_finite()) {
                     return Err("motion Rotate: center, axis and speed must be finite".into());
+                }
+                if !(spin_up.is_finite() && *spin_up >= 0.0) {
+                    return Err(format!(
+                        "motion Rotate: spin_up must be finite and >= 0 s, got {spin_up}"
+                    ));
                 }
                 if axis.length_squared() < 1e-12 {
                     return Err("motion Rotate: axis must be non-zero".into());
@@ -79,8 +87,10 @@ impl KinematicMotion {
                 center,
                 axis,
                 speed,
+                spin_up,
             } => {
-                let q = Quat::from_axis_angle(axis.normalize(), speed * t);
+                let q =
+                    Quat::from_axis_angle(axis.normalize(), rotation_angle(*speed, *spin_up, t));
                 Transform {
                     translation: *center + q * (origin.translation - *center),
                     rotation: q * origin.rotation,
@@ -108,6 +118,16 @@ impl KinematicMotion {
                 }
             }
         }
+    }
+}
+
+/// Angle (rad) turned by time `t` (s) at `speed` rad/s reached by a linear rise over
+/// `spin_up` s: ωt²/(2T) during the rise, ω(t − T/2) after it.
+pub fn rotation_angle(speed: f32, spin_up: f32, t: f32) -> f32 {
+    if t < spin_up {
+        speed * t * t / (2.0 * spin_up)
+    } else {
+        speed * (t - 0.5 * spin_up)
     }
 }
 
@@ -139,5 +159,34 @@ pub fn drive_kinematic_bodies(
         } else {
             Vec3::ZERO
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The spin-up: angle ωT/8 at T/2, ωT/2 at T, then at full speed; speed (by finite
+    /// differences) rising linearly and continuous at T; a negative spin-up is refused.
+    #[test]
+    fn rotation_spins_up_linearly() {
+        let (w, big_t) = (2.0f32, 0.8f32);
+        assert!((rotation_angle(w, big_t, 0.5 * big_t) - w * big_t / 8.0).abs() < 1e-6);
+        assert!((rotation_angle(w, big_t, big_t) - w * big_t / 2.0).abs() < 1e-6);
+        assert!((rotation_angle(w, big_t, 2.0 * big_t) - 1.5 * w * big_t).abs() < 1e-6);
+        let rate = |t: f32| {
+            (rotation_angle(w, big_t, t + 1e-3) - rotation_angle(w, big_t, t - 1e-3)) / 2e-3
+        };
+        assert!((rate(0.25 * big_t) - 0.25 * w).abs() < 1e-2);
+        assert!((rate(big_t) - w).abs() < 2e-2);
+        assert!((rate(3.0 * big_t) - w).abs() < 1e-2);
+        assert_eq!(rotation_angle(w, 0.0, 1.5), w * 1.5);
+        let bad = KinematicMotion::new(Motion::Rotate {
+            center: Vec3::ZERO,
+            axis: Vec3::Y,
+            speed: 1.0,
+            spin_up: -1.0,
+        });
+        assert!(bad.validate().unwrap_err().contains("spin_up"));
     }
 }

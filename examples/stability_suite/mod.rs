@@ -472,6 +472,7 @@ pub fn build(key: &str) -> Setup {
                         center: centre,
                         axis: Vec3::Y,
                         speed: 7.5,
+                        spin_up: 0.0,
                     }),
                     Transform::from_xyz(0.6, 0.19, 0.4),
                 ))

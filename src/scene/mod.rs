@@ -294,11 +294,14 @@ pub enum SceneBodyType {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum SceneMotion {
-    /// Rotation about the axis through `center` at `speed` rad/s.
+    /// Rotation about the axis through `center` at `speed` rad/s, reached by a linear rise
+    /// over the first `spin_up` s (default 0).
     Rotate {
         center: [f32; 3],
         axis: [f32; 3],
         speed: f32,
+        #[serde(default)]
+        spin_up: f32,
     },
     /// Waypoints `(time, (x, y, z))`, linear between them; `repeat` starts over at the end.
     Path {

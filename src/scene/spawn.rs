@@ -79,10 +79,12 @@ impl SceneMotion {
                 center,
                 axis,
                 speed,
+                spin_up,
             } => Motion::Rotate {
                 center: Vec3::from(*center),
                 axis: Vec3::from(*axis),
                 speed: *speed,
+                spin_up: *spin_up,
             },
             SceneMotion::Path { points, repeat } => Motion::Path {
                 points: points.iter().map(|(t, p)| (*t, Vec3::from(*p))).collect(),
