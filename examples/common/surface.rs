@@ -158,8 +158,9 @@ pub fn update_surface(
         return;
     }
     // And at most a quarter of one core on average: the next one starts no sooner than four
-    // times the last one's duration after it (butter: the reconstruction every 8 frames had
-    // taken 40 % of a core from the fluid and the renderer; 18-20 -> 20-21 fps).
+    // times the last one's duration after it (butter re-meshed every 1/30 s simulated, 8
+    // substeps, taking 110-150 ms each time; with this limit its window drew 20.2-20.6 frames
+    // per second instead of 19.5-19.9).
     if view
         .started_wall
         .is_some_and(|w| w.elapsed().as_secs_f32() * 1000.0 < 4.0 * view.last_ms)

@@ -121,9 +121,9 @@ impl CoarseCorrection {
     /// Pᵀr into the coarse buffer (padding aggregates zero).
     pub fn restrict_into(&mut self, r: &[Vec3]) {
         let size = self.size;
-        self.coarse.fill([0.0; 3]);
-        self.coarse
-            .par_iter_mut()
+        let (live, padding) = self.coarse.split_at_mut(r.len().div_ceil(size));
+        padding.fill([0.0; 3]);
+        live.par_iter_mut()
             .zip(r.par_chunks(size))
             .for_each(|(c, r)| *c = sum(r));
     }
@@ -136,7 +136,7 @@ impl CoarseCorrection {
 }
 
 /// Σ r (f64, per component).
-pub fn sum(r: &[Vec3]) -> [f64; 3] {
+pub(super) fn sum(r: &[Vec3]) -> [f64; 3] {
     r.iter().fold([0.0; 3], |a, v| {
         [a[0] + v.x as f64, a[1] + v.y as f64, a[2] + v.z as f64]
     })

@@ -211,8 +211,7 @@ pub fn implicit_viscosity(
         s.coarse.restrict_into(&s.r);
         s.coarse.apply(&s.r, &s.diagonal, &mut s.z)
     } else {
-        precondition(&s.r, &s.diagonal, &mut s.z);
-        dot(&s.r, &s.z)
+        precondition(&s.r, &s.diagonal, &mut s.z)
     };
     s.p.copy_from_slice(&s.z);
     // Three passes per iteration with Jacobi: q = A·p with p·q; x, r and z = D⁻¹r with r·r
@@ -310,15 +309,13 @@ fn product(
     })
 }
 
-fn precondition(r: &[Vec3], diagonal: &[f32], z: &mut [Vec3]) {
+/// z = D⁻¹r, returning r·z (f64) from the same pass.
+fn precondition(r: &[Vec3], diagonal: &[f32], z: &mut [Vec3]) -> f64 {
     z.par_iter_mut()
         .zip(r.par_iter().zip(diagonal.par_iter()))
-        .for_each(|(z, (r, d))| *z = *r / *d);
-}
-
-fn dot(a: &[Vec3], b: &[Vec3]) -> f64 {
-    a.par_iter()
-        .zip(b.par_iter())
-        .map(|(a, b)| a.dot(*b) as f64)
+        .map(|(z, (r, d))| {
+            *z = *r / *d;
+            r.dot(*z) as f64
+        })
         .sum()
 }
