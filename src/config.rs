@@ -114,6 +114,13 @@ pub struct SphConfig {
     pub sound_speed: f32,
     /// Steps between z-order re-sorts of the particle arrays.
     pub sort_interval: u32,
+    /// Worker threads of the fluid's own rayon pool (`None`, the default: rayon's global
+    /// pool). Either way each frame's substeps run on a pool worker, so that the parallel
+    /// passes split from inside the pool instead of each waking the pool from the outside
+    /// (butter, 5 202 particles: 10.4 ms per step in a 2-thread pool against 14.4 called
+    /// from the main thread). `Some(1)` leaves the other cores to the rest of the app, e.g.
+    /// a software renderer.
+    pub threads: Option<usize>,
 }
 
 impl Default for SphConfig {
@@ -142,6 +149,7 @@ impl Default for SphConfig {
             max_pressure_iterations: 100,
             max_divergence_iterations: 100,
             sort_interval: 16,
+            threads: None,
             sound_speed: 20.0,
         }
     }
@@ -216,6 +224,13 @@ impl SphConfig {
         positive("max_frame_time", self.max_frame_time)?;
         if let Some(b) = self.frame_budget {
             positive("frame_budget", b)?;
+        }
+        if self.threads == Some(0) {
+            return Err(SphError::param(
+                "threads",
+                0.0,
+                "must be >= 1 (None: the global pool)",
+            ));
         }
         if self.max_substeps == 0 {
             return Err(SphError::param("max_substeps", 0.0, "must be >= 1"));

@@ -71,7 +71,7 @@ pub use kinematic::{KinematicMotion, Motion};
 pub use plugin::SphPlugin;
 pub use probes::{Probe, ProbeRecorder, ProbeSeries};
 pub use scene::{SceneError, SceneFile};
-pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep};
+pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphThreadPool, SphTimeStep};
 
 /// Everything a game needs to add fluid.
 pub mod prelude {
@@ -79,7 +79,7 @@ pub mod prelude {
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, FluidBlock,
         FluidBlockError, FluidEmitter, FluidForces, FluidMaterial, FluidParticles, KinematicMotion,
         Motion, Probe, ProbeRecorder, SceneError, SceneFile, SphBoundary, SphConfig,
-        SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSystems, StaticBoundary,
-        ThermalModel, ViscositySolver,
+        SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSubstep, SphSystems,
+        StaticBoundary, ThermalModel, ViscositySolver,
     };
 }

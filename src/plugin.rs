@@ -22,7 +22,9 @@ use crate::fluid::emitter::run_emitters;
 use crate::fluid::relax::{PendingRelaxation, relax_new_fluid};
 use crate::kinematic::drive_kinematic_bodies;
 use crate::probes::record_probes;
-use crate::schedule::{SphFrameSystems, SphSubstep, SphSystems, SphTimeStep, advance_fluid};
+use crate::schedule::{
+    SphFrameSystems, SphSubstep, SphSystems, SphThreadPool, SphTimeStep, advance_fluid,
+};
 use crate::solver_state::SolverState;
 use crate::systems::*;
 
@@ -58,6 +60,7 @@ impl Plugin for SphPlugin {
             .init_resource::<SphDiagnostics>()
             .init_resource::<SolverState>()
             .init_resource::<SphTimeStep>()
+            .init_resource::<SphThreadPool>()
             .init_resource::<PendingRelaxation>();
 
         let mut substep = Schedule::new(SphSubstep);

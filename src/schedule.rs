@@ -15,6 +15,7 @@ use bevy::prelude::*;
 use crate::boundary::BoundarySamples;
 use crate::config::SphConfig;
 use crate::diagnostics::SphDiagnostics;
+use crate::error::SphError;
 use crate::fluid::FluidParticles;
 use crate::integration::{max_viscosity, stable_time_step};
 use crate::solver_state::SolverState;
@@ -76,19 +77,49 @@ pub fn next_substep(remaining: f32, dt_max: f32) -> f32 {
     }
 }
 
+/// The fluid's own rayon pool when [`SphConfig::threads`] asks for one, built on first use
+/// and rebuilt when the count changes.
+#[derive(Resource, Default)]
+pub struct SphThreadPool {
+    pool: Option<(usize, std::sync::Arc<rayon::ThreadPool>)>,
+}
+
+impl SphThreadPool {
+    /// The pool for `threads` (`None`: the global pool), or why it could not be built.
+    fn get(
+        &mut self,
+        threads: Option<usize>,
+    ) -> Result<Option<std::sync::Arc<rayon::ThreadPool>>, SphError> {
+        let Some(n) = threads else {
+            self.pool = None;
+            return Ok(None);
+        };
+        if let Some((have, pool)) = &self.pool
+            && *have == n
+        {
+            return Ok(Some(pool.clone()));
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .thread_name(|i| format!("sph-{i}"))
+            .build()
+            .map_err(|e| SphError::InvalidScene(format!("`threads` = {n}: no thread pool: {e}")))?;
+        let pool = std::sync::Arc::new(pool);
+        self.pool = Some((n, pool.clone()));
+        Ok(Some(pool))
+    }
+}
+
 /// Exclusive driver: clamps the frame time (a spike becomes at most `max_frame_time`) and
 /// runs [`SphSubstep`] until the frame is covered, `max_substeps` is reached or the
-/// `frame_budget` of wall time is spent.
+/// `frame_budget` of wall time is spent. The substeps run on a rayon worker thread (of the
+/// [`SphThreadPool`] or the global pool): systems added to [`SphSubstep`] must not use
+/// non-`Send` resources.
 pub fn advance_fluid(world: &mut World) {
     let frame = world.resource::<Time>().delta_secs();
     let config = world.resource::<SphConfig>().clone();
     if let Err(e) = config.validate() {
-        let mut diag = world.resource_mut::<SphDiagnostics>();
-        if diag.error.as_ref() != Some(&e) {
-            error!("bevy_viscous_sph: {e}; the fluid does not step until it is fixed");
-            diag.error = Some(e);
-        }
-        return;
+        return report_error(world, e);
     }
     if world.resource::<FluidParticles>().is_empty() {
         // Nothing to step, but the scene's clock runs on (emitters and motions follow it).
@@ -96,6 +127,29 @@ pub fn advance_fluid(world: &mut World) {
             frame.min(config.max_frame_time) as f64;
         return;
     }
+    let pool = match world.resource_mut::<SphThreadPool>().get(config.threads) {
+        Ok(pool) => pool,
+        Err(e) => return report_error(world, e),
+    };
+    // The substeps run on a pool worker (`rayon::scope` from outside a pool runs its body on
+    // a global worker), so that each pass's parallel split stays inside the pool.
+    match pool {
+        Some(pool) => pool.install(|| run_substeps(world, frame, &config)),
+        None => rayon::scope(|_| run_substeps(world, frame, &config)),
+    }
+}
+
+/// Logs `e` once and keeps it in [`SphDiagnostics::error`]; the fluid does not step.
+fn report_error(world: &mut World, e: SphError) {
+    let mut diag = world.resource_mut::<SphDiagnostics>();
+    if diag.error.as_ref() != Some(&e) {
+        error!("bevy_viscous_sph: {e}; the fluid does not step until it is fixed");
+        diag.error = Some(e);
+    }
+}
+
+/// The substep loop of [`advance_fluid`].
+fn run_substeps(world: &mut World, frame: f32, config: &SphConfig) {
     let mut remaining = frame.min(config.max_frame_time);
     let dropped = (frame - remaining).max(0.0) as f64;
     let mut substeps = 0;
@@ -113,7 +167,7 @@ pub fn advance_fluid(world: &mut World) {
             .max_speed
             .max(world.resource::<BoundarySamples>().max_speed());
         let nu = max_viscosity(world.resource::<FluidParticles>());
-        let (dt_max, implicit_viscosity) = stable_time_step(&config, speed, nu);
+        let (dt_max, implicit_viscosity) = stable_time_step(config, speed, nu);
         let dt = next_substep(remaining, dt_max);
         *world.resource_mut::<SphTimeStep>() = SphTimeStep {
             dt,

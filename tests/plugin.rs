@@ -242,6 +242,13 @@ fn invalid_parameters_return_errors_naming_the_field() {
         ),
         (
             SphConfig {
+                threads: Some(0),
+                ..default()
+            },
+            "threads",
+        ),
+        (
+            SphConfig {
                 domain: Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.1, 1.0)),
                 ..default()
             },
@@ -313,4 +320,65 @@ fn invalid_input_in_an_app_is_reported_not_panicking() {
         .collect();
     assert_eq!(errs.len(), 1);
     assert_eq!(d.steps, 0, "an empty scene does not step");
+}
+
+/// Which rayon pool the substeps ran in: (threads in it, whether on one of its workers).
+#[derive(Resource, Default)]
+struct SeenPool(Vec<(usize, bool)>);
+
+/// The substeps run on a worker of the configured pool: `threads: Some(1)` a one-thread
+/// pool of the plugin's own, `None` the global pool; both give the same fluid to float
+/// rounding (the parallel sums split differently): after 0.2 s the centroids agree within
+/// 1e-5 m, the tops within 1e-4 m and the mean speeds within 0.01 %.
+#[test]
+fn substeps_run_on_a_worker_of_the_configured_pool() {
+    let run = |threads: Option<usize>| {
+        let mut app = small_scene(FluidMaterial::cross(1000.0, 1.0, 0.1, 1.0, 0.5), 0.5);
+        app.world_mut().resource_mut::<SphConfig>().threads = threads;
+        app.init_resource::<SeenPool>().add_systems(
+            SphSubstep,
+            (|mut seen: ResMut<SeenPool>| {
+                seen.0.push((
+                    rayon::current_num_threads(),
+                    rayon::current_thread_index().is_some(),
+                ))
+            })
+            .in_set(SphSystems::Viscosity),
+        );
+        run_until(&mut app, 0.2);
+        assert_clean(&app);
+        let seen = std::mem::take(&mut app.world_mut().resource_mut::<SeenPool>().0);
+        assert_eq!(seen.len() as u64, diagnostics(&app).steps);
+        (seen, particles(&app))
+    };
+    let (own, a) = run(Some(1));
+    assert!(own.iter().all(|&s| s == (1, true)), "{own:?}");
+    let (global, b) = run(None);
+    let global_threads = rayon::ThreadPoolBuilder::new()
+        .build()
+        .unwrap()
+        .current_num_threads();
+    assert!(
+        global.iter().all(|&s| s == (global_threads, true)),
+        "{global:?} (global pool: {global_threads} threads)"
+    );
+    // Particles are compared as a whole (the z-order sort may order them differently).
+    assert_eq!(a.len(), b.len());
+    let centroid = |p: &FluidParticles| p.position.iter().sum::<Vec3>() / p.len() as f32;
+    let top = |p: &FluidParticles| p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
+    let speed =
+        |p: &FluidParticles| p.velocity.iter().map(|v| v.length()).sum::<f32>() / p.len() as f32;
+    let (ca, cb) = (centroid(&a), centroid(&b));
+    assert!(ca.distance(cb) < 1e-5, "centroids {ca} and {cb}");
+    assert!(
+        (top(&a) - top(&b)).abs() < 1e-4,
+        "tops {} and {}",
+        top(&a),
+        top(&b)
+    );
+    let (sa, sb) = (speed(&a), speed(&b));
+    assert!(
+        (sa - sb).abs() < 1e-4 * sa.max(1e-3),
+        "mean speeds {sa} and {sb}"
+    );
 }
