@@ -33,7 +33,11 @@ fn main() {
         app.init_resource::<common::window::HudExtra>();
         // Interactive: the fluid takes at most 12 ms of a frame (at least one substep) and
         // runs slower than real time when that is not enough (no dynamic body to keep in step).
-        app.world_mut().resource_mut::<SphConfig>().frame_budget = Some(0.012);
+        // One thread leaves the other core to the renderer (lavapipe here, 800×450: 29.0-29.9
+        // frames per second against 28.2-28.7 on both cores).
+        let mut config = app.world_mut().resource_mut::<SphConfig>();
+        config.frame_budget = Some(0.012);
+        config.threads = Some(1);
     }
     app.init_resource::<ReportExtras>()
         .init_resource::<History>()

@@ -33,6 +33,9 @@ pub struct Flags {
     pub report: Option<PathBuf>,
     pub screenshot: Option<PathBuf>,
     pub export: Option<PathBuf>,
+    /// `--window WxH`: the window's size in logical pixels (default 1280×720, or 800×450 on
+    /// a software renderer, see `window::fit_to_renderer`).
+    pub window: Option<(u32, u32)>,
     pub positional: Vec<String>,
 }
 
@@ -60,6 +63,7 @@ impl Flags {
             report: None,
             screenshot: None,
             export: None,
+            window: None,
             positional: Vec::new(),
         };
         let mut args = std::env::args().skip(1);
@@ -83,9 +87,17 @@ impl Flags {
                 "--report" => f.report = Some(value("--report")?.into()),
                 "--screenshot" => f.screenshot = Some(value("--screenshot")?.into()),
                 "--export" => f.export = Some(value("--export")?.into()),
+                "--window" => {
+                    let v = value("--window")?;
+                    let size = v
+                        .split_once('x')
+                        .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
+                        .filter(|&(w, h): &(u32, u32)| w > 0 && h > 0);
+                    f.window = Some(size.ok_or(format!("--window: WxH expected, got {v}"))?);
+                }
                 "--help" | "-h" => {
                     return Err(
-                        "flags: --headless --seconds S --spacing M --report PATH --screenshot PATH [--export DIR] [FILE]"
+                        "flags: --headless --seconds S --spacing M --report PATH --screenshot PATH --window WxH [--export DIR] [FILE]"
                             .into(),
                     );
                 }
@@ -462,6 +474,31 @@ pub mod window {
     /// frames; under lavapipe the first ones show nothing).
     const SETTLE_FRAMES: u32 = 30;
 
+    /// The window's size without `--window` (logical pixels).
+    const DEFAULT_WINDOW: (u32, u32) = (1280, 720);
+    /// ... and on a software renderer.
+    const SOFTWARE_WINDOW: (u32, u32) = (800, 450);
+
+    /// Without `--window`, a software renderer (a CPU adapter, e.g. lavapipe) gets a smaller
+    /// window: its frame cost grows with the pixel count (butter, simulation paused, under
+    /// lavapipe here: 45 frames per second at 640×360, 32 at 960×540, 24 at 1280×720).
+    fn fit_to_renderer(
+        flags: Res<Flags>,
+        adapter: Option<Res<bevy::render::renderer::RenderAdapterInfo>>,
+        mut windows: Query<&mut Window, With<bevy::window::PrimaryWindow>>,
+    ) {
+        // wgpu's DeviceType is not re-exported by Bevy; its Debug name is the variant's.
+        let software = adapter.is_some_and(|a| format!("{:?}", a.device_type) == "Cpu");
+        if flags.window.is_some() || !software {
+            return;
+        }
+        for mut w in &mut windows {
+            let (x, y) = SOFTWARE_WINDOW;
+            w.resolution.set(x as f32, y as f32);
+            info!("software renderer: window {x}x{y} (--window WxH to choose)");
+        }
+    }
+
     /// A windowed app showing the fluid; exits after `flags.seconds` of simulated time
     /// (writing the report, and the screenshot if asked).
     pub fn windowed_app(
@@ -478,7 +515,7 @@ pub mod window {
         app.add_plugins(DefaultPlugins.set(WindowPlugin {
             primary_window: Some(Window {
                 title: format!("bevy_viscous_sph: {example}"),
-                resolution: (1280, 720).into(),
+                resolution: flags.window.unwrap_or(DEFAULT_WINDOW).into(),
                 ..default()
             }),
             ..default()
@@ -555,7 +592,7 @@ pub mod window {
                     ));
                 },
             )
-            .add_systems(Startup, spawn_hud)
+            .add_systems(Startup, (spawn_hud, fit_to_renderer))
             .add_systems(
                 Update,
                 (
@@ -697,6 +734,11 @@ pub mod window {
         commands.spawn((
             Hud,
             Text::new(""),
+            // Scaled with the window, so that the lines fit an 800×450 one.
+            TextFont {
+                font_size: bevy::text::FontSize::Vw(1.45),
+                ..default()
+            },
             Node {
                 position_type: PositionType::Absolute,
                 top: Val::Px(10.0),
@@ -713,8 +755,15 @@ pub mod window {
         surface: Option<Res<surface::SurfaceView>>,
         extra: Option<Res<HudExtra>>,
         mut last: Local<(f64, u64, f32, Option<Instant>)>,
+        mut shown: Local<Option<Instant>>,
         mut text: Query<&mut Text, With<Hud>>,
     ) {
+        // Ten times a second: a changed text is laid out and its glyphs drawn anew.
+        let now = Instant::now();
+        if shown.is_some_and(|t| now.duration_since(t).as_secs_f32() < 0.1) {
+            return;
+        }
+        *shown = Some(now);
         let s = diag.seconds;
         let busy = s.neighbour_search
             + s.density
@@ -724,7 +773,6 @@ pub mod window {
             + s.friction
             + s.integration
             + s.heat;
-        let now = Instant::now();
         let due = last
             .3
             .is_none_or(|t| now.duration_since(t).as_secs_f32() >= 1.0);

@@ -157,13 +157,13 @@ pub fn update_surface(
     if view.triangles > 0 && (t - view.started_at).abs() < 1.0 / 30.0 {
         return;
     }
-    // And at most a quarter of one core on average: the next one starts no sooner than four
-    // times the last one's duration after it (butter re-meshed every 1/30 s simulated, 8
-    // substeps, taking 110-150 ms each time; with this limit its window drew 20.2-20.6 frames
-    // per second instead of 19.5-19.9).
+    // And at most an eighth of one core on average: the next one starts no sooner than eight
+    // times the last one's duration after it. Re-meshing every 1/30 s simulated took butter's
+    // window from 20.2-20.6 to 19.5-19.9 frames per second; at a quarter of a core (4×) it
+    // drew 25.1-26.0 at 800×450, at an eighth with the coarser cells below 28.4-29.0.
     if view
         .started_wall
-        .is_some_and(|w| w.elapsed().as_secs_f32() * 1000.0 < 4.0 * view.last_ms)
+        .is_some_and(|w| w.elapsed().as_secs_f32() * 1000.0 < 8.0 * view.last_ms)
     {
         return;
     }
@@ -184,7 +184,8 @@ pub fn update_surface(
 }
 
 /// One reconstruction: particle radius from the particle volume Δ³, kernel support 4 radii,
-/// marching-cubes cells of 0.75 radii, iso-surface at 0.6 of the rest density.
+/// marching-cubes cells of one radius (0.75 radii looked the same and took twice as long:
+/// butter 115 ms against 56), iso-surface at 0.6 of the rest density.
 fn reconstruct(
     positions: &[Vector3<f32>],
     values: &[f32],
@@ -193,7 +194,7 @@ fn reconstruct(
 ) -> Option<SurfaceMesh> {
     let t0 = std::time::Instant::now();
     let radius = dx * (3.0 / (4.0 * std::f32::consts::PI)).cbrt();
-    let mut params = Parameters::new(radius, 4.0 * radius, 0.75 * radius);
+    let mut params = Parameters::new(radius, 4.0 * radius, radius);
     params.rest_density = rho0;
     params.global_neighborhood_list = false;
     // One thread: with rayon's pool shared, the reconstruction's jobs ran inside the fluid

@@ -87,6 +87,9 @@ pub struct SceneSolver {
     pub viscous_dt_factor: Option<f32>,
     /// How viscosity is integrated.
     pub viscosity: Option<ViscosityMethod>,
+    /// Implicit viscosity: relative residual at which conjugate gradients stop.
+    #[serde(deserialize_with = "positive_opt")]
+    pub viscosity_tolerance: Option<f32>,
 }
 
 /// Viscosity integration, as [`crate::ViscositySolver`]: `Auto` (the default: implicit only

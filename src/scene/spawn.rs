@@ -115,6 +115,7 @@ impl SceneFile {
             max_substeps: s.max_substeps.unwrap_or(d.max_substeps),
             viscous_dt_factor: s.viscous_dt_factor.unwrap_or(d.viscous_dt_factor),
             viscosity_solver: s.viscosity.map_or(d.viscosity_solver, Into::into),
+            viscosity_tolerance: s.viscosity_tolerance.unwrap_or(d.viscosity_tolerance),
             ..d
         }
     }
