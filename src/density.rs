@@ -36,9 +36,15 @@ pub struct StartRates<'a> {
 
 /// Eq. 16 divided by ρ0, with Ψ = ρ0·V_b (eq. 15):
 /// ρᵢ/ρ0 = V·W(0) + Σⱼ V·Wᵢⱼ + Σ_k V_k·W_ik, and the DFSPH factor
-/// αᵢ = 1 / (|Σⱼ V∇Wᵢⱼ + Σ_k V_k∇W_ik|² + Σⱼ |V∇Wᵢⱼ|²) (m²),
+/// αᵢ = 1 / (|Σⱼ V∇Wᵢⱼ + Σ_k V_k∇W_ik|² + Σⱼ |V∇Wᵢⱼ|² + Σ_k |V_k∇W_ik|²) (m²),
 /// the paper's eq. 33 without the density error term (Bender & Koschier 2017, eq. 9, in
 /// volume form; zero for a particle without neighbours).
+///
+/// Departure: the last sum, over boundary samples, is not in Bender & Koschier (nor in
+/// SPlisHSPlasH). Without it a particle whose only neighbours are walls on opposite sides (a
+/// gap under a car in the debris flow, 1.6 Δ high) has a gradient sum that nearly cancels and
+/// an unbounded factor: such a particle was shot down at 52 m/s, then 404 m/s, through the
+/// ground. With it the factor stays that of a particle with as many neighbours.
 /// Writes `density` (kg/m³) and `factor`, and with `rates` the [`StartRates`] outputs.
 #[allow(clippy::too_many_arguments)]
 pub fn density_and_factor(
@@ -123,6 +129,7 @@ fn terms<const RATE: bool>(
         let vk = volb[b as usize];
         sum_b += vk * w;
         boundary_gradient += grad * vk;
+        sum2 += (grad * vk).length_squared();
         if RATE {
             rate += (vi - vb[b as usize]).dot(grad) * vk;
         }
@@ -140,5 +147,81 @@ fn terms<const RATE: bool>(
         alpha,
         rate,
         boundary_gradient,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Domain;
+    use crate::neighbours::Grid;
+
+    /// α of one particle among fluid particles `fluid` and boundary samples `walls` (volume
+    /// Δ³ each), Δ = 0.1 m, h = 2Δ.
+    fn factor_of(particle: Vec3, fluid: &[Vec3], walls: &[Vec3]) -> f32 {
+        let dx = 0.1;
+        let domain = Domain::new(Vec3::ZERO, Vec3::splat(2.0));
+        let kernel = CubicSpline::new(2.0 * dx);
+        let geo = StepGeometry {
+            kernel,
+            periodic: Periodic::new(&domain),
+            fluid_volume: dx * dx * dx,
+        };
+        let mut x = vec![particle];
+        x.extend_from_slice(fluid);
+        let (mut grid, mut wall_grid) = (
+            Grid::new(&domain, kernel.support()),
+            Grid::new(&domain, kernel.support()),
+        );
+        grid.build(&x);
+        wall_grid.build(walls);
+        let mut lists = NeighbourLists::default();
+        lists.build(&x, &grid, Some(&wall_grid), &kernel, &geo.periodic);
+        let volumes = vec![dx * dx * dx; walls.len()];
+        let (mut density, mut factor) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        density_and_factor(
+            &lists,
+            &geo,
+            1000.0,
+            &x,
+            walls,
+            &volumes,
+            &mut density,
+            &mut factor,
+            None,
+        );
+        factor[0]
+    }
+
+    /// A particle whose only neighbours are two walls on opposite sides (0.72 Δ below, 0.92 Δ
+    /// above: the gap under a car in the debris flow) keeps a factor at most twice that of a
+    /// particle inside the fluid (measured 1.34 times). Without the boundary term in the
+    /// denominator the two walls' gradient sums nearly cancel: 25 times.
+    #[test]
+    fn factor_stays_bounded_between_two_walls() {
+        let dx = 0.1;
+        let plane = |y: f32| {
+            (0..13).flat_map(move |i| {
+                (0..13).map(move |k| Vec3::new(0.4 + i as f32 * dx, y, 0.4 + k as f32 * dx))
+            })
+        };
+        let centre = Vec3::new(1.0, 1.0, 1.0);
+        let walls: Vec<Vec3> = plane(1.0 - 0.72 * dx)
+            .chain(plane(1.0 + 0.92 * dx))
+            .collect();
+        let gap = factor_of(centre, &[], &walls);
+        // Interior reference: the same particle inside a lattice of fluid.
+        let fluid: Vec<Vec3> = (-3..=3)
+            .flat_map(|i| (-3..=3).flat_map(move |j| (-3..=3).map(move |k| (i, j, k))))
+            .filter(|&(i, j, k)| (i, j, k) != (0, 0, 0))
+            .map(|(i, j, k)| centre + Vec3::new(i as f32, j as f32, k as f32) * dx)
+            .collect();
+        let interior = factor_of(centre, &fluid, &[]);
+        println!("factor between two walls {gap:.3e} m², inside the fluid {interior:.3e} m²");
+        assert!(interior > 0.0 && gap > 0.0);
+        assert!(
+            gap <= 2.0 * interior,
+            "gap {gap} against interior {interior}"
+        );
     }
 }
