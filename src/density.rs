@@ -12,6 +12,40 @@ pub struct StepGeometry {
     pub periodic: Periodic,
     /// Rest volume of a fluid particle V = m/ρ0 = Δ³ (m³).
     pub fluid_volume: f32,
+    /// Smallest denominator of the DFSPH factor (1/m²), see [`density_and_factor`].
+    pub min_factor_denominator: f32,
+}
+
+impl StepGeometry {
+    /// For particles at `spacing` Δ (m), V = Δ³.
+    pub fn new(kernel: CubicSpline, periodic: Periodic, spacing: f32) -> Self {
+        let fluid_volume = spacing.powi(3);
+        Self {
+            kernel,
+            periodic,
+            fluid_volume,
+            min_factor_denominator: min_factor_denominator(&kernel, spacing),
+        }
+    }
+}
+
+/// A quarter of Σⱼ |V∇Wᵢⱼ|² over a full lattice of spacing Δ (1/m²).
+fn min_factor_denominator(kernel: &CubicSpline, dx: f32) -> f32 {
+    let volume = dx.powi(3);
+    let h = kernel.support();
+    let n = (h / dx).ceil() as i32;
+    let mut sum = 0.0f32;
+    for i in -n..=n {
+        for j in -n..=n {
+            for k in -n..=n {
+                let d = Vec3::new(i as f32, j as f32, k as f32) * dx;
+                if d != Vec3::ZERO && d.length() < h {
+                    sum += (kernel.grad(d) * volume).length_squared();
+                }
+            }
+        }
+    }
+    0.25 * sum
 }
 
 /// What [`density_and_factor`] can also compute, in the same sweep, for the solves that
@@ -36,15 +70,17 @@ pub struct StartRates<'a> {
 
 /// Eq. 16 divided by ρ0, with Ψ = ρ0·V_b (eq. 15):
 /// ρᵢ/ρ0 = V·W(0) + Σⱼ V·Wᵢⱼ + Σ_k V_k·W_ik, and the DFSPH factor
-/// αᵢ = 1 / (|Σⱼ V∇Wᵢⱼ + Σ_k V_k∇W_ik|² + Σⱼ |V∇Wᵢⱼ|² + Σ_k |V_k∇W_ik|²) (m²),
+/// αᵢ = 1 / max(|Σⱼ V∇Wᵢⱼ + Σ_k V_k∇W_ik|² + Σⱼ |V∇Wᵢⱼ|², D_min) (m²),
 /// the paper's eq. 33 without the density error term (Bender & Koschier 2017, eq. 9, in
 /// volume form; zero for a particle without neighbours).
 ///
-/// Departure: the last sum, over boundary samples, is not in Bender & Koschier (nor in
-/// SPlisHSPlasH). Without it a particle whose only neighbours are walls on opposite sides (a
-/// gap under a car in the debris flow, 1.6 Δ high) has a gradient sum that nearly cancels and
-/// an unbounded factor: such a particle was shot down at 52 m/s, then 404 m/s, through the
-/// ground. With it the factor stays that of a particle with as many neighbours.
+/// Departure: the floor D_min ([`StepGeometry::min_factor_denominator`], a quarter of the
+/// second sum over a full lattice) is not in Bender & Koschier (nor in SPlisHSPlasH). Without
+/// it a particle whose only neighbours are walls on opposite sides (a gap under a car in the
+/// debris flow, 1.6 Δ high) has a gradient sum that nearly cancels and a factor 25 times an
+/// interior particle's: such a particle was shot down at 52 m/s, then 404 m/s, through the
+/// ground. With it the factor is at most 4 times the interior one's; a particle with a fuller
+/// neighbourhood (a denominator above a quarter of the interior one) is unaffected.
 /// Writes `density` (kg/m³) and `factor`, and with `rates` the [`StartRates`] outputs.
 #[allow(clippy::too_many_arguments)]
 pub fn density_and_factor(
@@ -129,7 +165,6 @@ fn terms<const RATE: bool>(
         let vk = volb[b as usize];
         sum_b += vk * w;
         boundary_gradient += grad * vk;
-        sum2 += (grad * vk).length_squared();
         if RATE {
             rate += (vi - vb[b as usize]).dot(grad) * vk;
         }
@@ -138,7 +173,7 @@ fn terms<const RATE: bool>(
     rho += sum_b as f64;
     let denom = sum.length_squared() + sum2;
     let alpha = if denom > 1e-9 / (k.support() * k.support()) {
-        1.0 / denom
+        1.0 / denom.max(geo.min_factor_denominator)
     } else {
         0.0
     };
@@ -162,11 +197,7 @@ mod tests {
         let dx = 0.1;
         let domain = Domain::new(Vec3::ZERO, Vec3::splat(2.0));
         let kernel = CubicSpline::new(2.0 * dx);
-        let geo = StepGeometry {
-            kernel,
-            periodic: Periodic::new(&domain),
-            fluid_volume: dx * dx * dx,
-        };
+        let geo = StepGeometry::new(kernel, Periodic::new(&domain), dx);
         let mut x = vec![particle];
         x.extend_from_slice(fluid);
         let (mut grid, mut wall_grid) = (
@@ -194,9 +225,9 @@ mod tests {
     }
 
     /// A particle whose only neighbours are two walls on opposite sides (0.72 Δ below, 0.92 Δ
-    /// above: the gap under a car in the debris flow) keeps a factor at most twice that of a
-    /// particle inside the fluid (measured 1.34 times). Without the boundary term in the
-    /// denominator the two walls' gradient sums nearly cancel: 25 times.
+    /// above: the gap under a car in the debris flow) keeps a factor at most 4 times that of a
+    /// particle inside the fluid, which the floor leaves as it was. Without the floor the two
+    /// walls' gradient sums nearly cancel: 25 times.
     #[test]
     fn factor_stays_bounded_between_two_walls() {
         let dx = 0.1;
@@ -220,8 +251,19 @@ mod tests {
         println!("factor between two walls {gap:.3e} m², inside the fluid {interior:.3e} m²");
         assert!(interior > 0.0 && gap > 0.0);
         assert!(
-            gap <= 2.0 * interior,
+            gap <= 4.001 * interior,
             "gap {gap} against interior {interior}"
+        );
+        // The floor is a quarter of the interior particle's denominator.
+        let geo = StepGeometry::new(
+            CubicSpline::new(2.0 * dx),
+            Periodic::new(&Domain::new(Vec3::ZERO, Vec3::ONE)),
+            dx,
+        );
+        let ratio = interior * geo.min_factor_denominator;
+        assert!(
+            (ratio - 0.25).abs() < 1e-3,
+            "interior factor × floor = {ratio}"
         );
     }
 }

@@ -58,11 +58,11 @@ impl SolverState {
             let h = config.support_radius();
             self.grid = Grid::new(&config.domain, h);
             self.boundary_grid = Grid::new(&config.domain, h);
-            self.geometry = Some(StepGeometry {
-                kernel: CubicSpline::new(h),
-                periodic: Periodic::new(&config.domain),
-                fluid_volume: config.particle_volume(),
-            });
+            self.geometry = Some(StepGeometry::new(
+                CubicSpline::new(h),
+                Periodic::new(&config.domain),
+                config.spacing,
+            ));
             self.built_for = Some(key);
             self.steps_since_sort = 0;
         }
