@@ -81,6 +81,7 @@ pub struct StartRates<'a> {
 /// interior particle's: such a particle was shot down at 52 m/s, then 404 m/s, through the
 /// ground. With it the factor is at most 4 times the interior one's; a particle with a fuller
 /// neighbourhood (a denominator above a quarter of the interior one) is unaffected.
+///
 /// Writes `density` (kg/m³) and `factor`, and with `rates` the [`StartRates`] outputs.
 #[allow(clippy::too_many_arguments)]
 pub fn density_and_factor(
