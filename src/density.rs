@@ -32,20 +32,12 @@ impl StepGeometry {
 /// A quarter of Σⱼ |V∇Wᵢⱼ|² over a full lattice of spacing Δ (1/m²).
 fn min_factor_denominator(kernel: &CubicSpline, dx: f32) -> f32 {
     let volume = dx.powi(3);
-    let h = kernel.support();
-    let n = (h / dx).ceil() as i32;
-    let mut sum = 0.0f32;
-    for i in -n..=n {
-        for j in -n..=n {
-            for k in -n..=n {
-                let d = Vec3::new(i as f32, j as f32, k as f32) * dx;
-                if d != Vec3::ZERO && d.length() < h {
-                    sum += (kernel.grad(d) * volume).length_squared();
-                }
-            }
-        }
-    }
-    0.25 * sum
+    let sum: f64 = kernel
+        .lattice_offsets(dx)
+        .filter(|d| *d != Vec3::ZERO)
+        .map(|d| (kernel.grad(d) * volume).length_squared() as f64)
+        .sum();
+    (0.25 * sum) as f32
 }
 
 /// What [`density_and_factor`] can also compute, in the same sweep, for the solves that
@@ -192,13 +184,22 @@ mod tests {
     use crate::config::Domain;
     use crate::neighbours::Grid;
 
+    const DX: f32 = 0.1;
+
+    fn domain() -> Domain {
+        Domain::new(Vec3::ZERO, Vec3::splat(2.0))
+    }
+
+    /// Δ = 0.1 m, h = 2Δ, in a 2 m domain.
+    fn geometry() -> StepGeometry {
+        StepGeometry::new(CubicSpline::new(2.0 * DX), Periodic::new(&domain()), DX)
+    }
+
     /// α of one particle among fluid particles `fluid` and boundary samples `walls` (volume
-    /// Δ³ each), Δ = 0.1 m, h = 2Δ.
+    /// Δ³ each).
     fn factor_of(particle: Vec3, fluid: &[Vec3], walls: &[Vec3]) -> f32 {
-        let dx = 0.1;
-        let domain = Domain::new(Vec3::ZERO, Vec3::splat(2.0));
-        let kernel = CubicSpline::new(2.0 * dx);
-        let geo = StepGeometry::new(kernel, Periodic::new(&domain), dx);
+        let (dx, domain, geo) = (DX, domain(), geometry());
+        let kernel = geo.kernel;
         let mut x = vec![particle];
         x.extend_from_slice(fluid);
         let (mut grid, mut wall_grid) = (
@@ -231,7 +232,7 @@ mod tests {
     /// walls' gradient sums nearly cancel: 25 times.
     #[test]
     fn factor_stays_bounded_between_two_walls() {
-        let dx = 0.1;
+        let dx = DX;
         let plane = |y: f32| {
             (0..13).flat_map(move |i| {
                 (0..13).map(move |k| Vec3::new(0.4 + i as f32 * dx, y, 0.4 + k as f32 * dx))
@@ -243,10 +244,11 @@ mod tests {
             .collect();
         let gap = factor_of(centre, &[], &walls);
         // Interior reference: the same particle inside a lattice of fluid.
-        let fluid: Vec<Vec3> = (-3..=3)
-            .flat_map(|i| (-3..=3).flat_map(move |j| (-3..=3).map(move |k| (i, j, k))))
-            .filter(|&(i, j, k)| (i, j, k) != (0, 0, 0))
-            .map(|(i, j, k)| centre + Vec3::new(i as f32, j as f32, k as f32) * dx)
+        let fluid: Vec<Vec3> = geometry()
+            .kernel
+            .lattice_offsets(dx)
+            .filter(|d| *d != Vec3::ZERO)
+            .map(|d| centre + d)
             .collect();
         let interior = factor_of(centre, &fluid, &[]);
         println!("factor between two walls {gap:.3e} m², inside the fluid {interior:.3e} m²");
@@ -256,12 +258,7 @@ mod tests {
             "gap {gap} against interior {interior}"
         );
         // The floor is a quarter of the interior particle's denominator.
-        let geo = StepGeometry::new(
-            CubicSpline::new(2.0 * dx),
-            Periodic::new(&Domain::new(Vec3::ZERO, Vec3::ONE)),
-            dx,
-        );
-        let ratio = interior * geo.min_factor_denominator;
+        let ratio = interior * geometry().min_factor_denominator;
         assert!(
             (ratio - 0.25).abs() < 1e-3,
             "interior factor × floor = {ratio}"

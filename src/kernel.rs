@@ -33,6 +33,19 @@ impl CubicSpline {
         self.h
     }
 
+    /// Offsets k·dx (k ∈ ℤ³, the origin included) of a cubic lattice of spacing `dx` (m)
+    /// that lie inside the support, z outermost: the neighbourhood of a lattice particle.
+    pub fn lattice_offsets(&self, dx: f32) -> impl Iterator<Item = Vec3> {
+        let (h, r) = (self.h, (self.h / dx).ceil() as i32);
+        (-r..=r).flat_map(move |z| {
+            (-r..=r).flat_map(move |y| {
+                (-r..=r)
+                    .map(move |x| Vec3::new(x as f32, y as f32, z as f32) * dx)
+                    .filter(move |d| d.length() < h)
+            })
+        })
+    }
+
     /// W(r) for a distance `r` ≥ 0 (1/m³).
     #[inline]
     pub fn w(&self, r: f32) -> f32 {

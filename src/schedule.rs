@@ -81,7 +81,7 @@ pub fn next_substep(remaining: f32, dt_max: f32) -> f32 {
 /// and rebuilt when the count changes.
 #[derive(Resource, Default)]
 pub struct SphThreadPool {
-    pool: Option<(usize, std::sync::Arc<rayon::ThreadPool>)>,
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 impl SphThreadPool {
@@ -94,9 +94,7 @@ impl SphThreadPool {
             self.pool = None;
             return Ok(None);
         };
-        if let Some((have, pool)) = &self.pool
-            && *have == n
-        {
+        if let Some(pool) = self.pool.as_ref().filter(|p| p.current_num_threads() == n) {
             return Ok(Some(pool.clone()));
         }
         let pool = rayon::ThreadPoolBuilder::new()
@@ -104,9 +102,7 @@ impl SphThreadPool {
             .thread_name(|i| format!("sph-{i}"))
             .build()
             .map_err(|e| SphError::InvalidScene(format!("`threads` = {n}: no thread pool: {e}")))?;
-        let pool = std::sync::Arc::new(pool);
-        self.pool = Some((n, pool.clone()));
-        Ok(Some(pool))
+        Ok(Some(self.pool.insert(std::sync::Arc::new(pool)).clone()))
     }
 }
 

@@ -215,16 +215,10 @@ impl StaticBoundary {
 
 /// Eq. 14 on the complete cubic lattice of spacing `dx`: V = 1/Σ W(|k|·dx) (≈ dx³).
 pub fn lattice_volume(dx: f32, kernel: &CubicSpline) -> f32 {
-    let r = (kernel.support() / dx).ceil() as i32;
-    let mut sum = 0.0f64;
-    for z in -r..=r {
-        for y in -r..=r {
-            for x in -r..=r {
-                let d = Vec3::new(x as f32, y as f32, z as f32) * dx;
-                sum += kernel.w(d.length()) as f64;
-            }
-        }
-    }
+    let sum: f64 = kernel
+        .lattice_offsets(dx)
+        .map(|d| kernel.w(d.length()) as f64)
+        .sum();
     (1.0 / sum) as f32
 }
 
