@@ -1,0 +1,221 @@
+//! A liquid left at rest in a closed tank, measured as a user sees it: particle speeds, the
+//! pressure the particles report against ρ0·g·depth, and the free surface's height. A
+//! measurement tool for the quiet-rest work (see `docs/quiet_rest.md`), headless, no window.
+//!
+//! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
+//! [--width M] [--honey] [--trace]`
+//!
+//! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
+//!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
+//!   except the step;
+//! - `--dt S`: every step is S long (`min_dt = max_dt = S`); without it `max_dt` is 1 s, so
+//!   the CFL condition (λ = 0.4) and the frame (1/40 s) bound the step;
+//! - `--honey`: a Cross fluid (ρ0 = 1420, ν0 = 2, ν∞ = 0.2 m²/s, I = 1 s, n = 0.5) instead of
+//!   water (ν = 1e-6 m²/s);
+//! - `--trace`: a line every 0.2 s of simulated time.
+//!
+//! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
+//! speed of a frame, the free surface's largest drift, and the mean pressure of the interior
+//! particles at y = 0.3 and 0.7 m over the last second against ρ0·g·depth.
+
+use std::time::Duration;
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_viscous_sph::prelude::*;
+
+/// Depth of the liquid and height of the tank (m); fixed frame (s).
+const DEPTH: f32 = 1.0;
+const TANK_HEIGHT: f32 = 1.5;
+const FRAME: f64 = 1.0 / 40.0;
+
+struct Options {
+    spacing: f32,
+    fixed_dt: Option<f32>,
+    seconds: f64,
+    width: f32,
+    honey: bool,
+    trace: bool,
+}
+
+fn options() -> Options {
+    let mut o = Options {
+        spacing: 0.1,
+        fixed_dt: None,
+        seconds: 5.0,
+        width: 1.0,
+        honey: false,
+        trace: false,
+    };
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut i = 0;
+    let value = |i: usize| -> f64 {
+        args.get(i + 1)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| {
+                eprintln!("{} needs a number", args[i]);
+                std::process::exit(2)
+            })
+    };
+    while i < args.len() {
+        match args[i].as_str() {
+            "--spacing" => o.spacing = value(i) as f32,
+            "--dt" => o.fixed_dt = Some(value(i) as f32),
+            "--seconds" => o.seconds = value(i),
+            "--width" => o.width = value(i) as f32,
+            "--honey" => {
+                o.honey = true;
+                i += 1;
+                continue;
+            }
+            "--trace" => {
+                o.trace = true;
+                i += 1;
+                continue;
+            }
+            "--help" | "-h" => {
+                println!(
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace]"
+                );
+                std::process::exit(0);
+            }
+            other => {
+                eprintln!("unknown argument {other} (see --help)");
+                std::process::exit(2);
+            }
+        }
+        i += 2;
+    }
+    o
+}
+
+/// Mean y of the particles in the top layer, plus Δ/2: the free surface.
+fn surface_height(p: &FluidParticles, dx: f32) -> f32 {
+    let top = p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
+    let (mut s, mut n) = (0.0f64, 0);
+    for x in p.position.iter().filter(|x| x.y > top - 0.5 * dx) {
+        s += x.y as f64;
+        n += 1;
+    }
+    (s / n as f64) as f32 + 0.5 * dx
+}
+
+/// Mean pressure of the particles within Δ/2 of height `y` and at least h from the side walls.
+fn slab_pressure(p: &FluidParticles, y: f32, dx: f32, width: f32) -> f64 {
+    let h = 2.0 * dx;
+    let (mut s, mut n) = (0.0f64, 0);
+    for (x, &pr) in p.position.iter().zip(&p.pressure) {
+        let inside = x.x > h && x.x < width - h && x.z > h && x.z < width - h;
+        if inside && (x.y - y).abs() <= 0.5 * dx {
+            s += pr as f64;
+            n += 1;
+        }
+    }
+    if n == 0 { f64::NAN } else { s / n as f64 }
+}
+
+fn main() {
+    let o = options();
+    let tank = Vec3::new(o.width, TANK_HEIGHT, o.width);
+    let material = if o.honey {
+        FluidMaterial::cross(1420.0, 2.0, 0.2, 1.0, 0.5)
+    } else {
+        FluidMaterial::water()
+    };
+    let config = SphConfig {
+        spacing: o.spacing,
+        domain: Domain::new(Vec3::ZERO, tank),
+        max_dt: o.fixed_dt.unwrap_or(1.0),
+        min_dt: o.fixed_dt.unwrap_or(1.0e-7),
+        max_substeps: 100_000,
+        ..default()
+    };
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin))
+        .insert_resource(config)
+        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
+        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
+        .add_plugins(SphPlugin::default());
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(tank.x, DEPTH, tank.z),
+        material,
+    ));
+    let dx = o.spacing;
+    let (mut max_speed, mut max_median, mut drift) = (0.0f32, 0.0f32, 0.0f32);
+    let mut surface0 = None;
+    let (mut low, mut high, mut frames) = (0.0, 0.0, 0);
+    let mut speeds = Vec::new();
+    let started = std::time::Instant::now();
+    loop {
+        app.update();
+        let d = app.world().resource::<SphDiagnostics>().clone();
+        if let Some(e) = &d.error {
+            eprintln!("solver error: {e}");
+            std::process::exit(1);
+        }
+        let t = d.simulated_seconds;
+        let p = app.world().resource::<FluidParticles>();
+        if p.is_empty() {
+            continue;
+        }
+        speeds.clear();
+        speeds.extend(p.velocity.iter().map(|v| v.length()));
+        let max = speeds.iter().copied().fold(0.0, f32::max);
+        speeds.sort_by(f32::total_cmp);
+        let median = speeds[speeds.len() / 2];
+        let surface = surface_height(p, dx);
+        if o.trace && ((t / FRAME).round() as u64).is_multiple_of(8) {
+            println!(
+                "t {t:.2} s: max {:.1} mm/s, median {:.2} mm/s, surface {surface:.4} m, p(0.3) {:.0} Pa, p(0.7) {:.0} Pa, {} density iterations, dt {:.2e} s",
+                max * 1e3,
+                median * 1e3,
+                slab_pressure(p, 0.3, dx, o.width),
+                slab_pressure(p, 0.7, dx, o.width),
+                d.last.pressure_iterations,
+                d.last.dt
+            );
+        }
+        if t >= 0.5 - 1e-9 {
+            let s0 = *surface0.get_or_insert(surface);
+            drift = drift.max((surface - s0).abs());
+            max_speed = max_speed.max(max);
+            max_median = max_median.max(median);
+        }
+        if t >= o.seconds - 1.0 - 1e-9 {
+            low += slab_pressure(p, 0.3, dx, o.width);
+            high += slab_pressure(p, 0.7, dx, o.width);
+            frames += 1;
+        }
+        if t >= o.seconds - 1e-9 {
+            break;
+        }
+    }
+    let d = app.world().resource::<SphDiagnostics>();
+    let p = app.world().resource::<FluidParticles>();
+    let rho_g = p.rest_density() as f64 * 9.81;
+    let (low, high) = (low / frames as f64, high / frames as f64);
+    println!(
+        "{} particles, Δ = {dx} m, {} steps in {:.1} s wall, {:.2} density iterations per step",
+        p.len(),
+        d.steps,
+        started.elapsed().as_secs_f64(),
+        d.avg_pressure_iterations()
+    );
+    println!(
+        "after 0.5 s: max speed {:.1} mm/s, largest median speed {:.2} mm/s, surface drift {:.2} mm ({:.3} % of the depth)",
+        max_speed * 1e3,
+        max_median * 1e3,
+        drift * 1e3,
+        drift / DEPTH * 100.0
+    );
+    println!(
+        "last second: p(0.3) = {low:.0} Pa ({:+.2} % of ρ0·g·depth), p(0.7) = {high:.0} Pa ({:+.2} %); escaped {}, non-finite {}",
+        (low / (rho_g * 0.7) - 1.0) * 100.0,
+        (high / (rho_g * 0.3) - 1.0) * 100.0,
+        d.escaped,
+        d.nan_count
+    );
+}
