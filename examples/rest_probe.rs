@@ -3,7 +3,7 @@
 //! measurement tool for the quiet-rest work (see `docs/quiet_rest.md`), headless, no window.
 //!
 //! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
-//! [--width M] [--honey] [--trace]`
+//! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -12,7 +12,9 @@
 //!   the CFL condition (λ = 0.4) and the frame (1/40 s) bound the step;
 //! - `--honey`: a Cross fluid (ρ0 = 1420, ν0 = 2, ν∞ = 0.2 m²/s, I = 1 s, n = 0.5) instead of
 //!   water (ν = 1e-6 m²/s);
-//! - `--trace`: a line every 0.2 s of simulated time.
+//! - `--trace`: a line every 0.2 s of simulated time;
+//! - `--tolerance F`: θ of both solvers (default 0.1 %), `--max-error-factor F` the largest
+//!   per-particle error over θ at convergence (default 100).
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's largest drift, and the mean pressure of the interior
@@ -36,6 +38,8 @@ struct Options {
     width: f32,
     honey: bool,
     trace: bool,
+    tolerance: f32,
+    max_error_factor: f32,
 }
 
 fn options() -> Options {
@@ -46,6 +50,8 @@ fn options() -> Options {
         width: 1.0,
         honey: false,
         trace: false,
+        tolerance: SphConfig::default().density_tolerance,
+        max_error_factor: SphConfig::default().max_error_factor,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -63,6 +69,8 @@ fn options() -> Options {
             "--dt" => o.fixed_dt = Some(value(i) as f32),
             "--seconds" => o.seconds = value(i),
             "--width" => o.width = value(i) as f32,
+            "--tolerance" => o.tolerance = value(i) as f32,
+            "--max-error-factor" => o.max_error_factor = value(i) as f32,
             "--honey" => {
                 o.honey = true;
                 i += 1;
@@ -75,7 +83,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F]"
                 );
                 std::process::exit(0);
             }
@@ -128,6 +136,9 @@ fn main() {
         max_dt: o.fixed_dt.unwrap_or(1.0),
         min_dt: o.fixed_dt.unwrap_or(1.0e-7),
         max_substeps: 100_000,
+        density_tolerance: o.tolerance,
+        divergence_tolerance: o.tolerance,
+        max_error_factor: o.max_error_factor,
         ..default()
     };
     let mut app = App::new();
