@@ -1,7 +1,8 @@
 //! The three showcase examples run as users run them: each binary `--headless` for a short
 //! simulated time (coarser than its default spacing, to keep CI short) and its JSON report
 //! checked; and `butter` once in a real window under `xvfb-run` (Debian's `xvfb`, `xauth`,
-//! `mesa-vulkan-drivers`; `.ci/run` installs them), whose screenshot must not be blank.
+//! `mesa-vulkan-drivers`; `.ci/run` installs them), whose screenshot must not be blank. Without
+//! `xvfb-run` that test prints why and skips, except under CI (`CI` set), where it fails.
 //!
 //! `cargo test --release` builds the example binaries before it runs the tests; they are found
 //! beside this test's binary (`target/release/examples/`).
@@ -115,11 +116,18 @@ fn debris_flow_runs_headless_and_moves_a_car() {
 fn butter_window_screenshot_is_not_blank() {
     let shot = std::env::temp_dir().join("bevy_viscous_sph_test_butter.png");
     let _ = std::fs::remove_file(&shot);
-    let xvfb = Command::new("xvfb-run").arg("--help").output();
-    assert!(
-        xvfb.is_ok(),
-        "xvfb-run not found: install xvfb, xauth and mesa-vulkan-drivers (see .ci/run)"
-    );
+    if Command::new("xvfb-run").arg("--help").output().is_err() {
+        // A fresh machine with only the Rust toolchain has no virtual display: skip there.
+        // CI (CI set, as `.ci/run` runs, which installs it) must run this test.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "xvfb-run not found under CI: .ci/run installs xvfb, xauth and mesa-vulkan-drivers"
+        );
+        println!(
+            "skipped: xvfb-run not found (install Debian's xvfb, xauth and mesa-vulkan-drivers, as .ci/run does, to run the windowed screenshot test)"
+        );
+        return;
+    }
     let out = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x720x24"])
         .arg(example("butter"))
