@@ -121,7 +121,7 @@ fn butter_window_screenshot_is_not_blank() {
         // CI (CI set, as `.ci/run` runs, which installs it) must run this test.
         assert!(
             std::env::var_os("CI").is_none(),
-            "xvfb-run not found under CI: .ci/run installs xvfb, xauth and mesa-vulkan-drivers"
+            "CI must run the windowed test: .ci/run installs Debian's xvfb, xauth and mesa-vulkan-drivers"
         );
         println!(
             "skipped: xvfb-run not found (install Debian's xvfb, xauth and mesa-vulkan-drivers, as .ci/run does, to run the windowed screenshot test)"
@@ -134,7 +134,7 @@ fn butter_window_screenshot_is_not_blank() {
         .args(["--seconds", "0.2", "--screenshot"])
         .arg(&shot)
         .output()
-        .expect("xvfb-run runs");
+        .expect("the virtual display starts");
     assert!(
         out.status.success() && shot.exists(),
         "windowed butter failed ({}): {}",
