@@ -3,7 +3,7 @@
 //! measurement tool for the quiet-rest work (see `docs/quiet_rest.md`), headless, no window.
 //!
 //! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
-//! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F]`
+//! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -12,13 +12,17 @@
 //!   the CFL condition (λ = 0.4) and the frame (1/40 s) bound the step;
 //! - `--honey`: a Cross fluid (ρ0 = 1420, ν0 = 2, ν∞ = 0.2 m²/s, I = 1 s, n = 0.5) instead of
 //!   water (ν = 1e-6 m²/s);
-//! - `--trace`: a line every 0.2 s of simulated time;
+//! - `--trace`: a line every frame for the first 0.25 s, then every 0.2 s of simulated time;
+//!   with `--layers` each line is followed by every Δ-thick layer's mean, largest and
+//!   horizontal speed;
 //! - `--tolerance F`: θ of both solvers (default 0.1 %), `--max-error-factor F` the largest
-//!   per-particle error over θ at convergence (default 100).
+//!   per-particle error over θ at convergence (default 100);
+//! - `--periodic`: periodic along x and z, so the tank is a floor (and a ceiling) only.
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's largest drift, and the mean pressure of the interior
-//! particles at y = 0.3 and 0.7 m over the last second against ρ0·g·depth.
+//! particles within 0.75Δ of y = 0.3 and 0.7 m over the last second against the same
+//! particles' ρ0·g·(depth − y).
 
 use std::time::Duration;
 
@@ -40,6 +44,8 @@ struct Options {
     trace: bool,
     tolerance: f32,
     max_error_factor: f32,
+    periodic: bool,
+    layers: bool,
 }
 
 fn options() -> Options {
@@ -52,6 +58,8 @@ fn options() -> Options {
         trace: false,
         tolerance: SphConfig::default().density_tolerance,
         max_error_factor: SphConfig::default().max_error_factor,
+        periodic: false,
+        layers: false,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -81,9 +89,19 @@ fn options() -> Options {
                 i += 1;
                 continue;
             }
+            "--periodic" => {
+                o.periodic = true;
+                i += 1;
+                continue;
+            }
+            "--layers" => {
+                o.layers = true;
+                i += 1;
+                continue;
+            }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]"
                 );
                 std::process::exit(0);
             }
@@ -108,18 +126,25 @@ fn surface_height(p: &FluidParticles, dx: f32) -> f32 {
     (s / n as f64) as f32 + 0.5 * dx
 }
 
-/// Mean pressure of the particles within Δ/2 of height `y` and at least h from the side walls.
-fn slab_pressure(p: &FluidParticles, y: f32, dx: f32, width: f32) -> f64 {
+/// Mean pressure of the particles within 0.75Δ of height `y` (at least h from the side walls),
+/// and the mean hydrostatic pressure ρ0·g·(depth − yᵢ) of the same particles (Pa).
+fn slab_pressure(p: &FluidParticles, y: f32, dx: f32, width: f32, periodic: bool) -> (f64, f64) {
     let h = 2.0 * dx;
-    let (mut s, mut n) = (0.0f64, 0);
+    let rho_g = p.rest_density() as f64 * 9.81;
+    let (mut s, mut e, mut n) = (0.0f64, 0.0f64, 0);
     for (x, &pr) in p.position.iter().zip(&p.pressure) {
-        let inside = x.x > h && x.x < width - h && x.z > h && x.z < width - h;
-        if inside && (x.y - y).abs() <= 0.5 * dx {
+        let inside = periodic || (x.x > h && x.x < width - h && x.z > h && x.z < width - h);
+        if inside && (x.y - y).abs() < 0.75 * dx {
             s += pr as f64;
+            e += rho_g * (DEPTH - x.y) as f64;
             n += 1;
         }
     }
-    if n == 0 { f64::NAN } else { s / n as f64 }
+    if n == 0 {
+        (f64::NAN, f64::NAN)
+    } else {
+        (s / n as f64, e / n as f64)
+    }
 }
 
 fn main() {
@@ -132,7 +157,7 @@ fn main() {
     };
     let config = SphConfig {
         spacing: o.spacing,
-        domain: Domain::new(Vec3::ZERO, tank),
+        domain: Domain::new(Vec3::ZERO, tank).with_periodic(o.periodic, false, o.periodic),
         max_dt: o.fixed_dt.unwrap_or(1.0),
         min_dt: o.fixed_dt.unwrap_or(1.0e-7),
         max_substeps: 100_000,
@@ -157,7 +182,7 @@ fn main() {
     let dx = o.spacing;
     let (mut max_speed, mut max_median, mut drift) = (0.0f32, 0.0f32, 0.0f32);
     let mut surface0 = None;
-    let (mut low, mut high, mut frames) = (0.0, 0.0, 0);
+    let (mut low, mut high, mut frames) = ((0.0, 0.0), (0.0, 0.0), 0);
     let mut speeds = Vec::new();
     let started = std::time::Instant::now();
     loop {
@@ -178,16 +203,35 @@ fn main() {
         speeds.sort_by(f32::total_cmp);
         let median = speeds[speeds.len() / 2];
         let surface = surface_height(p, dx);
-        if o.trace && ((t / FRAME).round() as u64).is_multiple_of(8) {
+        if o.trace && (t < 0.26 || ((t / FRAME).round() as u64).is_multiple_of(8)) {
             println!(
                 "t {t:.2} s: max {:.1} mm/s, median {:.2} mm/s, surface {surface:.4} m, p(0.3) {:.0} Pa, p(0.7) {:.0} Pa, {} density iterations, dt {:.2e} s",
                 max * 1e3,
                 median * 1e3,
-                slab_pressure(p, 0.3, dx, o.width),
-                slab_pressure(p, 0.7, dx, o.width),
+                slab_pressure(p, 0.3, dx, o.width, o.periodic).0,
+                slab_pressure(p, 0.7, dx, o.width, o.periodic).0,
                 d.last.pressure_iterations,
                 d.last.dt
             );
+            if o.layers {
+                let layers = (DEPTH / dx).ceil() as usize + 2;
+                let mut sum = vec![(0.0f64, 0.0f32, 0.0f64, 0u32); layers];
+                for (x, v) in p.position.iter().zip(&p.velocity) {
+                    let l = ((x.y / dx).max(0.0) as usize).min(layers - 1);
+                    sum[l].0 += v.length() as f64;
+                    sum[l].1 = sum[l].1.max(v.length());
+                    sum[l].2 += (v.x * v.x + v.z * v.z).sqrt() as f64;
+                    sum[l].3 += 1;
+                }
+                for (l, (s, m, h, n)) in sum.iter().enumerate().filter(|(_, s)| s.3 > 0) {
+                    println!(
+                        "   layer {l}: mean {:.2} max {:.2} horizontal {:.2} mm/s, {n} particles",
+                        s / *n as f64 * 1e3,
+                        m * 1e3,
+                        h / *n as f64 * 1e3
+                    );
+                }
+            }
         }
         if t >= 0.5 - 1e-9 {
             let s0 = *surface0.get_or_insert(surface);
@@ -196,8 +240,12 @@ fn main() {
             max_median = max_median.max(median);
         }
         if t >= o.seconds - 1.0 - 1e-9 {
-            low += slab_pressure(p, 0.3, dx, o.width);
-            high += slab_pressure(p, 0.7, dx, o.width);
+            let (l, h) = (
+                slab_pressure(p, 0.3, dx, o.width, o.periodic),
+                slab_pressure(p, 0.7, dx, o.width, o.periodic),
+            );
+            low = (low.0 + l.0, low.1 + l.1);
+            high = (high.0 + h.0, high.1 + h.1);
             frames += 1;
         }
         if t >= o.seconds - 1e-9 {
@@ -206,8 +254,8 @@ fn main() {
     }
     let d = app.world().resource::<SphDiagnostics>();
     let p = app.world().resource::<FluidParticles>();
-    let rho_g = p.rest_density() as f64 * 9.81;
-    let (low, high) = (low / frames as f64, high / frames as f64);
+    let f = frames as f64;
+    let (low, high) = ((low.0 / f, low.1 / f), (high.0 / f, high.1 / f));
     println!(
         "{} particles, Δ = {dx} m, {} steps in {:.1} s wall, {:.2} density iterations per step",
         p.len(),
@@ -223,9 +271,11 @@ fn main() {
         drift / DEPTH * 100.0
     );
     println!(
-        "last second: p(0.3) = {low:.0} Pa ({:+.2} % of ρ0·g·depth), p(0.7) = {high:.0} Pa ({:+.2} %); escaped {}, non-finite {}",
-        (low / (rho_g * 0.7) - 1.0) * 100.0,
-        (high / (rho_g * 0.3) - 1.0) * 100.0,
+        "last second: p(0.3) = {:.0} Pa ({:+.2} % of ρ0·g·depth), p(0.7) = {:.0} Pa ({:+.2} %); escaped {}, non-finite {}",
+        low.0,
+        (low.0 / low.1 - 1.0) * 100.0,
+        high.0,
+        (high.0 / high.1 - 1.0) * 100.0,
         d.escaped,
         d.nan_count
     );
