@@ -21,7 +21,6 @@ const MELTING_POINT: f32 = 305.0;
 fn main() {
     let (mut app, flags, _) =
         common::scene_example("butter", |_| (Vec3::new(CENTRE.x, 6.0, CENTRE.y), 9.0));
-    #[cfg(feature = "render")]
     if !flags.headless {
         common::window::with_surface(
             &mut app,
@@ -57,7 +56,7 @@ fn measure(
     diag: Res<SphDiagnostics>,
     mut history: ResMut<History>,
     mut extras: ResMut<ReportExtras>,
-    #[cfg(feature = "render")] hud: Option<ResMut<common::window::HudExtra>>,
+    hud: Option<ResMut<common::window::HudExtra>>,
 ) {
     let t = diag.simulated_seconds;
     if particles.is_empty() || t + 1e-9 < history.next {
@@ -103,7 +102,6 @@ fn measure(
         "final_half_width_m": spread,
         "melted_fraction": melted,
     });
-    #[cfg(feature = "render")]
     if let Some(mut h) = hud {
         h.0 = format!(
             "height {height:.2} m   half width {spread:.2} m   melted {:.0} %   {lo:.0}-{hi:.0} K",

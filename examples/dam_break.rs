@@ -39,7 +39,6 @@ fn main() {
     let mut app = if flags.headless {
         common::headless_app(config)
     } else {
-        #[cfg(feature = "render")]
         {
             common::window::windowed_app(
                 config,
@@ -49,8 +48,6 @@ fn main() {
                 4.5 * A,
             )
         }
-        #[cfg(not(feature = "render"))]
-        unreachable!()
     };
     app.world_mut().spawn(boundary);
     app.world_mut().spawn(column);

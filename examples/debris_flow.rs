@@ -18,7 +18,6 @@ use common::ReportExtras;
 fn main() {
     let (mut app, flags, _) =
         common::scene_example("debris_flow", |_| (Vec3::new(18.0, 2.0, 8.0), 30.0));
-    #[cfg(feature = "render")]
     if !flags.headless {
         common::window::with_surface(&mut app, common::surface::ColourBy::Speed);
         app.init_resource::<common::window::HudExtra>()
@@ -42,7 +41,7 @@ fn track_cars(
     bodies: Query<(&Name, &Transform, &FluidForces)>,
     mut cars: ResMut<Cars>,
     mut extras: ResMut<ReportExtras>,
-    #[cfg(feature = "render")] hud: Option<ResMut<common::window::HudExtra>>,
+    hud: Option<ResMut<common::window::HudExtra>>,
 ) {
     let mut out = Vec::new();
     let mut moved = 0;
@@ -68,7 +67,6 @@ fn track_cars(
             "fluid_force_N": f.force.to_array(),
         }));
     }
-    #[cfg(feature = "render")]
     if let Some(mut h) = hud {
         h.0 = format!(
             "vehicles moved (> 0.2 m or > 5 deg): {moved} of {}",
@@ -79,7 +77,6 @@ fn track_cars(
 }
 
 /// The camera looks down the street from above the slope, over the side walls.
-#[cfg(feature = "render")]
 fn look_down_the_street(mut q: Query<&mut common::window::Orbit>) {
     for mut o in &mut q {
         o.yaw = -1.9;

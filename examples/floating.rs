@@ -103,7 +103,6 @@ fn main() {
     let mut app = if flags.headless {
         common::headless_app(config)
     } else {
-        #[cfg(feature = "render")]
         {
             let mut app = common::window::windowed_app(
                 config,
@@ -115,8 +114,6 @@ fn main() {
             app.add_systems(Update, draw_bodies);
             app
         }
-        #[cfg(not(feature = "render"))]
-        unreachable!()
     };
     spawn_scene(&mut app);
     if flags.headless {
@@ -127,7 +124,6 @@ fn main() {
 }
 
 /// Gives each new body a mesh (windowed runs).
-#[cfg(feature = "render")]
 fn draw_bodies(
     mut commands: Commands,
     new: Query<(Entity, &Drawn), Without<Mesh3d>>,

@@ -15,7 +15,6 @@ use common::ReportExtras;
 
 fn main() {
     let (mut app, flags, _) = common::scene_example("honey", |_| (Vec3::new(6.0, 3.5, 6.0), 14.0));
-    #[cfg(feature = "render")]
     if !flags.headless {
         common::window::with_surface(&mut app, common::surface::ColourBy::Speed);
         app.init_resource::<common::window::HudExtra>()
@@ -54,7 +53,7 @@ fn log_spoon(
     spoon: Query<(&Name, &FluidForces, &Transform, &KinematicMotion)>,
     mut log: ResMut<SpoonLog>,
     mut extras: ResMut<ReportExtras>,
-    #[cfg(feature = "render")] hud: Option<ResMut<common::window::HudExtra>>,
+    hud: Option<ResMut<common::window::HudExtra>>,
 ) {
     let t = diag.simulated_seconds;
     let Some((_, f, tr, km)) = spoon.iter().find(|(n, ..)| n.as_str() == "spoon") else {
@@ -68,7 +67,6 @@ fn log_spoon(
     let about_axis = (arm.cross(f.force) + f.torque).dot(axis.normalize());
     log.peak_force = log.peak_force.max(f.force.length());
     log.peak_torque = log.peak_torque.max(about_axis.abs());
-    #[cfg(feature = "render")]
     if let Some(mut h) = hud {
         h.0 = format!(
             "spoon {speed:.2} rad/s (Up / Down)   fluid force {:.0} N   torque about the axis {:.0} N m",
@@ -92,7 +90,6 @@ fn log_spoon(
 
 /// `Up` / `Down`: the spoon's angular speed ×1.25 / ÷1.25. The motion's origin is moved so
 /// that the spoon goes on from where it is (the pose is speed × time from the origin).
-#[cfg(feature = "render")]
 fn spoon_keys(
     keys: Res<ButtonInput<KeyCode>>,
     diag: Res<SphDiagnostics>,

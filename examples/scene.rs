@@ -37,7 +37,6 @@ fn main() {
     let mut app = if flags.headless {
         common::headless_app(config.clone())
     } else {
-        #[cfg(feature = "render")]
         {
             let d = &config.domain;
             common::window::windowed_app(
@@ -48,8 +47,6 @@ fn main() {
                 0.9 * d.size().length(),
             )
         }
-        #[cfg(not(feature = "render"))]
-        unreachable!()
     };
     if let Err(e) = scene.apply(&mut app, &dir, flags.spacing) {
         fail(&format!("{file}: {e}"));

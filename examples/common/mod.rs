@@ -11,9 +11,7 @@ use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode, Velo
 use bevy_viscous_sph::prelude::*;
 use bevy_viscous_sph::probes::ProbeSeries;
 
-#[cfg(feature = "render")]
 pub mod matte;
-#[cfg(feature = "render")]
 pub mod surface;
 
 /// Example-specific results for the report's `extra` field, kept up to date by the example.
@@ -113,8 +111,12 @@ impl Flags {
                 return Err(format!("--spacing must be > 0, got {s}"));
             }
         }
-        if cfg!(not(feature = "render")) && !f.headless {
-            eprintln!("built without the `render` feature: running headless");
+        // winit panics without a display: say so once and run headless instead.
+        if !f.headless
+            && std::env::var_os("DISPLAY").is_none()
+            && std::env::var_os("WAYLAND_DISPLAY").is_none()
+        {
+            eprintln!("no display (neither DISPLAY nor WAYLAND_DISPLAY is set): running headless");
             f.headless = true;
         }
         Ok(f)
@@ -337,15 +339,9 @@ pub fn scene_example(
     let mut app = if flags.headless {
         headless_app(config)
     } else {
-        #[cfg(feature = "render")]
         {
             let (focus, radius) = camera(&scene);
             window::windowed_app(config, &flags, example, focus, radius)
-        }
-        #[cfg(not(feature = "render"))]
-        {
-            let _ = camera;
-            unreachable!("headless without the render feature")
         }
     };
     if let Err(e) = scene.apply(&mut app, &dir, flags.spacing) {
@@ -433,7 +429,6 @@ pub fn run_headless(mut app: App, example: &str, flags: &Flags) {
     }
 }
 
-#[cfg(feature = "render")]
 pub mod window {
     //! Windowed viewer: particles as small spheres coloured by speed, orbit camera
     //! (drag with the left mouse button, scroll to zoom), optional screenshot then exit.
