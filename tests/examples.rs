@@ -110,6 +110,39 @@ fn debris_flow_runs_headless_and_moves_a_car() {
     assert!(moved >= 1, "no car moved: {}", r["extra"]);
 }
 
+/// A windowed example started as a user would, without `--headless`, on a machine with no
+/// display (DISPLAY and WAYLAND_DISPLAY unset): it says so in one line, runs headless instead
+/// of panicking in winit, and writes its report.
+#[test]
+fn windowed_example_without_a_display_runs_headless() {
+    let report = std::env::temp_dir().join("bevy_viscous_sph_test_no_display.json");
+    let _ = std::fs::remove_file(&report);
+    let out = Command::new(example("dam_break"))
+        .args(["--seconds", "0.05", "--report"])
+        .arg(&report)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("example runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "dam_break failed: {}\n{stderr}",
+        out.status
+    );
+    assert!(
+        stderr.contains("no display") && stderr.contains("running headless"),
+        "no one-line notice: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report written"))
+        .expect("report is JSON");
+    assert!(
+        r["simulated_seconds"].as_f64().unwrap() >= 0.05 - 1e-6,
+        "{r}"
+    );
+}
+
 /// `butter` in a real window (xvfb + lavapipe) for 0.2 s: the screenshot exists, has the
 /// window's size and is not blank (many distinct colours, not one flat fill).
 #[test]
