@@ -41,7 +41,7 @@ pub struct Case {
     pub points: Vec<Point>,
 }
 
-/// Full runs (the README's table) or reduced ones (CI): coarser and shorter.
+/// Full runs (the table in docs/measurements.md) or reduced ones (CI): coarser and shorter.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
     Full,
