@@ -6,6 +6,11 @@ use bevy_rapier3d::prelude::Velocity;
 
 use crate::diagnostics::SphDiagnostics;
 
+/// Fastest a kinematic [`Motion::Path`] may move (m/s), faster than sound in water (1480 m/s).
+/// The time step follows the fastest boundary (CFL), so a faster path would take millions of
+/// substeps; it is refused with an error naming this limit.
+pub const MAX_KINEMATIC_SPEED: f32 = 2000.0;
+
 /// How a kinematic body moves, from its pose when the motion starts (t = 0).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Motion {
@@ -74,6 +79,16 @@ impl KinematicMotion {
                 }
                 if points.windows(2).any(|w| w[1].0 <= w[0].0) {
                     return Err("motion Path: times must increase".into());
+                }
+                // Refused before it is stepped: the CFL step follows the body's speed.
+                for (k, w) in points.windows(2).enumerate() {
+                    let speed = w[1].1.distance(w[0].1) / (w[1].0 - w[0].0);
+                    if !(speed <= MAX_KINEMATIC_SPEED) {
+                        return Err(format!(
+                            "motion Path: points {k} to {} take {speed:.3e} m/s, more than the limit of {MAX_KINEMATIC_SPEED} m/s (MAX_KINEMATIC_SPEED)",
+                            k + 1
+                        ));
+                    }
                 }
             }
         }

@@ -145,6 +145,50 @@ fn bad_files_name_the_line_and_the_field() {
     assert_eq!(e.line, Some(14), "{e}");
 }
 
+/// Inputs too large to afford are refused with an error naming the limit, before anything is
+/// allocated or stepped, and never panic or hang: a collider of half extent 1e30 m (it would
+/// take ~1e62 samples), a tank 1e6 m wide (1e21 lattice cells) and a kinematic path through
+/// x = −1e30 m (1e30 m/s). Each case finishes in a few frames.
+#[test]
+fn inputs_too_large_to_afford_are_refused() {
+    let tank = "(name: \"tank\", shape: Tank(min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0))),";
+    // The path: refused while the file is read.
+    let e = parse_with(
+        tank,
+        &format!(
+            "{tank} (name: \"paddle\", shape: Cuboid(half_extents: (0.05, 0.1, 0.1)), position: (0.8, 0.3, 0.5), body: Kinematic, motion: Path(points: [(0.0, (0.8, 0.3, 0.5)), (1.5, (-1e30, 0.3, 0.5))], repeat: true)),"
+        ),
+    );
+    println!("{e}");
+    assert_eq!(e.field, "bodies[1]", "{e}");
+    assert!(e.message.contains("MAX_KINEMATIC_SPEED"), "{e}");
+    // The collider and the tank: the scene applies, the body is refused when it is sampled.
+    let cases = [
+        (
+            format!(
+                "{tank} (name: \"crate\", shape: Cuboid(half_extents: (1e30, 0.15, 0.15)), position: (0.7, 0.6, 0.5), body: Dynamic(density: 500.0)),"
+            ),
+            "MAX_BOUNDARY_SAMPLES",
+        ),
+        (
+            "(name: \"tank\", shape: Tank(min: (0.0, 0.0, 0.0), max: (1e6, 1e6, 1e6))),"
+                .to_string(),
+            "MAX_LATTICE_CELLS",
+        ),
+    ];
+    for (body, limit) in cases {
+        let scene = SceneFile::parse(&VALID.replace(tank, &body)).expect("the file parses");
+        let mut app = scene_app(&scene, None);
+        for _ in 0..4 {
+            app.update();
+        }
+        let d = diagnostics(&app);
+        let e = d.error.expect("an error is reported").to_string();
+        println!("{e}");
+        assert!(e.contains(limit), "`{limit}` not in: {e}");
+    }
+}
+
 /// Hydrostatic column (ν = 0.05 m²/s, Δ = 0.05 m, 1 m deep), averaged over 3–5 s at rest
 /// (after the start lattice has settled, as in the hydrostatic test): the pressure
 /// probes 0.4 m apart differ by ρ0·g·0.4 within 5 % (two interpolated points; the fit over

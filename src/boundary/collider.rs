@@ -122,6 +122,10 @@ impl SphBoundary {
 /// Poisson-disk radius as a fraction of the fluid spacing.
 pub const POISSON_RADIUS: f32 = 0.8;
 
+/// Most boundary samples one body may take (a lattice wall or a sampled collider): about 2 GB
+/// of samples and neighbour entries. Larger bodies are refused with an error naming the limit.
+pub const MAX_BOUNDARY_SAMPLES: usize = 20_000_000;
+
 /// Candidates drawn per expected sample: enough for a maximal sampling.
 const CANDIDATES: f32 = 25.0;
 
@@ -244,8 +248,16 @@ fn mesh_samples(
             t.swap(1, 2);
         }
     }
-    if !(mesh.area() > 0.0) {
+    let area = mesh.area();
+    if !(area > 0.0) {
         return Err("the shape's surface has no area".into());
+    }
+    // Refused before anything is allocated: random packing takes about 0.7 samples per r².
+    let expected = 0.7 * area as f64 / (radius as f64 * radius as f64);
+    if !(expected <= MAX_BOUNDARY_SAMPLES as f64) {
+        return Err(format!(
+            "its surface ({area:.3e} m²) would take about {expected:.1e} samples at a sample radius of {radius} m, more than the limit of {MAX_BOUNDARY_SAMPLES:.0e} (MAX_BOUNDARY_SAMPLES): shrink the shape or coarsen the spacing"
+        ));
     }
     Ok(poisson_disk_samples(&mesh, radius, CANDIDATES))
 }

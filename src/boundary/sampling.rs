@@ -37,6 +37,10 @@ pub enum BoundarySampling {
     Lattice { layers: u32 },
 }
 
+/// Most lattice cells (Δ³) the box of one lattice-sampled boundary may span (its padded
+/// volume over Δ³); past it the box is refused before it is walked.
+pub const MAX_LATTICE_CELLS: f64 = 2.0e8;
+
 /// A static solid boundary. Spawn it as a component; the plugin samples it once.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct StaticBoundary {
@@ -131,6 +135,15 @@ impl StaticBoundary {
             )));
         }
         let dx = config.spacing;
+        // Refused before the lattice is walked: the walk visits every cell of the padded box.
+        let cells = ((max - min).as_dvec3() / dx as f64 + 2.0 * layers as f64)
+            .max(bevy::math::DVec3::ONE)
+            .element_product();
+        if !(cells <= MAX_LATTICE_CELLS) {
+            return Err(SphError::InvalidScene(format!(
+                "boundary box [{min}, {max}] spans {cells:.1e} lattice cells at spacing {dx} m, more than the limit of {MAX_LATTICE_CELLS:.0e} (MAX_LATTICE_CELLS): shrink the box or coarsen the spacing"
+            )));
+        }
         let n = ((max - min) / dx).round().as_ivec3();
         if inside && n.min_element() < 1 {
             return Err(SphError::InvalidScene(format!(
