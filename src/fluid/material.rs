@@ -14,6 +14,22 @@ pub struct CrossModel {
 
 impl CrossModel {
     /// Newtonian fluid of kinematic viscosity `nu` (m²/s).
+    /// Eq. 4 with ν0 = `zero_shear` and ν∞ = `infinite_shear` (m²/s), `time_constant` I (s)
+    /// and `exponent` n: ν = ν∞ + (ν0 − ν∞)/(1 + (I·M)ⁿ).
+    pub fn shear_thinning(
+        zero_shear: f32,
+        infinite_shear: f32,
+        time_constant: f32,
+        exponent: f32,
+    ) -> Self {
+        Self {
+            nu0: zero_shear,
+            nu_inf: infinite_shear,
+            i: time_constant,
+            n: exponent,
+        }
+    }
+
     pub fn newtonian(nu: f32) -> Self {
         Self {
             nu0: nu,
@@ -114,6 +130,43 @@ impl FluidMaterial {
         Self::newtonian(1000.0, 1.0e-6)
     }
 
+    /// Honey (the paper's experiment 4, `assets/scenes/honey.ron`): ρ0 = 1420 kg/m³, Cross
+    /// ν0 = 2 m²/s, ν∞ = 0.2 m²/s, I = 1 s, n = 0.5.
+    pub fn honey() -> Self {
+        Self::cross_model(1420.0, CrossModel::shear_thinning(2.0, 0.2, 1.0, 0.5))
+    }
+
+    /// Mud or debris (the paper's experiment 6, `assets/scenes/debris_flow.ron`):
+    /// ρ0 = 1800 kg/m³, Cross ν0 = 2 m²/s, ν∞ = 0.2 m²/s, I = 1 s, n = 0.5.
+    pub fn mud() -> Self {
+        Self::cross_model(1800.0, CrossModel::shear_thinning(2.0, 0.2, 1.0, 0.5))
+    }
+
+    /// Butter (the paper's experiment 5, `assets/scenes/butter.ron`): ρ0 = 911 kg/m³, Cross
+    /// ν0 = 2 m²/s, ν∞ = 0.2 m²/s, I = 1 s, n = 0.5 above its melting point of 305 K, and a
+    /// viscosity up to 1000 times that below it (diffusivity 0.06 m²/s, hardening 0.3 1/K). A
+    /// block spawned at 278 K stands; a heated wall melts it.
+    pub fn butter() -> Self {
+        Self::cross_model(911.0, CrossModel::shear_thinning(2.0, 0.2, 1.0, 0.5)).with_thermal(
+            ThermalModel {
+                diffusivity: 0.06,
+                melting_point: 305.0,
+                hardening: 0.3,
+                max_factor: 1000.0,
+            },
+        )
+    }
+
+    /// A fluid of rest density `rest_density` (kg/m³) and the given rheology.
+    pub fn cross_model(rest_density: f32, rheology: CrossModel) -> Self {
+        Self {
+            rest_density,
+            rheology,
+            thermal: None,
+        }
+    }
+
+    /// A Newtonian fluid: rest density (kg/m³) and kinematic viscosity ν (m²/s).
     pub fn newtonian(rest_density: f32, nu: f32) -> Self {
         Self {
             rest_density,
@@ -122,6 +175,9 @@ impl FluidMaterial {
         }
     }
 
+    /// A Cross fluid from positional parameters (eq. 4): rest density (kg/m³), ν0 and ν∞
+    /// (m²/s), I (s) and n. [`Self::cross_model`] with [`CrossModel::shear_thinning`] names
+    /// them.
     pub fn cross(rest_density: f32, nu0: f32, nu_inf: f32, i: f32, n: f32) -> Self {
         Self {
             rest_density,
@@ -174,5 +230,28 @@ mod tests {
         assert!((c.viscosity(1.0) - 8.5).abs() < 1e-5);
         assert!((c.viscosity(1e12) - 2.0).abs() < 1e-3);
         assert_eq!(CrossModel::newtonian(1e-6).viscosity(1e6), 1e-6);
+    }
+
+    /// The presets are valid and equal the materials of the paper's scenes.
+    #[test]
+    fn presets_match_the_scenes() {
+        let cross = |d| FluidMaterial::cross(d, 2.0, 0.2, 1.0, 0.5);
+        assert_eq!(FluidMaterial::honey(), cross(1420.0));
+        assert_eq!(FluidMaterial::mud(), cross(1800.0));
+        let butter = FluidMaterial::butter();
+        assert_eq!(butter.rheology, cross(911.0).rheology);
+        assert_eq!(butter.rest_density, 911.0);
+        let th = butter.thermal.expect("butter melts");
+        assert_eq!(th.melting_point, 305.0);
+        // Below its melting point butter is much stiffer than above it.
+        assert!(butter.viscosity(0.0, 278.0) > 100.0 * butter.viscosity(0.0, 310.0));
+        for m in [
+            FluidMaterial::water(),
+            FluidMaterial::honey(),
+            FluidMaterial::mud(),
+            butter,
+        ] {
+            m.validate().expect("preset is valid");
+        }
     }
 }
