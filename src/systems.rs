@@ -25,7 +25,9 @@ use crate::viscosity::{
     implicit_viscosity, rigid_rotation, strain_rate, viscous_acceleration, viscous_wall_loads,
 };
 
-/// Marker: this [`StaticBoundary`] was sampled into body `index` of [`BoundarySamples`].
+/// Marker: this [`StaticBoundary`] was sampled, into body `index` of [`BoundarySamples`] at the
+/// time (`usize::MAX`: it could not be). Indices shift when bodies are removed: look a body up
+/// with [`BoundarySamples::body_of`].
 #[derive(Component, Clone, Copy, Debug)]
 pub struct BoundarySampled {
     pub index: usize,
@@ -64,14 +66,24 @@ pub fn spawn_fluid_blocks(
     }
 }
 
-/// Samples new [`StaticBoundary`]s into [`BoundarySamples`].
+/// Samples new [`StaticBoundary`]s into [`BoundarySamples`], and removes the samples of those
+/// despawned (or whose `StaticBoundary` was removed).
 pub fn sample_static_boundaries(
     mut commands: Commands,
     new: Query<(Entity, &StaticBoundary), Without<BoundarySampled>>,
+    mut removed: RemovedComponents<StaticBoundary>,
     config: Res<SphConfig>,
     mut samples: ResMut<BoundarySamples>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
+    for entity in removed.read() {
+        if let Some(i) = samples.body_of(entity) {
+            samples.remove_body(i);
+        }
+        if let Ok(mut e) = commands.get_entity(entity) {
+            e.remove::<BoundarySampled>();
+        }
+    }
     if new.is_empty() || config.validate().is_err() {
         return;
     }

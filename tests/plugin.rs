@@ -382,3 +382,38 @@ fn substeps_run_on_a_worker_of_the_configured_pool() {
         "mean speeds {sa} and {sb}"
     );
 }
+
+/// A static boundary despawned at run time takes its samples with it; one whose
+/// `StaticBoundary` component is removed does too, and the fluid steps on with no error.
+#[test]
+fn despawned_static_boundaries_lose_their_samples() {
+    let mut app = small_scene(FluidMaterial::water(), 0.0);
+    start(&mut app);
+    let count = |app: &App| {
+        let s = app.world().resource::<BoundarySamples>();
+        (s.len(), s.bodies.len())
+    };
+    let (n0, b0) = count(&app);
+    let post = |app: &mut App, x: f32| {
+        app.world_mut()
+            .spawn(StaticBoundary::cuboid(
+                Vec3::new(x, 0.45, 0.1),
+                Vec3::new(x + 0.1, 0.55, 0.2),
+            ))
+            .id()
+    };
+    let (a, b) = (post(&mut app, 0.1), post(&mut app, 0.4));
+    let t = diagnostics(&app).simulated_seconds;
+    run_until(&mut app, t + 0.05);
+    let (n1, b1) = count(&app);
+    assert_eq!(b1, b0 + 2, "two posts sampled");
+    assert!(n1 > n0, "the posts have samples: {n0} -> {n1}");
+    app.world_mut().entity_mut(a).despawn();
+    app.world_mut().entity_mut(b).remove::<StaticBoundary>();
+    let t = diagnostics(&app).simulated_seconds;
+    run_until(&mut app, t + 0.05);
+    let (n2, b2) = count(&app);
+    println!("static boundary samples {n0} -> {n1} (two posts) -> {n2} (both gone)");
+    assert_eq!((n2, b2), (n0, b0), "the posts' samples are gone");
+    assert_clean(&app);
+}
