@@ -204,3 +204,45 @@ impl Finite for bevy::math::Vec3 {
         self.is_finite()
     }
 }
+
+/// Sent when the plugin reports a new error (also kept in [`SphDiagnostics::error`]): an
+/// invalid config, a fluid block or boundary that cannot be spawned or sampled. The fluid does
+/// not step while the config is invalid.
+#[derive(bevy::prelude::Message, Clone, Debug, PartialEq)]
+pub struct FluidError(pub SphError);
+
+/// Sent after a frame in which particles left the domain (more than h beyond it) and were
+/// removed: how many in that frame (also counted in [`SphDiagnostics::escaped`]).
+#[derive(bevy::prelude::Message, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FluidEscaped {
+    pub count: u64,
+}
+
+/// Sent when a [`crate::FluidBlock`] entity has become `count` particles.
+#[derive(bevy::prelude::Message, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FluidSpawned {
+    pub block: bevy::prelude::Entity,
+    pub count: usize,
+}
+
+/// Sends [`FluidError`] and [`FluidEscaped`] for what [`SphDiagnostics`] gained since the last
+/// run (the frame's [`crate::SphFrameSystems::Handover`]).
+pub fn send_diagnostic_messages(
+    diag: bevy::prelude::Res<SphDiagnostics>,
+    mut last: bevy::prelude::Local<(u64, Option<SphError>)>,
+    mut errors: bevy::prelude::MessageWriter<FluidError>,
+    mut escapes: bevy::prelude::MessageWriter<FluidEscaped>,
+) {
+    if diag.escaped > last.0 {
+        escapes.write(FluidEscaped {
+            count: diag.escaped - last.0,
+        });
+    }
+    last.0 = diag.escaped;
+    if diag.error != last.1 {
+        if let Some(e) = &diag.error {
+            errors.write(FluidError(e.clone()));
+        }
+        last.1 = diag.error.clone();
+    }
+}

@@ -61,7 +61,7 @@ pub mod viscosity;
 pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, SphBoundary, StaticBoundary};
 pub use config::{Domain, SphConfig, ViscositySolver};
 pub use coupling::FluidForces;
-pub use diagnostics::{SphDiagnostics, StepStats};
+pub use diagnostics::{FluidError, FluidEscaped, FluidSpawned, SphDiagnostics, StepStats};
 pub use error::SphError;
 pub use fluid::{
     CrossModel, FluidBlock, FluidBlockError, FluidEmitter, FluidMaterial, FluidParticles,
@@ -77,9 +77,9 @@ pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphThreadPool, SphTi
 pub mod prelude {
     pub use crate::{
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, FluidBlock,
-        FluidBlockError, FluidEmitter, FluidForces, FluidMaterial, FluidParticles, KinematicMotion,
-        Motion, Probe, ProbeRecorder, SceneError, SceneFile, SphBoundary, SphConfig,
-        SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSubstep, SphSystems,
-        StaticBoundary, ThermalModel, ViscositySolver,
+        FluidBlockError, FluidEmitter, FluidError, FluidEscaped, FluidForces, FluidMaterial,
+        FluidParticles, FluidSpawned, KinematicMotion, Motion, Probe, ProbeRecorder, SceneError,
+        SceneFile, SphBoundary, SphConfig, SphDiagnostics, SphError, SphFrameSystems, SphPlugin,
+        SphSubstep, SphSystems, StaticBoundary, ThermalModel, ViscositySolver,
     };
 }

@@ -17,6 +17,7 @@ use crate::coupling::bodies::{
     sync_collider_boundaries,
 };
 use crate::diagnostics::SphDiagnostics;
+use crate::diagnostics::{FluidError, FluidEscaped, FluidSpawned, send_diagnostic_messages};
 use crate::fluid::FluidParticles;
 use crate::fluid::emitter::run_emitters;
 use crate::fluid::relax::{PendingRelaxation, relax_new_fluid};
@@ -61,7 +62,10 @@ impl Plugin for SphPlugin {
             .init_resource::<SolverState>()
             .init_resource::<SphTimeStep>()
             .init_resource::<SphThreadPool>()
-            .init_resource::<PendingRelaxation>();
+            .init_resource::<PendingRelaxation>()
+            .add_message::<FluidError>()
+            .add_message::<FluidEscaped>()
+            .add_message::<FluidSpawned>();
 
         let mut substep = Schedule::new(SphSubstep);
         substep.set_executor(SingleThreadedExecutor::new());
@@ -138,7 +142,12 @@ impl Plugin for SphPlugin {
                 (ApplyDeferred, advance_fluid)
                     .chain()
                     .in_set(SphFrameSystems::Advance),
-                (push_loads_to_rapier, record_probes).in_set(SphFrameSystems::Handover),
+                (
+                    push_loads_to_rapier,
+                    record_probes,
+                    send_diagnostic_messages,
+                )
+                    .in_set(SphFrameSystems::Handover),
             ),
         );
     }

@@ -41,6 +41,7 @@ pub fn spawn_fluid_blocks(
     mut particles: ResMut<FluidParticles>,
     mut diag: ResMut<SphDiagnostics>,
     mut relax: ResMut<PendingRelaxation>,
+    mut spawned: MessageWriter<crate::diagnostics::FluidSpawned>,
 ) {
     if blocks.is_empty() || config.validate().is_err() {
         return;
@@ -56,6 +57,10 @@ pub fn spawn_fluid_blocks(
                     );
                 }
                 commands.entity(entity).insert(FluidBlockSpawned { count });
+                spawned.write(crate::diagnostics::FluidSpawned {
+                    block: entity,
+                    count,
+                });
             }
             Err(e) => {
                 error!("bevy_viscous_sph: fluid block {entity}: {e}");

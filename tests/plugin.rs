@@ -417,3 +417,66 @@ fn despawned_static_boundaries_lose_their_samples() {
     assert_eq!((n2, b2), (n0, b0), "the posts' samples are gone");
     assert_clean(&app);
 }
+
+/// What the plugin's messages said, collected in `Last`.
+#[derive(Resource, Default)]
+struct Heard {
+    spawned: Vec<FluidSpawned>,
+    errors: Vec<FluidError>,
+    escaped: u64,
+}
+
+fn listen(
+    mut heard: ResMut<Heard>,
+    mut spawned: MessageReader<FluidSpawned>,
+    mut errors: MessageReader<FluidError>,
+    mut escaped: MessageReader<FluidEscaped>,
+) {
+    heard.spawned.extend(spawned.read().copied());
+    heard.errors.extend(errors.read().cloned());
+    heard.escaped += escaped.read().map(|m| m.count).sum::<u64>();
+}
+
+/// Spawns, escapes and errors arrive as Bevy messages as well as in the diagnostics: a block
+/// reports its particle count, particles thrown out of an open domain are counted frame by
+/// frame (the sum equals `SphDiagnostics::escaped`), and an invalid config is sent once.
+#[test]
+fn spawns_escapes_and_errors_are_messages() {
+    let config = SphConfig {
+        spacing: 0.05,
+        domain: Domain::new(Vec3::ZERO, Vec3::ONE),
+        ..default()
+    };
+    let mut app = build_app(config);
+    app.init_resource::<Heard>().add_systems(Last, listen);
+    let block = app
+        .world_mut()
+        .spawn(
+            FluidBlock::new(
+                Vec3::new(0.3, 0.7, 0.3),
+                Vec3::new(0.5, 0.9, 0.5),
+                FluidMaterial::water(),
+            )
+            .with_velocity(Vec3::new(0.0, 6.0, 0.0)),
+        )
+        .id();
+    let n = start(&mut app);
+    run_until(&mut app, 0.2);
+    let d = diagnostics(&app);
+    let heard = app.world().resource::<Heard>();
+    assert_eq!(heard.spawned, vec![FluidSpawned { block, count: n }]);
+    assert!(d.escaped > 0, "the block was thrown out of the domain");
+    assert_eq!(heard.escaped, d.escaped, "escape messages add up");
+    assert!(heard.errors.is_empty());
+    app.world_mut().resource_mut::<SphConfig>().spacing = -1.0;
+    for _ in 0..3 {
+        app.update();
+    }
+    let heard = app.world().resource::<Heard>();
+    assert_eq!(heard.errors.len(), 1, "one message per new error");
+    assert!(
+        heard.errors[0].0.to_string().contains("spacing"),
+        "{:?}",
+        heard.errors
+    );
+}

@@ -126,14 +126,47 @@ pub const POISSON_RADIUS: f32 = 0.8;
 /// of samples and neighbour entries. Larger bodies are refused with an error naming the limit.
 pub const MAX_BOUNDARY_SAMPLES: usize = 20_000_000;
 
+/// Why a collider could not be sampled.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SampleError {
+    /// The shape has no closed surface to sample (a half-space, a polyline) or no area; the
+    /// plugin skips such a collider with a warning.
+    Unsupported(String),
+    /// The surface would take more than [`MAX_BOUNDARY_SAMPLES`] samples; the plugin reports
+    /// it as an error.
+    TooLarge(String),
+}
+
+impl std::fmt::Display for SampleError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SampleError::Unsupported(m) | SampleError::TooLarge(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for SampleError {}
+
+impl From<String> for SampleError {
+    fn from(m: String) -> Self {
+        SampleError::Unsupported(m)
+    }
+}
+
+impl From<&str> for SampleError {
+    fn from(m: &str) -> Self {
+        SampleError::Unsupported(m.to_string())
+    }
+}
+
 /// Candidates drawn per expected sample: enough for a maximal sampling.
 const CANDIDATES: f32 = 25.0;
 
 /// Surface samples (local position, outward unit normal) of `shape` at Poisson radius `radius`
 /// (m). Errors name what could not be sampled.
-pub fn sample_shape(shape: &dyn Shape, radius: f32) -> Result<Vec<(Vec3, Vec3)>, String> {
+pub fn sample_shape(shape: &dyn Shape, radius: f32) -> Result<Vec<(Vec3, Vec3)>, SampleError> {
     if !(radius.is_finite() && radius > 0.0) {
-        return Err(format!("sample radius must be > 0, got {radius}"));
+        return Err(format!("sample radius must be > 0, got {radius}").into());
     }
     // Facets of curved shapes no longer than half a radius, so that the chord error is below
     // 1 % of the spacing for radii above a few spacings.
@@ -191,10 +224,7 @@ pub fn sample_shape(shape: &dyn Shape, radius: f32) -> Result<Vec<(Vec3, Vec3)>,
         TypedShape::RoundCone(r) => rounded(&r.inner_shape, r.border_radius, radius)?,
         TypedShape::RoundConvexPolyhedron(r) => rounded(&r.inner_shape, r.border_radius, radius)?,
         other => {
-            return Err(format!(
-                "{:?} has no closed surface to sample",
-                shape_name(&other)
-            ));
+            return Err(format!("{:?} has no closed surface to sample", shape_name(&other)).into());
         }
     };
     if samples.is_empty() {
@@ -223,7 +253,7 @@ fn shape_name(s: &TypedShape<'_>) -> &'static str {
 }
 
 /// The inner shape's samples pushed out by the border radius along their normals.
-fn rounded(inner: &dyn Shape, border: f32, radius: f32) -> Result<Vec<(Vec3, Vec3)>, String> {
+fn rounded(inner: &dyn Shape, border: f32, radius: f32) -> Result<Vec<(Vec3, Vec3)>, SampleError> {
     Ok(sample_shape(inner, radius)?
         .into_iter()
         .map(|(p, n)| (p + n * border, n))
@@ -238,7 +268,7 @@ fn rounded(inner: &dyn Shape, border: f32, radius: f32) -> Result<Vec<(Vec3, Vec
 fn mesh_samples(
     (vertices, triangles): (Vec<Vec3>, Vec<[u32; 3]>),
     radius: f32,
-) -> Result<Vec<(Vec3, Vec3)>, String> {
+) -> Result<Vec<(Vec3, Vec3)>, SampleError> {
     let mut mesh = SurfaceMesh {
         vertices,
         triangles,
@@ -255,9 +285,9 @@ fn mesh_samples(
     // Refused before anything is allocated: random packing takes about 0.7 samples per r².
     let expected = 0.7 * area as f64 / (radius as f64 * radius as f64);
     if !(expected <= MAX_BOUNDARY_SAMPLES as f64) {
-        return Err(format!(
+        return Err(SampleError::TooLarge(format!(
             "its surface ({area:.3e} m²) would take about {expected:.1e} samples at a sample radius of {radius} m, more than the limit of {MAX_BOUNDARY_SAMPLES:.0e} (MAX_BOUNDARY_SAMPLES): shrink the shape or coarsen the spacing"
-        ));
+        )));
     }
     Ok(poisson_disk_samples(&mesh, radius, CANDIDATES))
 }
@@ -461,6 +491,8 @@ mod tests {
     #[test]
     fn a_half_space_is_an_error() {
         let e = sample_shape(Collider::halfspace(Vec3::Y).unwrap().raw.as_ref(), 0.05);
-        assert!(e.unwrap_err().contains("half-space"));
+        let e = e.unwrap_err();
+        assert!(matches!(e, SampleError::Unsupported(_)));
+        assert!(e.to_string().contains("half-space"));
     }
 }

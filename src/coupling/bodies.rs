@@ -96,9 +96,11 @@ pub fn sync_collider_boundaries(
             Ok(p) => p,
             Err(e) => {
                 warn!("bevy_viscous_sph: the collider of {entity} cannot be sampled: {e}");
-                diag.error = Some(crate::SphError::InvalidScene(format!(
-                    "the collider of {entity} cannot be sampled: {e}"
-                )));
+                if matches!(e, crate::boundary::collider::SampleError::TooLarge(_)) {
+                    diag.error = Some(crate::SphError::InvalidScene(format!(
+                        "the collider of {entity} cannot be sampled: {e}"
+                    )));
+                }
                 commands.entity(entity).insert(key);
                 continue;
             }

@@ -57,6 +57,12 @@ impl FluidBlock {
         self
     }
 
+    /// The same block with initial velocity `v` (m/s).
+    pub fn with_velocity(mut self, v: Vec3) -> Self {
+        self.velocity = v;
+        self
+    }
+
     /// The same block at temperature `t` (K).
     pub fn with_temperature(mut self, t: f32) -> Self {
         self.temperature = t;
