@@ -79,23 +79,14 @@ fn options() -> Options {
             "--width" => o.width = value(i) as f32,
             "--tolerance" => o.tolerance = value(i) as f32,
             "--max-error-factor" => o.max_error_factor = value(i) as f32,
-            "--honey" => {
-                o.honey = true;
-                i += 1;
-                continue;
-            }
-            "--trace" => {
-                o.trace = true;
-                i += 1;
-                continue;
-            }
-            "--periodic" => {
-                o.periodic = true;
-                i += 1;
-                continue;
-            }
-            "--layers" => {
-                o.layers = true;
+            flag @ ("--honey" | "--trace" | "--periodic" | "--layers") => {
+                let slot = match flag {
+                    "--honey" => &mut o.honey,
+                    "--trace" => &mut o.trace,
+                    "--periodic" => &mut o.periodic,
+                    _ => &mut o.layers,
+                };
+                *slot = true;
                 i += 1;
                 continue;
             }
