@@ -122,8 +122,9 @@ impl SphBoundary {
 /// Poisson-disk radius as a fraction of the fluid spacing.
 pub const POISSON_RADIUS: f32 = 0.8;
 
-/// Most boundary samples one body may take (a lattice wall or a sampled collider): about 2 GB
-/// of samples and neighbour entries. Larger bodies are refused with an error naming the limit.
+/// Most samples one sampled collider may take (about 2 GB of samples and neighbour entries).
+/// A larger surface is refused before it is sampled, with an error naming this limit; lattice
+/// walls have their own limit, [`crate::boundary::sampling::MAX_LATTICE_CELLS`].
 pub const MAX_BOUNDARY_SAMPLES: usize = 20_000_000;
 
 /// Why a collider could not be sampled.
