@@ -37,8 +37,19 @@ pub struct Flags {
     pub positional: Vec<String>,
 }
 
+/// `--help` of every example.
+const HELP: &str = "flags (every example; `scene` also takes FILE and --export DIR):
+  --headless          no window, no GPU; a progress line on the terminal
+  --seconds S         simulated seconds, then exit
+  --spacing M         particle spacing (m)
+  --report PATH       write a JSON report
+  --screenshot PATH   windowed: save a PNG at the end, then exit
+  --window WxH        windowed: the window's size
+  --export DIR        scene only: VTK particle frames every 1/20 s
+  -h, --help          this text";
+
 impl Flags {
-    /// Parses `std::env::args`; `default_seconds` applies without `--seconds`. Positional
+    /// Parses the command line (with lexopt); `default_seconds` applies without `--seconds`. Positional
     /// arguments and `--export` are refused (see [`Self::parse_with_extras`]).
     pub fn parse(default_seconds: f64) -> Result<Self, String> {
         let f = Self::parse_with_extras(default_seconds)?;
@@ -64,43 +75,46 @@ impl Flags {
             window: None,
             positional: Vec::new(),
         };
-        let mut args = std::env::args().skip(1);
-        while let Some(a) = args.next() {
-            let mut value = |name: &str| args.next().ok_or(format!("{name} needs a value"));
-            match a.as_str() {
-                "--headless" => f.headless = true,
-                "--seconds" => {
-                    f.seconds = value("--seconds")?
+        use lexopt::prelude::*;
+        let mut parser = lexopt::Parser::from_env();
+        let err = |e: lexopt::Error| e.to_string();
+        while let Some(arg) = parser.next().map_err(err)? {
+            match arg {
+                Long("headless") => f.headless = true,
+                Long("seconds") => {
+                    f.seconds = parser
+                        .value()
+                        .map_err(err)?
                         .parse()
                         .map_err(|e| format!("--seconds: {e}"))?;
                     f.seconds_given = true;
                 }
-                "--spacing" => {
+                Long("spacing") => {
                     f.spacing = Some(
-                        value("--spacing")?
+                        parser
+                            .value()
+                            .map_err(err)?
                             .parse()
                             .map_err(|e| format!("--spacing: {e}"))?,
                     )
                 }
-                "--report" => f.report = Some(value("--report")?.into()),
-                "--screenshot" => f.screenshot = Some(value("--screenshot")?.into()),
-                "--export" => f.export = Some(value("--export")?.into()),
-                "--window" => {
-                    let v = value("--window")?;
+                Long("report") => f.report = Some(parser.value().map_err(err)?.into()),
+                Long("screenshot") => f.screenshot = Some(parser.value().map_err(err)?.into()),
+                Long("export") => f.export = Some(parser.value().map_err(err)?.into()),
+                Long("window") => {
+                    let v: String = parser.value().map_err(err)?.string().map_err(err)?;
                     let size = v
                         .split_once('x')
                         .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
                         .filter(|&(w, h): &(u32, u32)| w > 0 && h > 0);
                     f.window = Some(size.ok_or(format!("--window: WxH expected, got {v}"))?);
                 }
-                "--help" | "-h" => {
-                    return Err(
-                        "flags: --headless --seconds S --spacing M --report PATH --screenshot PATH --window WxH [--export DIR] [FILE]"
-                            .into(),
-                    );
+                Short('h') | Long("help") => {
+                    println!("{HELP}");
+                    std::process::exit(0);
                 }
-                other if other.starts_with("--") => return Err(format!("unknown flag {other}")),
-                other => f.positional.push(other.to_string()),
+                Value(v) => f.positional.push(v.string().map_err(err)?),
+                _ => return Err(arg.unexpected().to_string()),
             }
         }
         if !(f.seconds.is_finite() && f.seconds > 0.0) {
