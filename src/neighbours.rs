@@ -891,6 +891,16 @@ impl NeighbourLists {
             });
     }
 
+    /// `f(i, neighbours of i)` for every particle, in parallel.
+    pub fn par_for_each(&self, f: impl Fn(usize, Neighbours<'_>) + Sync) {
+        self.chunks.par_iter().for_each(|c| {
+            let n = c.fluid_offset.len() - 1;
+            for l in 0..n {
+                f(c.start + l, c.get(l));
+            }
+        });
+    }
+
     /// `out[i] = f(i, neighbours of i)` for every particle, in parallel.
     pub fn par_map<T: Send>(&self, out: &mut [T], f: impl Fn(usize, Neighbours<'_>) -> T + Sync) {
         debug_assert_eq!(out.len(), self.len);

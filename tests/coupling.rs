@@ -124,6 +124,15 @@ fn light_box_floats_at_the_archimedes_draft() {
     let weight = (n as f32 * RHO * DX * DX * DX + box_mass) * 9.81;
     let load = w.get::<FluidForces>(tank).unwrap().force;
     let load_err = (load.y + weight).abs() / weight;
+    // What rapier receives is the fluid's load once the body is at rest (the added-mass
+    // predictor only delays it).
+    let handed = w.get::<ExternalForce>(body).unwrap().force;
+    let fluid = w.get::<FluidForces>(body).unwrap().force;
+    let handed_err = (handed - fluid).length() / (box_mass * 9.81);
+    println!(
+        "floating box: rapier receives {handed:?} N, the fluid's load {fluid:?} N (difference {:.3} % of the weight)",
+        handed_err * 100.0
+    );
     println!(
         "floating box: draft {draft:.4} m (Archimedes {expected:.4} m, error {:.2} %; from the surface {draft_surface:.4} m), speed {:.2e} m/s, tilt {:.2e} rad; tank load {:.1} N vs weight {weight:.1} N (error {:.2} %)",
         err * 100.0,
@@ -139,6 +148,10 @@ fn light_box_floats_at_the_archimedes_draft() {
         v.linear
     );
     assert!(load_err < 0.01, "tank load error {:.2} %", load_err * 100.0);
+    assert!(
+        handed_err < 0.005,
+        "handed-over force {handed} against the load {fluid}"
+    );
     assert_clean(&app);
 }
 
@@ -617,4 +630,106 @@ fn floating_draft_with_rapier_variable_timestep() {
     assert!(err < 0.05, "draft error {:.2} %", err * 100.0);
     assert!(v.linear.length() < 0.02);
     assert_clean(&app);
+}
+
+/// Gravity is gravity: a dynamic 500 kg/m³ box (an `SphBoundary`) dropped in air 1.1 m from a
+/// pool falls at g (0.5 %), the plugin hands it no force at all while no fluid touches it,
+/// and resting on a dry rapier floor it presses on it as hard as a twin box without the
+/// plugin's boundary does (rapier's contact force event, 0.5 %; it reads 1.25 × m·g for both
+/// at this step, rapier's own convention).
+#[test]
+fn a_body_in_air_falls_at_g_and_rests_with_its_weight() {
+    let size = Vec3::new(2.4, 2.0, 1.6);
+    let mut app = tank_only(size, G);
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(0.6, 0.3, size.z),
+        FluidMaterial::newtonian(RHO, NU),
+    ));
+    let half = 0.1;
+    let density = 500.0;
+    // Two dry rapier floors (not fluid boundaries), tops at y = 0.5, and a box above each:
+    // one a fluid boundary, its twin not.
+    let mut pairs = Vec::new();
+    for (z, boundary) in [(0.4, true), (1.2, false)] {
+        let floor = app
+            .world_mut()
+            .spawn((
+                RigidBody::Fixed,
+                Collider::cuboid(0.3, 0.05, 0.3),
+                Transform::from_xyz(1.8, 0.45, z),
+            ))
+            .id();
+        let mut e = app.world_mut().spawn((
+            RigidBody::Dynamic,
+            Collider::cuboid(half, half, half),
+            ColliderMassProperties::Density(density),
+            Sleeping::disabled(),
+            ActiveEvents::CONTACT_FORCE_EVENTS,
+            ContactForceEventThreshold(0.0),
+            Transform::from_xyz(1.8, 1.5, z),
+        ));
+        if boundary {
+            e.insert(SphBoundary::default());
+        }
+        pairs.push((e.id(), floor));
+    }
+    let body = pairs[0].0;
+    start(&mut app);
+    let mut cursor = app
+        .world()
+        .resource::<Messages<ContactForceEvent>>()
+        .get_cursor();
+    let mut speeds = Vec::new();
+    let mut largest_handed = 0.0f32;
+    let mut contact = [Vec3::ZERO; 2];
+    for _ in 0..60 {
+        app.update();
+        let w = app.world();
+        speeds.push(w.get::<Velocity>(body).unwrap().linear);
+        let ext = w.get::<ExternalForce>(body).unwrap();
+        largest_handed = largest_handed.max(ext.force.length() + ext.torque.length());
+        for e in cursor.read(w.resource::<Messages<ContactForceEvent>>()) {
+            for (c, &(b, floor)) in contact.iter_mut().zip(&pairs) {
+                if (e.collider1, e.collider2) == (b, floor) {
+                    *c = e.total_force;
+                } else if (e.collider1, e.collider2) == (floor, b) {
+                    *c = -e.total_force;
+                }
+            }
+        }
+    }
+    // Free fall over frames 2..10 (0.2 s, before the landing at about 0.43 s).
+    let fall = (speeds[10].y - speeds[2].y) / (8.0 * FRAME as f32);
+    let fall_err = (fall + 9.81).abs() / 9.81;
+    let press_err = (contact[0].y - contact[1].y).abs() / contact[1].y.abs();
+    let t = app.world().get::<Transform>(body).unwrap().translation;
+    println!(
+        "box in air: falls at {:.4} m/s² (g 9.81, error {:.3} %), largest handed force {largest_handed:.2e} N; resting at y {:.4} m, presses on the floor with {:.3} N (the twin without the plugin: {:.3} N, error {:.3} %)",
+        -fall,
+        fall_err * 100.0,
+        t.y,
+        -contact[0].y,
+        -contact[1].y,
+        press_err * 100.0
+    );
+    assert!(fall_err < 0.005, "the box falls at {fall} m/s²");
+    assert_eq!(
+        largest_handed, 0.0,
+        "the plugin pushed a body no fluid touches"
+    );
+    assert!(
+        (t.y - 0.6).abs() < 0.01,
+        "the box is not resting on the floor: {t:?}"
+    );
+    assert!(
+        contact[1].y > 0.0 || contact[1].y < 0.0,
+        "no contact force was read"
+    );
+    assert!(
+        press_err < 0.005,
+        "the box presses with {:?} against {:?}",
+        contact[0],
+        contact[1]
+    );
 }

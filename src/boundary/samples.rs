@@ -46,9 +46,14 @@ pub struct BoundaryBody {
     pub angular_impulse: Vec3,
     pub impulse_time: f32,
     /// What is handed to rapier for these substeps (N·s, N·m·s): the fluid's impulse, or for
-    /// a dynamic body its added-mass-stabilised share (see [`crate::coupling`]).
+    /// a dynamic body in contact with fluid its added-mass-predicted share (see
+    /// [`crate::coupling`]).
     pub handed_impulse: Vec3,
     pub handed_angular_impulse: Vec3,
+    /// The force and torque handed over in the last substep (N, N·m): the added-mass
+    /// predictor's memory of the body's last acceleration beyond gravity.
+    pub handed_force: Vec3,
+    pub handed_torque: Vec3,
     /// This plugin's share of the body's `ExternalForce` (N, N·m), replaced every frame.
     pub applied_force: Vec3,
     pub applied_torque: Vec3,
@@ -74,7 +79,7 @@ pub struct BodyMotion {
     pub inertia_frame: Quat,
     /// Gravity acting on the body (m/s², rapier's gravity × gravity scale).
     pub gravity: Vec3,
-    /// Volume of the collider (m³), for the artificial added mass of light bodies.
+    /// Volume of the collider (m³), for the added-mass predictor of bodies in fluid.
     pub volume: f32,
     /// The `Transform` last read, to tell rapier's (or the game's) writes from our prediction.
     pub read_translation: Vec3,
@@ -269,6 +274,8 @@ impl BoundarySamples {
             impulse_time: 0.0,
             handed_impulse: Vec3::ZERO,
             handed_angular_impulse: Vec3::ZERO,
+            handed_force: Vec3::ZERO,
+            handed_torque: Vec3::ZERO,
             applied_force: Vec3::ZERO,
             applied_torque: Vec3::ZERO,
         });

@@ -280,16 +280,21 @@ pub fn place_bodies(mut samples: ResMut<BoundarySamples>) {
 /// [`crate::SphSystems::Coupling`]: turns the step's pairwise reactions into each body's
 /// force and torque (eq. 20–21), adds them to the impulse handed to rapier, and moves the
 /// bodies on to the next substep: kinematic ones with their velocity, dynamic ones with
-/// gravity and the fluid's load (symplectic Euler).
+/// gravity and the handed-over load (symplectic Euler).
+///
+/// A dynamic body that fluid touches gets its load through an added-mass predictor
+/// ([`added_mass_predictor`]); a body in air gets exactly the fluid's load (none).
 pub fn coupling_pass(
     time_step: Res<SphTimeStep>,
     particles: Res<FluidParticles>,
     mut samples: ResMut<BoundarySamples>,
-    state: Res<SolverState>,
+    mut state: ResMut<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
     let dt = time_step.dt;
     let rho0 = particles.rest_density();
+    let state = &mut *state;
+    state.loads.measure_wetting(&state.lists, &samples);
     let loads = &state.loads;
     let fluid_speed = state.max_speed;
     let mut capped = 0u64;
@@ -307,24 +312,25 @@ pub fn coupling_pass(
         if let Some(m) = body.motion.as_mut() {
             match body.kind {
                 BodyKind::Dynamic => {
-                    // Artificial added mass m_a = ½ρ0V: the substep's velocity change uses
-                    // m + m_a, m(Δv) = m/(m + m_a)·(F + mg)dt. This keeps light bodies stable
-                    // where the explicit exchange would overshoot (the fluid layer that a
-                    // substep accelerates can outweigh a light body); at rest (F = −mg) it
-                    // changes nothing.
-                    let w = if m.mass > 0.0 {
-                        m.mass / (m.mass + 0.5 * rho0 * m.volume)
+                    let wetted = loads.wetted.get(b).copied().unwrap_or(0.0);
+                    let ratio = if m.mass > 0.0 {
+                        0.5 * rho0 * m.volume * wetted / m.mass
                     } else {
-                        1.0
+                        0.0
                     };
-                    let weight = m.gravity * (m.mass * dt);
-                    handed = (handed + weight) * w - weight;
-                    handed_angular *= w;
+                    let (force, torque) = added_mass_predictor(
+                        ratio,
+                        (f, t),
+                        (body.handed_force, body.handed_torque),
+                    );
+                    handed = force * dt;
+                    handed_angular = torque * dt;
                     // Guard (not in the paper): the fluid changes a body's velocity in one
                     // substep by at most the fastest fluid speed plus the body's own speed (it
                     // can at most carry the body along). Fluid squeezed between a light body
                     // and a wall can otherwise spike: measured, a 1.6 t car pressed onto the
-                    // street by debris got 23.5 MN in one frame and flew off at 46 m/s.
+                    // street by debris got 23.5 MN in one frame and flew off at 46 m/s. Each
+                    // time it acts it is counted in `SphDiagnostics::capped_body_loads`.
                     if m.mass > 0.0 {
                         let cap = fluid_speed + m.linvel.length() + m.gravity.length() * dt;
                         let dv = handed.length() / m.mass;
@@ -335,6 +341,8 @@ pub fn coupling_pass(
                             capped += 1;
                         }
                     }
+                    body.handed_force = handed / dt;
+                    body.handed_torque = handed_angular / dt;
                     m.linvel += m.gravity * dt;
                     m.apply_impulse(handed, handed_angular);
                     m.advance(dt);
@@ -350,9 +358,37 @@ pub fn coupling_pass(
     diag.passes.coupling += 1;
 }
 
+/// The force and torque handed to a dynamic body in a substep, from the fluid's load `(f, t)`
+/// and what was handed in the last substep `(f_last, t_last)`:
+/// `f_n = (f + k·f_last) / (1 + k)` and the same for the torque, with `k = m_a / m`.
+///
+/// This is the artificial-added-mass partitioned scheme (Idelsohn et al. 2009, Förster et al.
+/// 2007's analysis of the added-mass instability): the body's substep acceleration solves
+/// `(m + m_a)·a_n = F_n + m·g + m_a·a_{n−1}` (angular: `(I + k·I)·α_n = τ_n + k·I·α_{n−1}`),
+/// where `m·a − m·g` is what is handed over. The explicit exchange (`k = 0`) is unstable when
+/// the fluid a substep accelerates outweighs the body (`m_A > m`); this one is stable for
+/// `m_a > (m_A − m)/2`. With `m_a = ½ρ0·V·(wetted fraction of the body's samples)`, the added
+/// mass of a sphere when the body is submerged, it acts only through the fluid in contact: a
+/// body in air, or once the load is steady, receives exactly the fluid's load. In between the
+/// handed-over impulse lags the fluid's; the difference telescopes: over any run
+/// `Σ(f_n − F_n)·dt = k·(f_0 − f_N)·dt` for a constant `k` and step, so no momentum is lost.
+/// Not in the paper, which leaves the time integration of the bodies to the rigid solver.
+pub fn added_mass_predictor(
+    k: f32,
+    (f, t): (Vec3, Vec3),
+    (f_last, t_last): (Vec3, Vec3),
+) -> (Vec3, Vec3) {
+    if k.is_finite() && k > 0.0 {
+        let s = 1.0 / (1.0 + k);
+        ((f + k * f_last) * s, (t + k * t_last) * s)
+    } else {
+        (f, t)
+    }
+}
+
 /// After the frame's substeps: sets each dynamic body's share of `ExternalForce` to the
-/// frame's average handed-over load (impulse ÷ simulated time; the added-mass-stabilised
-/// share, see [`coupling_pass`]), which rapier integrates over its step like gravity, and
+/// frame's average handed-over load (impulse ÷ simulated time; for a body in fluid the
+/// added-mass-predicted share, see [`added_mass_predictor`]), which rapier integrates over its step like gravity, and
 /// writes the fluid's average load into [`FluidForces`]. Only this plugin's
 /// share is replaced: a force the game adds to `ExternalForce` is kept.
 pub fn push_loads_to_rapier(

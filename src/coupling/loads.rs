@@ -7,6 +7,8 @@
 //! force on the fluid, pair by pair. Sums run per neighbour-list chunk in parallel into reused
 //! buffers (f64), then over chunks.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use bevy::math::{DVec3, Vec3};
 
 use crate::boundary::BoundarySamples;
@@ -23,6 +25,22 @@ pub struct BodyLoads {
     /// Force (N) and torque (N·m) on each body summed over the passes of this step.
     pub force: Vec<DVec3>,
     pub torque: Vec<DVec3>,
+    /// Per sample: whether a fluid particle has it within its support this step (reused).
+    wet: SampleMarks,
+    /// Per body: the fraction of its samples that fluid touches this step
+    /// ([`Self::measure_wetting`]; 0 where not measured).
+    pub wetted: Vec<f32>,
+}
+
+/// One flag per boundary sample, set from parallel loops (a scratch buffer: a clone starts
+/// empty).
+#[derive(Debug, Default)]
+struct SampleMarks(Vec<AtomicBool>);
+
+impl Clone for SampleMarks {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
 }
 
 /// Where a pass adds the reaction of a pair: `add(sample, force)` with the force on the
@@ -67,6 +85,43 @@ impl BodyLoads {
         self.force.resize(n, DVec3::ZERO);
         self.torque.clear();
         self.torque.resize(n, DVec3::ZERO);
+    }
+
+    /// Fills [`Self::wetted`]: for each dynamic body, the fraction of its samples that lie
+    /// within the kernel support of some fluid particle in `lists` (0 for a body in air, 1
+    /// for one fully submerged); 0 for other bodies. Parallel over the fluid; no allocation
+    /// once the buffers have grown to the sample count.
+    pub fn measure_wetting(&mut self, lists: &NeighbourLists, samples: &BoundarySamples) {
+        self.wetted.clear();
+        self.wetted.resize(samples.bodies.len(), 0.0);
+        let dynamic =
+            |b: &crate::boundary::BoundaryBody| b.kind == crate::boundary::BodyKind::Dynamic;
+        if lists.is_empty() || !samples.bodies.iter().any(dynamic) {
+            return;
+        }
+        if self.wet.0.len() < samples.len() {
+            self.wet
+                .0
+                .resize_with(samples.len(), || AtomicBool::new(false));
+        }
+        for w in &self.wet.0[..samples.len()] {
+            w.store(false, Ordering::Relaxed);
+        }
+        let wet = &self.wet.0;
+        lists.par_for_each(|_, nb| {
+            for &k in nb.boundary {
+                wet[k as usize].store(true, Ordering::Relaxed);
+            }
+        });
+        for (body, out) in samples.bodies.iter().zip(&mut self.wetted) {
+            if dynamic(body) && !body.samples.is_empty() {
+                let n = wet[body.samples.clone()]
+                    .iter()
+                    .filter(|w| w.load(Ordering::Relaxed))
+                    .count();
+                *out = n as f32 / body.samples.len() as f32;
+            }
+        }
     }
 
     /// Runs `f(i, neighbours, sink)` for every fluid particle with boundary neighbours, in
