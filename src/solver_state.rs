@@ -26,6 +26,11 @@ pub struct SolverState {
     pub(crate) keys: Vec<(u64, u32)>,
     pub(crate) perm: Vec<u32>,
     pub(crate) v_tmp: Vec<Vec3>,
+    /// Per particle, this step: the velocity change the viscous wall term gave it through
+    /// Coulomb-friction samples (μ > 0), which the friction pass bounds.
+    pub(crate) friction_wall_drag: Vec<Vec3>,
+    /// The wall grip of the next step, written by the friction pass.
+    pub(crate) grip_tmp: Vec<f32>,
     /// Density rate per particle at the step's start, then after the divergence solve (1/s).
     pub(crate) start_rate: Vec<f32>,
     /// The density solve's estimate of its start error (fraction), for its warm start.

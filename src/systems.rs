@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::boundary::adhesion::boundary_adhesion;
 use crate::boundary::artificial_viscosity::boundary_artificial_viscosity;
 use crate::boundary::contact::{CONTACT_CFL, CONTACT_GAP, limit_wall_approach};
-use crate::boundary::friction::coulomb_friction;
+use crate::boundary::friction::wall_friction;
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
 use crate::config::SphConfig;
 use crate::density::{StartRates, density_and_factor};
@@ -22,7 +22,8 @@ use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density, solve_di
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
 use crate::viscosity::{
-    implicit_viscosity, rigid_rotation, strain_rate, viscous_acceleration, viscous_wall_loads,
+    WallGrip, friction_wall_drag, implicit_viscosity, rigid_rotation, strain_rate,
+    viscous_acceleration, viscous_wall_loads,
 };
 
 /// Marker: this [`StaticBoundary`] was sampled, into body `index` of [`BoundarySamples`] at the
@@ -345,6 +346,14 @@ pub fn viscosity_pass(
     let rho0 = p.rest_density();
     let st = &mut *state;
     let rotation = rigid_rotation(&p.position, &p.velocity, &geo.periodic);
+    let grip = WallGrip {
+        grip: if boundary.any_friction() {
+            &p.wall_grip
+        } else {
+            &[]
+        },
+        samples: &boundary,
+    };
     if time_step.implicit_viscosity {
         let r = implicit_viscosity(
             &st.lists,
@@ -363,6 +372,7 @@ pub fn viscosity_pass(
             &boundary.normal,
             &boundary.depth,
             rotation,
+            grip,
             config.viscosity_tolerance,
             config.max_viscosity_iterations,
             config.viscosity_coarse_correction,
@@ -394,17 +404,34 @@ pub fn viscosity_pass(
             &boundary.normal,
             &boundary.depth,
             rotation,
+            grip,
             &mut p.accel,
+        );
+    }
+    // The wall term used the old velocities (explicit) or the solved ones (implicit).
+    let v_wall = if time_step.implicit_viscosity {
+        &p.accel
+    } else {
+        &p.velocity
+    };
+    if boundary.any_friction() {
+        st.friction_wall_drag.resize(p.len(), Vec3::ZERO);
+        friction_wall_drag(
+            &st.lists,
+            &geo,
+            config.spacing,
+            time_step.dt,
+            &p.position,
+            v_wall,
+            &p.viscosity,
+            &boundary,
+            grip,
+            &mut st.friction_wall_drag,
         );
     }
     if st.loads.active {
         // The reaction of the viscous wall term on the samples, with the velocities the
-        // wall term used: the old ones (explicit) or the solved ones (implicit).
-        let v_wall = if time_step.implicit_viscosity {
-            &p.accel
-        } else {
-            &p.velocity
-        };
+        // wall term used.
         viscous_wall_loads(
             &mut st.loads,
             &st.lists,
@@ -415,6 +442,7 @@ pub fn viscosity_pass(
             v_wall,
             &p.viscosity,
             &boundary,
+            grip,
         );
     }
     std::mem::swap(&mut p.velocity, &mut p.accel);
@@ -558,8 +586,14 @@ pub fn pressure_pass(
     diag.seconds.pressure_solve += t0.elapsed().as_secs_f64();
 }
 
-/// [`crate::SphSystems::Friction`]: eq. 22 against the kernel-weighted wall normal and wall
-/// velocity of the particle's boundary neighbours with μ > 0.
+/// [`crate::SphSystems::Friction`]: eq. 22 as a bound on the wall's whole tangential impulse
+/// ([`wall_friction`]), against the kernel-weighted wall normal, wall velocity and μ of the
+/// particle's boundary neighbours with μ > 0. The normal velocity change the wall delivered
+/// is the pressure push of these samples in both solves of the step,
+/// −dt(κᵢ + κᵛᵢ)Σ_k V_k∇W_ik (eq. 17), along that normal; the tangential one already given is
+/// the viscous wall drag of the viscosity pass (no-slip), which this pass cuts back to μ times
+/// the normal change where it exceeds it (the wall slips) and tops up with eq. 22's static
+/// friction where it does not.
 pub fn friction_pass(
     time_step: Res<SphTimeStep>,
     mut particles: ResMut<FluidParticles>,
@@ -572,10 +606,17 @@ pub fn friction_pass(
     let geo = st.geometry();
     let p = &mut *particles;
     let v = &p.velocity;
+    let dt = time_step.dt;
+    let (x, kappa, kappa_v) = (&p.position, &p.kappa, &p.kappa_v);
+    st.friction_wall_drag.resize(v.len(), Vec3::ZERO);
+    let drag = &st.friction_wall_drag;
     st.v_tmp.resize(v.len(), Vec3::ZERO);
-    st.lists.par_map(&mut st.v_tmp, |i, nb| {
+    let grip_old = &p.wall_grip;
+    st.grip_tmp.resize(v.len(), 1.0);
+    st.lists.par_map2(&mut st.v_tmp, &mut st.grip_tmp, |i, nb| {
         let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
-        for (&b, &w) in nb.boundary.iter().zip(nb.boundary_w) {
+        let mut push = Vec3::ZERO;
+        for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
             let b = b as usize;
             let m = boundary.bodies[boundary.body[b] as usize].friction;
             if m > 0.0 {
@@ -583,14 +624,19 @@ pub fn friction_pass(
                 vw += boundary.velocity[b] * w;
                 mu += m * w;
                 wsum += w;
+                push += geo.periodic.delta(x[i], boundary.position[b]) * (boundary.volume[b] * g);
             }
         }
         if wsum <= 0.0 || n.length_squared() < 1e-12 {
-            return v[i];
+            return (v[i], 1.0);
         }
+        let n = n.normalize();
+        let dv_n = (push * (-dt * (kappa[i] + kappa_v[i]))).dot(n);
         let vw = vw / wsum;
-        vw + coulomb_friction(v[i] - vw, n.normalize(), mu / wsum)
+        let (u, grip) = wall_friction(v[i] - vw, n, mu / wsum, dv_n, drag[i], grip_old[i]);
+        (vw + u, grip)
     });
+    std::mem::swap(&mut p.wall_grip, &mut st.grip_tmp);
     if st.loads.active {
         // Reaction of the friction impulse mᵢΔvᵢ, shared among the friction samples by the
         // same kernel weights that averaged their normals.

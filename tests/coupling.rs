@@ -733,3 +733,101 @@ fn a_body_in_air_falls_at_g_and_rests_with_its_weight() {
         contact[1]
     );
 }
+
+/// A sheet of very viscous liquid (ν = 10 m²/s, 0.15 m deep, periodic in x and z) released on
+/// a 30° incline (gravity tilted) over a floor with Coulomb friction μ. At each of `times`
+/// (s): the mean downhill speed, the mean downhill speed of the layer next to the floor, and
+/// the floor's load (N).
+fn sheet_on_incline(mu: f32, times: &[f64]) -> Vec<(f32, f32, Vec3)> {
+    let size = Vec3::new(0.6, 0.5, 0.3);
+    let angle = 30f32.to_radians();
+    let config = SphConfig {
+        spacing: DX,
+        gravity: Vec3::new(angle.sin(), -angle.cos(), 0.0) * 9.81,
+        domain: Domain::new(Vec3::ZERO, size).with_periodic(true, false, true),
+        ..default()
+    };
+    let mut app = build_app_with_rapier(config);
+    // Periodic in x and z, the tank is a floor and a ceiling.
+    let floor = app
+        .world_mut()
+        .spawn((
+            StaticBoundary::tank(Vec3::ZERO, size).with_friction(mu),
+            FluidForces::default(),
+        ))
+        .id();
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(size.x, 0.15, size.z),
+        FluidMaterial::newtonian(RHO, 10.0),
+    ));
+    start(&mut app);
+    let mut out = Vec::new();
+    for &t in times {
+        common::run_until(&mut app, t);
+        let p = particles(&app);
+        let speed = p.velocity.iter().map(|v| v.x).sum::<f32>() / p.len() as f32;
+        let bottom: Vec<f32> = p
+            .position
+            .iter()
+            .zip(&p.velocity)
+            .filter(|(x, _)| x.y < DX)
+            .map(|(_, v)| v.x)
+            .collect();
+        let slip = bottom.iter().sum::<f32>() / bottom.len() as f32;
+        out.push((
+            speed,
+            slip,
+            app.world().get::<FluidForces>(floor).unwrap().force,
+        ));
+    }
+    assert_clean(&app);
+    out
+}
+
+/// Coulomb friction (eq. 22): on a 30° incline (tan θ = 0.577) a viscous sheet over a floor
+/// with μ = 0.9 is held: the floor's tangential load is tan θ times its normal load (2 %), and
+/// what still moves at 1 s creeps (mean below 50 mm/s; measured 31 mm/s, against 2.4 mm/s for
+/// a no-slip film: the lagged grip's slip, see `wall_friction`). With μ = 0.3 it slides at
+/// a = g(sin θ − μ cos θ) = 2.356 m/s² (from 0.5 to 1 s; 20 %, measured 16 % low) with the
+/// floor's tangential load μ times its normal one (15 %, measured 11 % high).
+#[test]
+fn coulomb_friction_holds_below_and_slides_above_the_friction_angle() {
+    let angle = 30f32.to_radians();
+    let held = sheet_on_incline(0.9, &[0.25, 1.0]);
+    let slide = sheet_on_incline(0.3, &[0.5, 1.0]);
+    let expected = 9.81 * (angle.sin() - 0.3 * angle.cos());
+    let a = (slide[1].0 - slide[0].0) / 0.5;
+    let ratio = |l: Vec3| -l.x / l.y;
+    println!(
+        "Coulomb incline (30°): μ = 0.9: mean {:.4} m/s at 0.25 s, {:.4} m/s at 1 s, floor layer {:.4} m/s, load ratio {:.3} (tan θ 0.577); μ = 0.3: mean {:.4} → {:.4} m/s from 0.5 to 1 s, a = {a:.3} m/s² (expected {expected:.3}, error {:.2} %), floor layer {:.4} m/s, load ratio {:.3} (μ 0.3)",
+        held[0].0,
+        held[1].0,
+        held[1].1,
+        ratio(held[1].2),
+        slide[0].0,
+        slide[1].0,
+        (a - expected).abs() / expected * 100.0,
+        slide[1].1,
+        ratio(slide[1].2)
+    );
+    assert!(
+        (ratio(held[1].2) - angle.tan()).abs() < 0.02 * angle.tan(),
+        "tangential / normal floor load {} under the held sheet",
+        ratio(held[1].2)
+    );
+    assert!(
+        held[1].0.abs() < 0.05,
+        "the held sheet moves at {} m/s",
+        held[1].0
+    );
+    assert!(
+        (a - expected).abs() < 0.2 * expected,
+        "the sliding sheet accelerates at {a} m/s²"
+    );
+    assert!(
+        (ratio(slide[1].2) - 0.3).abs() < 0.15 * 0.3,
+        "tangential / normal floor load {} with μ = 0.3",
+        ratio(slide[1].2)
+    );
+}

@@ -191,6 +191,7 @@ pub fn read_body_states(
         Option<&RigidBody>,
         Has<FluidForces>,
     )>,
+    reporting: Query<(), With<FluidForces>>,
     rapier: Query<&RapierConfiguration>,
 ) {
     let gravity = rapier.iter().next().map_or(config.gravity, |c| c.gravity);
@@ -199,7 +200,7 @@ pub fn read_body_states(
         let (Some(entity), Some(m)) = (body.entity, body.motion.as_mut()) else {
             // A StaticBoundary: its load is reported when its entity asks for it.
             if let Some(e) = body.entity {
-                body.report = bodies.get(e).is_ok_and(|q| q.5);
+                body.report = reporting.contains(e);
             }
             continue;
         };

@@ -37,6 +37,9 @@ pub struct FluidParticles {
     pub(crate) kappa: Vec<f32>,
     /// Divergence-solver stiffness κᵛᵢ (m²/s²), kept for the warm start.
     pub(crate) kappa_v: Vec<f32>,
+    /// Grip on Coulomb-friction walls (1: held by static friction, 0: sliding), see
+    /// [`crate::viscosity::WallGrip`].
+    pub(crate) wall_grip: Vec<f32>,
     /// Scratch: predicted density ratio ρ*/ρ0 or density rate.
     pub(crate) scratch: Vec<f32>,
     /// Scratch: acceleration (m/s²).
@@ -124,6 +127,7 @@ impl FluidParticles {
         self.factor.push(0.0);
         self.kappa.push(0.0);
         self.kappa_v.push(0.0);
+        self.wall_grip.push(1.0);
         self.scratch.push(0.0);
         self.accel.push(Vec3::ZERO);
         self.viscous_change.push(Vec3::ZERO);
@@ -148,6 +152,7 @@ impl FluidParticles {
         apply(&mut self.factor, perm, &mut tmp.f);
         apply(&mut self.kappa, perm, &mut tmp.f);
         apply(&mut self.kappa_v, perm, &mut tmp.f);
+        apply(&mut self.wall_grip, perm, &mut tmp.f);
         apply(&mut self.viscous_change, perm, &mut tmp.v3);
         apply(&mut self.material, perm, &mut tmp.u);
     }
@@ -230,6 +235,7 @@ impl FluidParticles {
         filt(&mut self.factor, keep);
         filt(&mut self.kappa, keep);
         filt(&mut self.kappa_v, keep);
+        filt(&mut self.wall_grip, keep);
         filt(&mut self.viscous_change, keep);
         filt(&mut self.scratch, keep);
         filt(&mut self.material, keep);

@@ -5,7 +5,7 @@ use crate::coupling::BodyLoads;
 use crate::density::StepGeometry;
 use crate::neighbours::NeighbourLists;
 
-use super::{fluid_coefficient, wall_coefficient, wall_coefficients};
+use super::{WallGrip, fluid_coefficient, wall_coefficient, wall_coefficients};
 
 /// Predicted velocity v* = v + dt·(g + (1/ρ)∇·φ) (eq. 25), written to `v_star`.
 ///
@@ -45,6 +45,7 @@ pub fn viscous_acceleration(
     normalb: &[Vec3],
     depthb: &[f32],
     rotation: Vec3,
+    grip: WallGrip<'_>,
     v_star: &mut [Vec3],
 ) {
     let h = geo.kernel.support();
@@ -68,7 +69,7 @@ pub fn viscous_acceleration(
             let d = geo.periodic.delta(xi, xb[b]);
             let (c, plain) =
                 wall_coefficients(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
-            acc -= (vi - vb[b]) * c;
+            acc -= (vi - vb[b]) * (c * grip.factor(i, b));
             moment += d * plain;
         }
         vi + dt * (gravity + acc + rotation.cross(moment))
@@ -107,6 +108,7 @@ pub fn viscous_wall_loads(
     v: &[Vec3],
     nu: &[f32],
     samples: &BoundarySamples,
+    grip: WallGrip<'_>,
 ) {
     let h = geo.kernel.support();
     let eta2 = 0.01 * h * h;
@@ -127,7 +129,51 @@ pub fn viscous_wall_loads(
                 d_floor,
                 eta2,
             );
-            sink.add(b, a * -mass);
+            sink.add(b, a * (-mass * grip.factor(i, b)));
         }
+    });
+}
+
+/// The velocity change dt·aᵢ that the viscous wall term of [`viscous_acceleration`] gives
+/// each particle through the samples of bodies with Coulomb friction (μ > 0), with the
+/// velocities `v` the wall term used: the part of the wall's tangential impulse that the
+/// friction pass bounds by μ times the normal one ([`crate::boundary::friction`]).
+#[allow(clippy::too_many_arguments)]
+pub fn friction_wall_drag(
+    lists: &NeighbourLists,
+    geo: &StepGeometry,
+    spacing: f32,
+    dt: f32,
+    x: &[Vec3],
+    v: &[Vec3],
+    nu: &[f32],
+    samples: &BoundarySamples,
+    grip: WallGrip<'_>,
+    out: &mut [Vec3],
+) {
+    let h = geo.kernel.support();
+    let eta2 = 0.01 * h * h;
+    let d_floor = 0.25 * spacing;
+    lists.par_map(out, |i, nb| {
+        let mut dv = Vec3::ZERO;
+        for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+            let b = b as usize;
+            if samples.bodies[samples.body[b] as usize].friction > 0.0 {
+                let d = geo.periodic.delta(x[i], samples.position[b]);
+                dv += grip.factor(i, b)
+                    * wall_term(
+                        d,
+                        g,
+                        v[i] - samples.velocity[b],
+                        nu[i],
+                        samples.volume[b],
+                        samples.normal[b],
+                        samples.depth[b],
+                        d_floor,
+                        eta2,
+                    );
+            }
+        }
+        dv * dt
     });
 }

@@ -5,7 +5,7 @@ use crate::density::StepGeometry;
 use crate::neighbours::{CHUNK, NeighbourLists, PairValues};
 
 use super::coarse::{CoarseCorrection, sum};
-use super::{fluid_coefficient, wall_coefficients};
+use super::{WallGrip, fluid_coefficient, wall_coefficients};
 
 /// Jacobi-scaled stiffness max Dᵢ = 1 + dt·Σcᵢⱼ above which the solve adds the coarse
 /// correction of [`CoarseCorrection`] (below it Jacobi converges in a few iterations and the
@@ -89,6 +89,7 @@ pub fn implicit_viscosity(
     normalb: &[Vec3],
     depthb: &[f32],
     rotation: Vec3,
+    grip: WallGrip<'_>,
     tolerance: f32,
     max_iterations: u32,
     coarse_correction: bool,
@@ -131,6 +132,7 @@ pub fn implicit_viscosity(
                 let d = geo.periodic.delta(xi, xb[b]);
                 let (c, plain) =
                     wall_coefficients(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
+                let c = c * grip.factor(i, b);
                 sum += c;
                 wall += vb[b] * c;
                 moment += d * plain;

@@ -13,10 +13,37 @@ mod coarse;
 mod implicit;
 mod strain_rate;
 
-pub use acceleration::{viscous_acceleration, viscous_wall_loads};
+pub use acceleration::{friction_wall_drag, viscous_acceleration, viscous_wall_loads};
 pub use coarse::CoarseCorrection;
 pub use implicit::{COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, implicit_viscosity};
 pub use strain_rate::strain_rate;
+
+use crate::boundary::BoundarySamples;
+
+/// How much of the no-slip viscous wall term acts between a particle and a sample: all of it,
+/// except at samples of bodies with Coulomb friction (μ > 0), where it is the particle's grip
+/// (1: held by static friction, the wall is no-slip for it; 0: sliding, the wall is a slip
+/// wall and eq. 22 gives the tangential stress; see [`crate::boundary::friction`]).
+#[derive(Clone, Copy)]
+pub struct WallGrip<'a> {
+    /// Per particle; empty: every particle grips (no friction body).
+    pub grip: &'a [f32],
+    pub samples: &'a BoundarySamples,
+}
+
+impl WallGrip<'_> {
+    /// The factor of the wall term between particle `i` and sample `k`.
+    #[inline(always)]
+    pub fn factor(&self, i: usize, k: usize) -> f32 {
+        if self.grip.is_empty()
+            || self.samples.bodies[self.samples.body[k] as usize].friction <= 0.0
+        {
+            1.0
+        } else {
+            self.grip[i]
+        }
+    }
+}
 
 use bevy::math::{DMat3, DVec3, Vec3};
 use rayon::prelude::*;
