@@ -636,10 +636,12 @@ fn floating_draft_with_rapier_variable_timestep() {
 /// pool falls at g (0.5 %), the plugin hands it no force at all while no fluid touches it,
 /// and resting on a dry rapier floor it presses on it as hard as a twin box without the
 /// plugin's boundary does (rapier's contact force event, 0.5 %; it reads 1.25 × m·g for both
-/// at this step, rapier's own convention).
+/// at this step, rapier's own convention). A third box that rapier lets fall asleep on its
+/// floor is not predicted to move on (its samples' speed stays below 1 mm/s): the fluid's
+/// step is not cut by a body at rest.
 #[test]
 fn a_body_in_air_falls_at_g_and_rests_with_its_weight() {
-    let size = Vec3::new(2.4, 2.0, 1.6);
+    let size = Vec3::new(2.4, 2.0, 2.4);
     let mut app = tank_only(size, G);
     app.world_mut().spawn(FluidBlock::new(
         Vec3::ZERO,
@@ -651,7 +653,7 @@ fn a_body_in_air_falls_at_g_and_rests_with_its_weight() {
     // Two dry rapier floors (not fluid boundaries), tops at y = 0.5, and a box above each:
     // one a fluid boundary, its twin not.
     let mut pairs = Vec::new();
-    for (z, boundary) in [(0.4, true), (1.2, false)] {
+    for (z, boundary) in [(0.4, true), (1.2, false), (2.0, true)] {
         let floor = app
             .world_mut()
             .spawn((
@@ -664,13 +666,15 @@ fn a_body_in_air_falls_at_g_and_rests_with_its_weight() {
             RigidBody::Dynamic,
             Collider::cuboid(half, half, half),
             ColliderMassProperties::Density(density),
-            Sleeping::disabled(),
             ActiveEvents::CONTACT_FORCE_EVENTS,
             ContactForceEventThreshold(0.0),
             Transform::from_xyz(1.8, 1.5, z),
         ));
         if boundary {
             e.insert(SphBoundary::default());
+        }
+        if z < 2.0 {
+            e.insert(Sleeping::disabled());
         }
         pairs.push((e.id(), floor));
     }
@@ -682,7 +686,7 @@ fn a_body_in_air_falls_at_g_and_rests_with_its_weight() {
         .get_cursor();
     let mut speeds = Vec::new();
     let mut largest_handed = 0.0f32;
-    let mut contact = [Vec3::ZERO; 2];
+    let mut contact = [Vec3::ZERO; 3];
     for _ in 0..60 {
         app.update();
         let w = app.world();
@@ -731,6 +735,20 @@ fn a_body_in_air_falls_at_g_and_rests_with_its_weight() {
         "the box presses with {:?} against {:?}",
         contact[0],
         contact[1]
+    );
+    // Within a frame a body is predicted with gravity but without rapier's contacts, so its
+    // samples reach g·frame; rapier's next step puts it back. After rapier has let it fall
+    // asleep (no more writes to its pose or velocity) that must still hold.
+    run_frames(&mut app, 160);
+    let sample_speed = app.world().resource::<BoundarySamples>().max_speed();
+    let bound = 9.81 * FRAME as f32 * 1.01;
+    println!(
+        "after 5.5 s resting (rapier may let it sleep): fastest sample {sample_speed:.3} m/s (one frame of gravity: {:.3} m/s)",
+        9.81 * FRAME
+    );
+    assert!(
+        sample_speed < bound,
+        "a resting body's samples move at {sample_speed} m/s"
     );
 }
 

@@ -4,7 +4,7 @@ use bevy::math::{Quat, Vec3};
 use bevy::prelude::*;
 use bevy_rapier3d::prelude::{
     Collider, ColliderMassProperties, ExternalForce, GravityScale, RapierConfiguration,
-    ReadMassProperties, RigidBody, Velocity,
+    RapierContextSimulation, ReadMassProperties, RigidBody, Velocity,
 };
 
 use rayon::prelude::*;
@@ -177,8 +177,12 @@ pub fn sync_collider_boundaries(
 }
 
 /// Reads, once per frame, the pose, velocity and mass of every collider body from its
-/// entity (see the scheme in [`crate::coupling`]). A kinematic position-based body gets its
-/// velocity from the change of pose since the last read.
+/// entity (see the scheme in [`crate::coupling`]): whenever rapier has stepped since the last
+/// read (its simulation context changed), and otherwise for bodies whose `Transform` or
+/// `Velocity` was written (the game moved them). A body at rest, whose pose rapier leaves
+/// unchanged, is so read again too: its prediction (gravity without rapier's contacts) does
+/// not carry on past rapier's step. A kinematic position-based body gets its velocity from
+/// the change of pose since the last read.
 #[allow(clippy::type_complexity)]
 pub fn read_body_states(
     config: Res<SphConfig>,
@@ -193,8 +197,10 @@ pub fn read_body_states(
     )>,
     reporting: Query<(), With<FluidForces>>,
     rapier: Query<&RapierConfiguration>,
+    simulation: Query<Ref<RapierContextSimulation>>,
 ) {
     let gravity = rapier.iter().next().map_or(config.gravity, |c| c.gravity);
+    let rapier_stepped = simulation.iter().any(|s| s.is_changed());
     let mut moved_any = false;
     for body in &mut samples.bodies {
         let (Some(entity), Some(m)) = (body.entity, body.motion.as_mut()) else {
@@ -221,7 +227,8 @@ pub fn read_body_states(
         };
         let moved = t.translation != m.read_translation || t.rotation != m.read_rotation;
         let vel_changed = vel.as_ref().is_some_and(|v| v.is_changed());
-        if !(moved || vel_changed) {
+        let stepped = rapier_stepped && body.kind == BodyKind::Dynamic;
+        if !(moved || vel_changed || stepped) {
             continue;
         }
         moved_any = true;
@@ -245,7 +252,7 @@ pub fn read_body_states(
                 }
             }
         }
-        if moved {
+        if moved || stepped {
             m.translation = t.translation;
             m.rotation = t.rotation;
             m.read_translation = t.translation;
