@@ -608,15 +608,43 @@ pub fn friction_pass(
     let v = &p.velocity;
     let dt = time_step.dt;
     let (x, kappa, kappa_v) = (&p.position, &p.kappa, &p.kappa_v);
+    // The wall's normal velocity change on each particle in contact (−1: none): the pressure
+    // push of both solves plus the normal part of the viscous wall drag (which carries much
+    // of the load under a held, very viscous sheet: counting the pressure alone gave half the
+    // normal load and a sheet that crept at 30 mm/s with μ > tan θ). Then its kernel average
+    // over the contact layer, so that the bound follows the wall's normal stress rather than
+    // particle-to-particle noise in the pressure (seen as a quarter of a wall layer below 30 %
+    // of the mean pressure).
     st.friction_wall_drag.resize(v.len(), Vec3::ZERO);
     let drag = &st.friction_wall_drag;
+    st.friction_push.resize(v.len(), -1.0);
+    st.lists.par_map(&mut st.friction_push, |i, nb| {
+        let (mut n, mut push) = (Vec3::ZERO, Vec3::ZERO);
+        for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
+            let b = b as usize;
+            if boundary.bodies[boundary.body[b] as usize].friction > 0.0 {
+                n += boundary.normal[b] * w;
+                push += geo.periodic.delta(x[i], boundary.position[b]) * (boundary.volume[b] * g);
+            }
+        }
+        if n.length_squared() < 1e-12 {
+            return -1.0;
+        }
+        // The pressure push of both solves and the normal part of the viscous wall drag.
+        let n = n.normalize();
+        ((push * (-dt * (kappa[i] + kappa_v[i]))).dot(n) + drag[i].dot(n).max(0.0)).max(0.0)
+    });
+    let push_of = &st.friction_push;
+    let w0 = geo.kernel.w_zero();
     st.v_tmp.resize(v.len(), Vec3::ZERO);
     let grip_old = &p.wall_grip;
     st.grip_tmp.resize(v.len(), 1.0);
     st.lists.par_map2(&mut st.v_tmp, &mut st.grip_tmp, |i, nb| {
+        if push_of[i] < 0.0 {
+            return (v[i], 1.0);
+        }
         let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
-        let mut push = Vec3::ZERO;
-        for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
+        for (&b, &w) in nb.boundary.iter().zip(nb.boundary_w) {
             let b = b as usize;
             let m = boundary.bodies[boundary.body[b] as usize].friction;
             if m > 0.0 {
@@ -624,16 +652,19 @@ pub fn friction_pass(
                 vw += boundary.velocity[b] * w;
                 mu += m * w;
                 wsum += w;
-                push += geo.periodic.delta(x[i], boundary.position[b]) * (boundary.volume[b] * g);
             }
         }
-        if wsum <= 0.0 || n.length_squared() < 1e-12 {
-            return (v[i], 1.0);
+        let (mut push, mut weight) = (push_of[i] * w0, w0);
+        for (&j, &w) in nb.fluid.iter().zip(nb.fluid_w) {
+            let pj = push_of[j as usize];
+            if pj >= 0.0 {
+                push += pj * w;
+                weight += w;
+            }
         }
         let n = n.normalize();
-        let dv_n = (push * (-dt * (kappa[i] + kappa_v[i]))).dot(n);
         let vw = vw / wsum;
-        let (u, grip) = wall_friction(v[i] - vw, n, mu / wsum, dv_n, drag[i], grip_old[i]);
+        let (u, grip) = wall_friction(v[i] - vw, n, mu / wsum, push / weight, drag[i], grip_old[i]);
         (vw + u, grip)
     });
     std::mem::swap(&mut p.wall_grip, &mut st.grip_tmp);

@@ -636,9 +636,9 @@ fn floating_draft_with_rapier_variable_timestep() {
 /// pool falls at g (0.5 %), the plugin hands it no force at all while no fluid touches it,
 /// and resting on a dry rapier floor it presses on it as hard as a twin box without the
 /// plugin's boundary does (rapier's contact force event, 0.5 %; it reads 1.25 × m·g for both
-/// at this step, rapier's own convention). A third box that rapier lets fall asleep on its
-/// floor is not predicted to move on (its samples' speed stays below 1 mm/s): the fluid's
-/// step is not cut by a body at rest.
+/// at this step, rapier's own convention). A third box resting on its floor for 5.5 s (rapier
+/// may let it sleep) is not predicted to move on: its samples stay within one frame of
+/// gravity (g·frame), so the fluid's step is not cut by a body at rest.
 #[test]
 fn a_body_in_air_falls_at_g_and_rests_with_its_weight() {
     let size = Vec3::new(2.4, 2.0, 2.4);
@@ -803,12 +803,12 @@ fn sheet_on_incline(mu: f32, times: &[f64]) -> Vec<(f32, f32, Vec3)> {
     out
 }
 
-/// Coulomb friction (eq. 22): on a 30° incline (tan θ = 0.577) a viscous sheet over a floor
-/// with μ = 0.9 is held: the floor's tangential load is tan θ times its normal load (2 %), and
-/// what still moves at 1 s creeps (mean below 50 mm/s; measured 31 mm/s, against 2.4 mm/s for
-/// a no-slip film: the lagged grip's slip, see `wall_friction`). With μ = 0.3 it slides at
-/// a = g(sin θ − μ cos θ) = 2.356 m/s² (from 0.5 to 1 s; 20 %, measured 16 % low) with the
-/// floor's tangential load μ times its normal one (15 %, measured 11 % high).
+/// Coulomb friction is Coulomb friction (eq. 22): on a 30° incline (tan θ = 0.577) a viscous
+/// sheet over a floor with μ = 0.9 is held: the layer on the floor does not slip (5 mm/s), the
+/// sheet moves at 10 mm/s at most (a no-slip film of it creeps at 2.4 mm/s on average) and the
+/// floor's tangential load is tan θ times its normal load (2 %). With μ = 0.3 it slides as a
+/// block at a = g(sin θ − μ cos θ) = 2.356 m/s² (from 0.5 to 1 s, 5 %), the floor's tangential
+/// load being μ times its normal one (5 %).
 #[test]
 fn coulomb_friction_holds_below_and_slides_above_the_friction_angle() {
     let angle = 30f32.to_radians();

@@ -23,8 +23,8 @@ pub fn coulomb_friction(u: Vec3, n: Vec3, bound: f32) -> Vec3 {
 
 /// The Coulomb law on a fluid particle at a wall with friction coefficient `mu`, as Bridson
 /// et al. 2002 (the paper's ref. 26) apply it: the wall's tangential velocity change in a step
-/// is at most μ times its normal one, Δvₙ = `dv_n` (the wall's pressure push in the step, ≥ 0)
-/// plus any approach −u·n still to be stopped. `u` is the velocity relative to the wall after
+/// is at most μ times its normal one, Δvₙ = `dv_n` (what the wall pushed the particle away
+/// with in the step, ≥ 0) plus any approach −u·n still to be stopped. `u` is the velocity relative to the wall after
 /// the pressure solve. Returns the new relative velocity and the next step's grip.
 ///
 /// The state is each particle's grip s ∈ [0, 1], the share of the no-slip viscous wall term
@@ -34,10 +34,12 @@ pub fn coulomb_friction(u: Vec3, n: Vec3, bound: f32) -> Vec3 {
 /// - |dragₜ| ≤ μΔvₙ: static friction; the rest of the bound, μΔvₙ − |dragₜ|, stops any slip
 ///   left ([`coulomb_friction`]); the grip grows back towards 1 (s·μΔvₙ/|dragₜ|);
 /// - |dragₜ| > μΔvₙ: the wall cannot hold the fluid; it slips, and the grip becomes
-///   s·μΔvₙ/|dragₜ|, so that the drag, and with it the wall's tangential load, settles at
-///   μΔvₙ (kinetic friction, one step behind). Giving the excess back within the step instead
-///   was tried: the implicit solve spreads the drag over the fluid above, and returning it to
-///   the wall layer alone made that layer run ahead of the fluid (a held sheet never stopped).
+///   s·μΔvₙ/|dragₜ|, so that the next step's drag comes near μΔvₙ. A particle already
+///   sliding (s < 1) gets the excess of this step's drag back, so the wall's tangential change
+///   is exactly μΔvₙ (kinetic friction). At the step a held particle lets go (s = 1) the
+///   excess stands: it is the no-slip hold on all the fluid above, which an implicit solve
+///   spread over it, and giving it back to the wall layer alone made that layer run ahead of
+///   the fluid (a sheet with μ > tan θ never came to rest).
 ///
 /// Departure from the text, which bounds the change by μ|u·n|, the approach speed left after
 /// the pressure projection: the pressure removes that approach first, so fluid that the
@@ -61,6 +63,15 @@ pub fn wall_friction(u: Vec3, n: Vec3, mu: f32, dv_n: f32, drag: Vec3, grip: f32
     } else {
         // The no-slip drag exceeds μΔvₙ: the wall lets the fluid slip, and its grip shrinks
         // so that the next step's drag meets the bound.
+        let drag_t = drag - drag.dot(n) * n;
+        // Sliding already (grip < 1): the excess of the lagged drag is given back, so the
+        // wall's tangential change is μΔvₙ. Not at the step a held particle lets go, when the
+        // full no-slip drag of the fluid above would be returned to it alone.
+        let u = if grip < 1.0 {
+            u + drag_t * (bound / d - 1.0)
+        } else {
+            u
+        };
         (u, grip * bound / d)
     }
 }
