@@ -422,3 +422,46 @@ fn experiment_1_runs_at_the_velocity_cfl_step() {
     assert!(explicit.steps > 4000);
     assert!(last <= 1.01 * explicit_limit);
 }
+
+/// Shells that do not leak: 3 m of honey (Cross, ν0 = 2 m²/s) at rest in the honey example's
+/// bowl, a single-layer sampled mesh (a 5.2 m hemisphere) at the default sample spacing: after
+/// 5 s no particle has left the domain or crossed the shell (none outside a sphere of the
+/// bowl's radius plus Δ/2).
+#[test]
+fn a_sampled_bowl_holds_deep_honey_at_the_default_sampling() {
+    let text = r#"Scene(
+        name: "deep_bowl",
+        duration: 5.0,
+        domain: (min: (0.0, 0.0, 0.0), max: (12.0, 12.0, 12.0)),
+        solver: (spacing: 0.18, viscosity: Implicit),
+        fluids: [
+            Block(
+                min: (0.8, 0.5, 0.8), max: (11.2, 3.5, 11.2),
+                within: (center: (6.0, 5.7, 6.0), radius: 5.11),
+                material: Cross(density: 1420.0, nu0: 2.0, nu_inf: 0.2, i: 1.0, n: 0.5),
+            ),
+        ],
+        bodies: [
+            (name: "bowl", shape: Mesh(path: "../meshes/bowl.obj"), position: (6.0, 5.7, 6.0)),
+        ],
+    )"#;
+    let scene = SceneFile::parse(text).expect("scene parses");
+    let mut app = scene_app(&scene, None);
+    let n = start(&mut app);
+    run_until(&mut app, 5.0);
+    let p = particles(&app);
+    let centre = Vec3::new(6.0, 5.7, 6.0);
+    let outside = p
+        .position
+        .iter()
+        .filter(|x| x.distance(centre) > 5.2 + 0.09)
+        .count();
+    let d = diagnostics(&app);
+    println!(
+        "deep bowl: {n} particles, after 5 s {} escaped and {outside} outside the shell; {} steps",
+        d.escaped, d.steps
+    );
+    assert_eq!(d.escaped, 0, "particles left through the bowl");
+    assert_eq!(outside, 0, "particles crossed the bowl's shell");
+    assert_eq!(d.nan_count, 0);
+}

@@ -34,11 +34,11 @@ pub struct SphBoundary {
     /// body keeps (the paper's remark on eq. 17). 0 (default) drops it, as eq. 12 does at the
     /// free surface; 1 lets under-dense liquid beside the body pull itself onto it.
     pub adhesion: f32,
-    /// Sample spacing relative to the fluid spacing Δ: samples are at least
-    /// `spacing_factor`·0.8·Δ apart (Poisson-disk radius; the default 1 gives ≈ 1.1 samples per
-    /// Δ², with gaps of up to ≈ 0.95Δ between them). Enough for bodies in the fluid; a thin
-    /// shell holding deep fluid needs less: under 2–3 m of honey (the honey example's bowl)
-    /// a particle was pushed through such a gap every second or so, none in 15 s at 0.6.
+    /// Sample spacing relative to the default: samples are at least
+    /// `spacing_factor`·[`POISSON_RADIUS`]·Δ apart (Poisson-disk radius; the default 1 gives
+    /// ≈ 3 samples per Δ², with gaps of up to ≈ 0.57Δ between them: a single-layer shell holds
+    /// deep fluid, e.g. 3 m of honey in a bowl). Above 1 samples a body more coarsely, which
+    /// is cheaper and enough where the fluid is shallow; gaps of about Δ let deep fluid through.
     pub spacing_factor: f32,
     /// Depth of the sample layer below the collider surface, as a fraction of Δ. Fluid keeps
     /// about a spacing from boundary samples, so samples on the surface itself would make the
@@ -119,8 +119,10 @@ impl SphBoundary {
     }
 }
 
-/// Poisson-disk radius as a fraction of the fluid spacing.
-pub const POISSON_RADIUS: f32 = 0.8;
+/// Poisson-disk radius of collider samples as a fraction of the fluid spacing Δ (at
+/// [`SphBoundary::spacing_factor`] 1). At 0.8 (≈ 1.1 samples per Δ², gaps up to ≈ 0.95Δ) 3 m of
+/// honey in a sampled bowl pushed 17 particles through the shell in 5 s; at 0.48 none.
+pub const POISSON_RADIUS: f32 = 0.48;
 
 /// Most samples one sampled collider may take (about 2 GB of samples and neighbour entries).
 /// A larger surface is refused before it is sampled, with an error naming this limit; lattice

@@ -228,7 +228,8 @@ pub struct SceneBody {
     #[serde(default)]
     pub temperature: Option<f32>,
     /// Sample spacing of a collider-sampled body relative to the default
-    /// ([`crate::SphBoundary::spacing_factor`]); below 1 for a thin shell holding deep fluid.
+    /// ([`crate::SphBoundary::spacing_factor`], 1); above 1 for a coarser, cheaper sampling
+    /// where the fluid is shallow.
     #[serde(default = "one")]
     pub spacing_factor: f32,
 }
