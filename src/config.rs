@@ -1,13 +1,15 @@
 //! [`SphConfig`]: resolution, domain, solver tolerances and time stepping, with validation.
 
 use bevy::math::Vec3;
+use bevy::prelude::ReflectResource;
 use bevy::prelude::Resource;
+use bevy::reflect::Reflect;
 
 use crate::error::{SphError, non_negative, positive};
 
 /// Axis-aligned simulation domain (m). Fluid particles more than h beyond it are removed and counted
 /// as escaped; along a periodic axis they wrap around instead.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub struct Domain {
     pub min: Vec3,
     pub max: Vec3,
@@ -39,7 +41,7 @@ impl Domain {
 }
 
 /// How the viscous term (eq. 11) is integrated in time.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Reflect)]
 pub enum ViscositySolver {
     /// Explicit where that is cheap, implicit where it is not: a step is solved implicitly
     /// when the CFL step is more than [`crate::integration::AUTO_IMPLICIT_RATIO`] (10) times
@@ -54,7 +56,8 @@ pub enum ViscositySolver {
 
 /// Global settings of the fluid solver. Insert it before adding [`crate::SphPlugin`]
 /// (or let the plugin insert the default). SI units throughout.
-#[derive(Resource, Clone, Debug, PartialEq)]
+#[derive(Resource, Clone, Debug, PartialEq, Reflect)]
+#[reflect(Resource)]
 pub struct SphConfig {
     /// Particle spacing Δ (m). The kernel support radius is h = 2Δ (paper, Table 1).
     pub spacing: f32,

@@ -1,11 +1,13 @@
 //! [`SphDiagnostics`]: per-step figures, run totals and which passes ran.
 
+use bevy::prelude::ReflectResource;
 use bevy::prelude::Resource;
+use bevy::reflect::Reflect;
 
 use crate::error::SphError;
 
 /// Figures of the last step.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Reflect)]
 pub struct StepStats {
     /// Time step (s).
     pub dt: f32,
@@ -34,7 +36,7 @@ pub struct StepStats {
 }
 
 /// How many times each pass ran (counts of substeps).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Reflect)]
 pub struct PassCounts {
     pub neighbour_search: u64,
     pub z_order_sort: u64,
@@ -60,7 +62,7 @@ pub struct PassCounts {
 }
 
 /// Wall time spent in each pass since start (s), for profiling.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Reflect)]
 pub struct PassSeconds {
     pub neighbour_search: f64,
     pub density: f64,
@@ -73,7 +75,8 @@ pub struct PassSeconds {
 }
 
 /// Diagnostics of the fluid solver, updated every substep.
-#[derive(Resource, Clone, Debug, Default)]
+#[derive(Resource, Clone, Debug, Default, Reflect)]
+#[reflect(Resource)]
 pub struct SphDiagnostics {
     pub last: StepStats,
     pub steps: u64,

@@ -3,7 +3,7 @@
 use std::fmt;
 
 /// What went wrong, naming the offending field and value.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, bevy::reflect::Reflect)]
 pub enum SphError {
     /// A parameter is outside its valid range (`field`, the value, what is required).
     InvalidParameter {

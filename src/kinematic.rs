@@ -12,7 +12,7 @@ use crate::diagnostics::SphDiagnostics;
 pub const MAX_KINEMATIC_SPEED: f32 = 2000.0;
 
 /// How a kinematic body moves, from its pose when the motion starts (t = 0).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Reflect)]
 pub enum Motion {
     /// Rigid rotation about the axis through `center` (m) along `axis`, at `speed` rad/s
     /// (right-handed), reached by a linear rise over the first `spin_up` seconds (0: at full
@@ -34,7 +34,8 @@ pub enum Motion {
 /// Drives a `RigidBody::KinematicVelocityBased` body along its [`Motion`]: each frame the
 /// velocity is set so that the body reaches the pose the motion prescribes at the frame's
 /// end (so errors do not accumulate).
-#[derive(Component, Clone, Debug, PartialEq)]
+#[derive(Component, Clone, Debug, PartialEq, Reflect)]
+#[reflect(Component)]
 pub struct KinematicMotion {
     pub motion: Motion,
     /// Pose at t = 0 (taken from the `Transform` at the first frame).

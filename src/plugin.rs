@@ -66,6 +66,18 @@ impl Plugin for SphPlugin {
             .add_message::<FluidError>()
             .add_message::<FluidEscaped>()
             .add_message::<FluidSpawned>();
+        // Every public component, resource and configuration type, for inspectors, scenes
+        // and the remote protocol.
+        app.register_type::<SphConfig>()
+            .register_type::<SphDiagnostics>()
+            .register_type::<crate::FluidBlock>()
+            .register_type::<crate::FluidEmitter>()
+            .register_type::<crate::StaticBoundary>()
+            .register_type::<crate::SphBoundary>()
+            .register_type::<crate::FluidForces>()
+            .register_type::<crate::KinematicMotion>()
+            .register_type::<crate::FluidMaterial>()
+            .register_type::<crate::SphError>();
 
         let mut substep = Schedule::new(SphSubstep);
         substep.set_executor(SingleThreadedExecutor::new());

@@ -480,3 +480,76 @@ fn spawns_escapes_and_errors_are_messages() {
         heard.errors
     );
 }
+
+/// Bevy reflection: the plugin registers its public components and resources, so an
+/// inspector (or the remote protocol) reads and edits them by field name: here a
+/// `StaticBoundary`'s friction through `ReflectComponent`, and the resources `SphConfig` and
+/// `SphDiagnostics` through `ReflectResource`.
+#[test]
+fn components_and_resources_are_reflected() {
+    use bevy::reflect::{GetPath, TypeRegistry};
+    let mut app = small_scene(FluidMaterial::water(), 0.3);
+    start(&mut app);
+    app.update();
+    let registry = app.world().resource::<AppTypeRegistry>().clone();
+    let registry: &TypeRegistry = &registry.read();
+    for name in [
+        "SphConfig",
+        "SphDiagnostics",
+        "FluidBlock",
+        "FluidEmitter",
+        "StaticBoundary",
+        "SphBoundary",
+        "FluidForces",
+        "KinematicMotion",
+        "FluidMaterial",
+        "CrossModel",
+        "Domain",
+    ] {
+        assert!(
+            registry.get_with_short_type_path(name).is_some(),
+            "{name} is not registered"
+        );
+    }
+    let tank = app
+        .world_mut()
+        .query_filtered::<Entity, With<StaticBoundary>>()
+        .single(app.world())
+        .unwrap();
+    let reflect = registry
+        .get(std::any::TypeId::of::<StaticBoundary>())
+        .and_then(|r| r.data::<ReflectComponent>())
+        .expect("StaticBoundary reflects as a component");
+    let value = reflect.reflect(app.world().entity(tank)).unwrap();
+    let mu = *value
+        .reflect_path("friction")
+        .unwrap()
+        .try_downcast_ref::<f32>()
+        .unwrap();
+    assert_eq!(mu, 0.3);
+    for id in [
+        std::any::TypeId::of::<SphConfig>(),
+        std::any::TypeId::of::<SphDiagnostics>(),
+    ] {
+        assert!(
+            registry
+                .get(id)
+                .is_some_and(|r| r.data::<ReflectResource>().is_some()),
+            "a resource is not registered as one"
+        );
+    }
+    let config: &dyn Reflect = app.world().resource::<SphConfig>();
+    let spacing = *config
+        .reflect_path("spacing")
+        .unwrap()
+        .try_downcast_ref::<f32>()
+        .unwrap();
+    assert_eq!(spacing, 0.05);
+    let diag: &dyn Reflect = app.world().resource::<SphDiagnostics>();
+    let steps = *diag
+        .reflect_path("steps")
+        .unwrap()
+        .try_downcast_ref::<u64>()
+        .unwrap();
+    assert!(steps > 0, "no step counted");
+}

@@ -11,6 +11,8 @@
 
 use bevy::math::{Quat, Vec3};
 use bevy::prelude::Component;
+use bevy::prelude::ReflectComponent;
+use bevy::reflect::Reflect;
 use bevy_rapier3d::parry::shape::{Shape, TypedShape};
 
 use super::poisson::{SurfaceMesh, poisson_disk_samples};
@@ -23,7 +25,8 @@ use super::poisson::{SurfaceMesh, poisson_disk_samples};
 /// fluid and reports its load in [`crate::coupling::FluidForces`]; a fixed body (or a collider
 /// without a rigid body) acts on the fluid only, and reports its load too when it carries
 /// `FluidForces`.
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[derive(Component, Clone, Copy, Debug, PartialEq, Reflect)]
+#[reflect(Component)]
 pub struct SphBoundary {
     /// Coulomb friction coefficient μ ≥ 0 of eq. 22 (0: no friction for this body).
     pub friction: f32,

@@ -12,6 +12,8 @@
 
 use bevy::math::{IVec3, Vec3};
 use bevy::prelude::Component;
+use bevy::prelude::ReflectComponent;
+use bevy::reflect::Reflect;
 
 use crate::config::{Domain, SphConfig};
 use crate::error::SphError;
@@ -19,7 +21,7 @@ use crate::kernel::CubicSpline;
 use crate::neighbours::{Grid, Periodic};
 
 /// Shape of a static solid, axis-aligned (m).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub enum BoundaryShape {
     /// A container whose inside `min..max` holds fluid; walls are sampled outside it on every
     /// face whose axis is not periodic (so with periodic x and z, two plates normal to y).
@@ -29,7 +31,7 @@ pub enum BoundaryShape {
 }
 
 /// How a solid is turned into samples.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub enum BoundarySampling {
     /// One layer with eq. 14 volumes (Akinci et al. 2012).
     Surface,
@@ -42,7 +44,8 @@ pub enum BoundarySampling {
 pub const MAX_LATTICE_CELLS: f64 = 2.0e8;
 
 /// A static solid boundary. Spawn it as a component; the plugin samples it once.
-#[derive(Component, Clone, Debug, PartialEq)]
+#[derive(Component, Clone, Debug, PartialEq, Reflect)]
+#[reflect(Component)]
 pub struct StaticBoundary {
     pub shape: BoundaryShape,
     pub sampling: BoundarySampling,

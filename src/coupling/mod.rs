@@ -32,6 +32,8 @@ pub mod loads;
 
 use bevy::math::Vec3;
 use bevy::prelude::Component;
+use bevy::prelude::ReflectComponent;
+use bevy::reflect::Reflect;
 
 pub use loads::{BodyLoads, LoadSink};
 
@@ -40,7 +42,8 @@ pub use loads::{BodyLoads, LoadSink};
 /// solids: about the world origin). Inserted on dynamic and kinematic [`crate::SphBoundary`]
 /// entities; add it to any other boundary entity (a fixed collider, a
 /// [`crate::StaticBoundary`]) to have its load computed too.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
 pub struct FluidForces {
     pub force: Vec3,
     pub torque: Vec3,

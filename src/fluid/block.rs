@@ -2,6 +2,8 @@
 
 use bevy::math::Vec3;
 use bevy::prelude::Component;
+use bevy::prelude::ReflectComponent;
+use bevy::reflect::Reflect;
 
 use super::material::FluidMaterial;
 use super::particles::FluidParticles;
@@ -14,7 +16,8 @@ use crate::error::SphError;
 /// inside a sphere, to fill a round container at rest). The plugin turns the component into
 /// particles once (the entity keeps a [`FluidBlockSpawned`] marker, or a
 /// [`FluidBlockError`] when the block is invalid).
-#[derive(Component, Clone, Debug, PartialEq)]
+#[derive(Component, Clone, Debug, PartialEq, Reflect)]
+#[reflect(Component)]
 pub struct FluidBlock {
     pub min: Vec3,
     pub max: Vec3,

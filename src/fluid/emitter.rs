@@ -14,7 +14,8 @@ use crate::error::SphError;
 /// at the box's upstream face, from simulated time `start` to `stop` (s). The velocity must
 /// point along one axis of the box (the layer is normal to it); the box's other two extents
 /// give the cross-section of the stream.
-#[derive(Component, Clone, Debug, PartialEq)]
+#[derive(Component, Clone, Debug, PartialEq, Reflect)]
+#[reflect(Component)]
 pub struct FluidEmitter {
     pub min: Vec3,
     pub max: Vec3,

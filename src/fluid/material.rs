@@ -1,10 +1,11 @@
 //! Fluid materials: rest density and the Cross rheology (eq. 4).
 
 use crate::error::{SphError, non_negative, positive};
+use bevy::reflect::Reflect;
 
 /// Cross-model kinematic viscosity, eq. 4: ν(M) = ν∞ + (ν0 − ν∞) / (1 + (I·M)ⁿ).
 /// ν0, ν∞ in m²/s, I in s, n dimensionless. I = 0 gives a Newtonian fluid of viscosity ν0.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub struct CrossModel {
     pub nu0: f32,
     pub nu_inf: f32,
@@ -75,7 +76,7 @@ impl CrossModel {
 /// ν(M, T) = f(T)·ν_Cross(M) with f(T) = min(exp(b·(T_m − T)), f_max) below T_m and 1 above:
 /// the whole Cross curve (ν0 and ν∞) is scaled, so a cold block stays solid-like under shear
 /// too, and a melted one has the paper's values.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub struct ThermalModel {
     /// Thermal diffusivity a = k/(ρc_p) (m²/s).
     pub diffusivity: f32,
@@ -116,7 +117,7 @@ impl ThermalModel {
 }
 
 /// A fluid: rest density ρ0 (kg/m³), its rheology, and optionally its temperature dependence.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub struct FluidMaterial {
     pub rest_density: f32,
     pub rheology: CrossModel,
