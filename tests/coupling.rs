@@ -849,3 +849,39 @@ fn coulomb_friction_holds_below_and_slides_above_the_friction_angle() {
         ratio(slide[1].2)
     );
 }
+
+/// Every `SphBoundary` reports: a fixed plate (a rapier `Fixed` collider, nothing added but
+/// `SphBoundary`) lying on the tank floor under 0.3 m of liquid has the required components
+/// from its spawn, and its `FluidForces` carries the weight of the liquid above it,
+/// ρ0·g·(depth − plate)·area (5 %; measured 3.3 % low).
+#[test]
+fn a_fixed_collider_reports_the_weight_of_the_liquid_above_it() {
+    let (mut app, _) = tank_app(0.3);
+    let half = Vec3::new(0.2, 0.02, 0.2);
+    let plate = app
+        .world_mut()
+        .spawn((
+            RigidBody::Fixed,
+            Collider::cuboid(half.x, half.y, half.z),
+            SphBoundary::default(),
+            Transform::from_xyz(0.48, half.y, 0.48),
+        ))
+        .id();
+    {
+        let e = app.world().entity(plate);
+        assert!(e.contains::<FluidForces>() && e.contains::<ExternalForce>());
+        assert!(e.contains::<Velocity>() && e.contains::<ReadMassProperties>());
+    }
+    start(&mut app);
+    run_frames(&mut app, 40);
+    let load = app.world().get::<FluidForces>(plate).unwrap().force;
+    let expected = RHO * 9.81 * (0.3 - 2.0 * half.y) * 4.0 * half.x * half.z;
+    println!(
+        "fixed plate under 0.3 m: load {load:?} N, expected {expected:.1} N downwards (error {:.1} %)",
+        (-load.y - expected) / expected * 100.0
+    );
+    assert!(
+        (-load.y - expected).abs() < 0.05 * expected,
+        "the plate reports {load:?}"
+    );
+}

@@ -22,11 +22,19 @@ use super::poisson::{SurfaceMesh, poisson_disk_samples};
 /// or a new scale); its samples follow the entity's `Transform` every substep.
 ///
 /// A `RigidBody::Dynamic` receives the fluid's force and torque; a kinematic body moves the
-/// fluid and reports its load in [`crate::coupling::FluidForces`]; a fixed body (or a collider
-/// without a rigid body) acts on the fluid only, and reports its load too when it carries
-/// `FluidForces`.
+/// fluid; a fixed body (or a collider without a rigid body) acts on the fluid only. Each
+/// reports the fluid's load on it in [`crate::coupling::FluidForces`]. Required components
+/// (inserted with their defaults where missing): `FluidForces`, and rapier's `ExternalForce`
+/// (the fluid's share of it is replaced every frame, a game's own share is kept), `Velocity`
+/// and `ReadMassProperties`, which the coupling reads.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Reflect)]
 #[reflect(Component)]
+#[require(
+    crate::coupling::FluidForces,
+    bevy_rapier3d::prelude::ExternalForce,
+    bevy_rapier3d::prelude::Velocity,
+    bevy_rapier3d::prelude::ReadMassProperties
+)]
 pub struct SphBoundary {
     /// Coulomb friction coefficient μ ≥ 0 of eq. 22 (0: no friction for this body).
     pub friction: f32,

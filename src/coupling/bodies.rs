@@ -41,8 +41,8 @@ fn kind_of(body: Option<&RigidBody>) -> BodyKind {
 
 /// Samples colliders whose [`SphBoundary`] is new or whose shape or scale changed, and drops
 /// the samples of removed ones. A shape that cannot be sampled is logged with its entity
-/// and left out. Dynamic bodies get `ExternalForce`, `Velocity` and `ReadMassProperties`,
-/// moving ones [`FluidForces`], when they lack them.
+/// and left out. (`ExternalForce`, `Velocity`, `ReadMassProperties` and [`FluidForces`] come
+/// with `SphBoundary` as required components.)
 #[allow(clippy::type_complexity)]
 pub fn sync_collider_boundaries(
     mut commands: Commands,
@@ -56,12 +56,6 @@ pub fn sync_collider_boundaries(
             Option<&Transform>,
             Option<&SampledCollider>,
             Option<&ColliderMassProperties>,
-            (
-                Has<FluidForces>,
-                Has<ExternalForce>,
-                Has<Velocity>,
-                Has<ReadMassProperties>,
-            ),
         ),
         Or<(Added<SphBoundary>, Changed<Collider>)>,
     >,
@@ -78,7 +72,7 @@ pub fn sync_collider_boundaries(
         return;
     }
     let kernel = CubicSpline::new(config.support_radius());
-    for (entity, boundary, collider, body, transform, sampled, mass_props, has) in &changed {
+    for (entity, boundary, collider, body, transform, sampled, mass_props) in &changed {
         let key = SampledCollider {
             shape: std::sync::Arc::as_ptr(&collider.raw.0) as *const () as usize,
             scale: collider.scale(),
@@ -122,7 +116,6 @@ pub fn sync_collider_boundaries(
             samples.remove_body(i);
         }
         let kind = kind_of(body);
-        let (has_forces, has_force, has_velocity, has_mass) = has;
         let index = samples.add_body(
             Some(entity),
             kind,
@@ -152,27 +145,12 @@ pub fn sync_collider_boundaries(
             motion.inertia_frame = p.principal_inertia_local_frame;
         }
         b.motion = Some(motion);
-        b.report = kind != BodyKind::Static || has_forces;
+        b.report = true;
         b.artificial_viscosity = boundary.artificial_viscosity;
         b.adhesion = boundary.adhesion;
         b.temperature = boundary.temperature;
         samples.place_moving_bodies();
-        let mut e = commands.entity(entity);
-        e.insert(key);
-        if kind != BodyKind::Static && !has_forces {
-            e.insert(FluidForces::default());
-        }
-        if kind == BodyKind::Dynamic {
-            if !has_force {
-                e.insert(ExternalForce::default());
-            }
-            if !has_velocity {
-                e.insert(Velocity::default());
-            }
-            if !has_mass {
-                e.insert(ReadMassProperties::default());
-            }
-        }
+        commands.entity(entity).insert(key);
     }
 }
 

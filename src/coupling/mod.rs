@@ -39,9 +39,8 @@ pub use loads::{BodyLoads, LoadSink};
 
 /// The fluid's load on a boundary body, averaged over the substeps of the last frame that
 /// advanced the fluid: force (N) and torque about the body's centre of mass (N·m; static
-/// solids: about the world origin). Inserted on dynamic and kinematic [`crate::SphBoundary`]
-/// entities; add it to any other boundary entity (a fixed collider, a
-/// [`crate::StaticBoundary`]) to have its load computed too.
+/// solids: about the world origin). Every [`crate::SphBoundary`] entity has it (a required
+/// component); add it to a [`crate::StaticBoundary`] to have that solid's load computed too.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Reflect)]
 #[reflect(Component)]
 pub struct FluidForces {
