@@ -37,7 +37,10 @@ pub struct BoundarySampled {
 /// Turns new [`FluidBlock`]s into particles; a bad block gets [`FluidBlockError`] and a log line.
 pub fn spawn_fluid_blocks(
     mut commands: Commands,
-    blocks: Query<(Entity, &FluidBlock), (Without<FluidBlockSpawned>, Without<FluidBlockError>)>,
+    blocks: Query<
+        (Entity, &FluidBlock, Option<&Transform>),
+        (Without<FluidBlockSpawned>, Without<FluidBlockError>),
+    >,
     config: Res<SphConfig>,
     mut particles: ResMut<FluidParticles>,
     mut diag: ResMut<SphDiagnostics>,
@@ -47,8 +50,9 @@ pub fn spawn_fluid_blocks(
     if blocks.is_empty() || config.validate().is_err() {
         return;
     }
-    for (entity, block) in &blocks {
-        match block.spawn_into(&mut particles, &config) {
+    for (entity, block, placement) in &blocks {
+        let placement = placement.copied().unwrap_or_default();
+        match block.spawn_placed(&mut particles, &config, &placement) {
             Ok(count) => {
                 relax.0 |= count > 0;
                 let moved = particles.separate_coincident(config.spacing);
@@ -76,7 +80,7 @@ pub fn spawn_fluid_blocks(
 /// despawned (or whose `StaticBoundary` was removed).
 pub fn sample_static_boundaries(
     mut commands: Commands,
-    new: Query<(Entity, &StaticBoundary), Without<BoundarySampled>>,
+    new: Query<(Entity, &StaticBoundary, Option<&Transform>), Without<BoundarySampled>>,
     mut removed: RemovedComponents<StaticBoundary>,
     config: Res<SphConfig>,
     mut samples: ResMut<BoundarySamples>,
@@ -93,8 +97,9 @@ pub fn sample_static_boundaries(
     if new.is_empty() || config.validate().is_err() {
         return;
     }
-    for (entity, boundary) in &new {
-        match boundary.sample(&config) {
+    for (entity, boundary, placement) in &new {
+        let placement = placement.copied().unwrap_or_default();
+        match boundary.placed(&placement).and_then(|b| b.sample(&config)) {
             Ok(s) => {
                 let index = samples.add_body(Some(entity), BodyKind::Static, boundary.friction, s);
                 let range = samples.bodies[index].samples.clone();

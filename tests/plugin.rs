@@ -553,3 +553,118 @@ fn components_and_resources_are_reflected() {
         .unwrap();
     assert!(steps > 0, "no step counted");
 }
+
+/// Placed by `Transform`: a fluid block moved and turned by its entity's `Transform`, an
+/// emitter's layers moved by its, a static cuboid moved by its (and a rotated one refused
+/// with an error); the same blocks without a `Transform` stay in the world frame.
+#[test]
+fn blocks_emitters_and_static_boundaries_follow_their_transform() {
+    let config = SphConfig {
+        spacing: 0.05,
+        gravity: Vec3::ZERO,
+        domain: Domain::new(Vec3::ZERO, Vec3::splat(2.0)),
+        ..default()
+    };
+    let mut app = build_app(config);
+    let cube =
+        |x: f32| FluidBlock::new(Vec3::splat(x), Vec3::splat(x + 0.2), FluidMaterial::water());
+    let plain = app.world_mut().spawn(cube(0.1)).id();
+    let moved = app
+        .world_mut()
+        .spawn((cube(0.1), Transform::from_xyz(1.0, 0.0, 0.0)))
+        .id();
+    // Turned by 90° about y around its own origin at (0.5, 1.5, 1.5): local +x points to −z.
+    let turned = app
+        .world_mut()
+        .spawn((
+            cube(0.0).with_velocity(Vec3::new(0.5, 0.0, 0.0)),
+            Transform::from_xyz(0.5, 1.5, 1.5)
+                .with_rotation(Quat::from_rotation_y(90f32.to_radians())),
+        ))
+        .id();
+    app.world_mut().spawn((
+        FluidEmitter {
+            min: Vec3::ZERO,
+            max: Vec3::new(0.1, 0.05, 0.1),
+            velocity: Vec3::new(0.0, 0.5, 0.0),
+            material: FluidMaterial::water(),
+            start: 0.0,
+            stop: 0.01,
+        },
+        Transform::from_xyz(1.5, 1.5, 0.2),
+    ));
+    app.world_mut().spawn((
+        StaticBoundary::cuboid(Vec3::ZERO, Vec3::splat(0.2)),
+        Transform::from_xyz(1.0, 1.0, 1.0),
+    ));
+    start(&mut app);
+    app.update();
+    app.update();
+    let p = particles(&app);
+    let count = |e: Entity| {
+        app.world()
+            .get::<bevy_viscous_sph::fluid::FluidBlockSpawned>(e)
+            .unwrap()
+            .count
+    };
+    assert_eq!(count(plain), 64);
+    assert_eq!(count(moved), 64);
+    let inside = |lo: Vec3, hi: Vec3| {
+        p.position
+            .iter()
+            .filter(|x| x.cmpge(lo).all() && x.cmple(hi).all())
+            .count()
+    };
+    assert_eq!(
+        inside(Vec3::splat(0.1), Vec3::splat(0.3)),
+        64,
+        "the plain block moved"
+    );
+    assert_eq!(
+        inside(Vec3::new(1.1, 0.1, 0.1), Vec3::new(1.3, 0.3, 0.3)),
+        64,
+        "the translated block is not at x + 1"
+    );
+    // The turned block spans x 0.5..0.7, y 1.5..1.7, z 1.3..1.5, moving along −z at 0.5 m/s
+    // (a few frames: the box allows 0.1 m of it).
+    let turned_box = (Vec3::new(0.5, 1.5, 1.2), Vec3::new(0.7, 1.7, 1.5));
+    assert_eq!(
+        inside(turned_box.0, turned_box.1),
+        count(turned),
+        "the turned block is misplaced"
+    );
+    let v = p
+        .position
+        .iter()
+        .zip(&p.velocity)
+        .find(|(x, _)| x.cmpge(turned_box.0).all() && x.cmple(turned_box.1).all())
+        .unwrap()
+        .1;
+    assert!(
+        (*v - Vec3::new(0.0, 0.0, -0.5)).length() < 1e-3,
+        "turned velocity {v}"
+    );
+    assert!(
+        inside(Vec3::new(1.5, 1.5, 0.2), Vec3::new(1.6, 1.6, 0.3)) > 0,
+        "no emitted layer at the emitter's Transform"
+    );
+    let b = app.world().resource::<BoundarySamples>();
+    let (lo, hi) = b
+        .position
+        .iter()
+        .fold((Vec3::MAX, Vec3::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    assert!(
+        lo.cmpgt(Vec3::splat(1.0)).all() && hi.cmplt(Vec3::splat(1.2)).all(),
+        "the cuboid's samples span {lo}..{hi}, not 1.0..1.2"
+    );
+    // A rotated static boundary is refused with an error.
+    app.world_mut().spawn((
+        StaticBoundary::cuboid(Vec3::ZERO, Vec3::splat(0.2)),
+        Transform::from_rotation(Quat::from_rotation_z(0.3)),
+    ));
+    app.update();
+    let error = diagnostics(&app)
+        .error
+        .expect("a rotated static boundary is an error");
+    assert!(error.to_string().contains("rotate"), "{error}");
+}

@@ -10,9 +10,8 @@
 //!   half a spacing beyond the last samples (departure from the single-layer text: it makes the
 //!   rest state exact at walls, which the validation cases need).
 
-use bevy::math::{IVec3, Vec3};
-use bevy::prelude::Component;
-use bevy::prelude::ReflectComponent;
+use bevy::math::{IVec3, Quat, Vec3};
+use bevy::prelude::{Component, ReflectComponent, Transform};
 use bevy::reflect::Reflect;
 
 use crate::config::{Domain, SphConfig};
@@ -43,9 +42,11 @@ pub enum BoundarySampling {
 /// volume over Δ³); past it the box is refused before it is walked.
 pub const MAX_LATTICE_CELLS: f64 = 2.0e8;
 
-/// A static solid boundary. Spawn it as a component; the plugin samples it once.
+/// A static solid boundary. Spawn it as a component; the plugin samples it once, placed by
+/// the entity's `Transform` (translation only, see [`Self::placed`]).
 #[derive(Component, Clone, Debug, PartialEq, Reflect)]
 #[reflect(Component)]
+#[require(Transform)]
 pub struct StaticBoundary {
     pub shape: BoundaryShape,
     pub sampling: BoundarySampling,
@@ -81,6 +82,36 @@ impl StaticBoundary {
             surface_velocity: Vec3::ZERO,
             temperature: None,
         }
+    }
+
+    /// The boundary moved by `placement`, the entity's `Transform` (a required component,
+    /// identity by default): its translation moves the box; the lattice walls stay
+    /// axis-aligned, so a rotation other than the identity is an error (scale is ignored).
+    pub fn placed(&self, placement: &Transform) -> Result<Self, SphError> {
+        let t = placement.translation;
+        if !t.is_finite() {
+            return Err(SphError::InvalidScene(format!(
+                "static boundary: its Transform's translation must be finite, got {t}"
+            )));
+        }
+        if placement.rotation.angle_between(Quat::IDENTITY) > 1e-6 {
+            return Err(SphError::InvalidScene(format!(
+                "static boundary: a Tank or Cuboid is axis-aligned; its Transform may translate it but not rotate it (rotation {}); use a collider with SphBoundary for a rotated solid",
+                placement.rotation
+            )));
+        }
+        let mut b = self.clone();
+        b.shape = match b.shape {
+            BoundaryShape::Tank { min, max } => BoundaryShape::Tank {
+                min: min + t,
+                max: max + t,
+            },
+            BoundaryShape::Cuboid { min, max } => BoundaryShape::Cuboid {
+                min: min + t,
+                max: max + t,
+            },
+        };
+        Ok(b)
     }
 
     /// The surface is held at temperature `t` (K), see [`Self::temperature`].

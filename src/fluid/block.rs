@@ -1,8 +1,7 @@
 //! [`FluidBlock`]: a box of fluid spawned on a cubic lattice at the configured spacing.
 
 use bevy::math::Vec3;
-use bevy::prelude::Component;
-use bevy::prelude::ReflectComponent;
+use bevy::prelude::{Component, ReflectComponent, Transform};
 use bevy::reflect::Reflect;
 
 use super::material::FluidMaterial;
@@ -10,14 +9,18 @@ use super::particles::FluidParticles;
 use crate::config::SphConfig;
 use crate::error::SphError;
 
-/// Spawn this component to add a box of fluid, axis-aligned from `min` to `max` (m).
-/// Particles sit on a cubic lattice of spacing Δ, the first at `min + Δ/2`, so the block
-/// holds ⌊(max − min)/Δ⌋ particles along each axis ([`Self::within_sphere`] keeps only those
-/// inside a sphere, to fill a round container at rest). The plugin turns the component into
-/// particles once (the entity keeps a [`FluidBlockSpawned`] marker, or a
-/// [`FluidBlockError`] when the block is invalid).
+/// Spawn this component to add a box of fluid from `min` to `max` (m), axis-aligned in the
+/// entity's frame: the entity's `Transform` (a required component, identity by default: the
+/// world frame) places it, with its translation and rotation (its scale is ignored; a parent's
+/// transform is not applied). `min`, `max`, the sphere of [`Self::within_sphere`] and the
+/// velocity are in that frame. Particles sit on a cubic lattice of spacing Δ, the first at
+/// `min + Δ/2`, so the block holds ⌊(max − min)/Δ⌋ particles along each axis
+/// ([`Self::within_sphere`] keeps only those inside a sphere, to fill a round container at
+/// rest). The plugin turns the component into particles once (the entity keeps a
+/// [`FluidBlockSpawned`] marker, or a [`FluidBlockError`] when the block is invalid).
 #[derive(Component, Clone, Debug, PartialEq, Reflect)]
 #[reflect(Component)]
+#[require(Transform)]
 pub struct FluidBlock {
     pub min: Vec3,
     pub max: Vec3,
@@ -89,12 +92,31 @@ impl FluidBlock {
             .filter(move |p| sphere.is_none_or(|(c, r)| p.distance_squared(c) <= r * r))
     }
 
-    /// Validates the block against `config` and appends its particles; returns how many.
+    /// Validates the block against `config` and appends its particles in the world frame;
+    /// returns how many.
     pub fn spawn_into(
         &self,
         particles: &mut FluidParticles,
         config: &SphConfig,
     ) -> Result<usize, SphError> {
+        self.spawn_placed(particles, config, &Transform::IDENTITY)
+    }
+
+    /// [`Self::spawn_into`] with the block placed by `placement` (translation and rotation;
+    /// scale ignored).
+    pub fn spawn_placed(
+        &self,
+        particles: &mut FluidParticles,
+        config: &SphConfig,
+        placement: &Transform,
+    ) -> Result<usize, SphError> {
+        let (t, r) = (placement.translation, placement.rotation);
+        if !(t.is_finite() && r.is_finite() && r.is_normalized()) {
+            return Err(SphError::InvalidScene(format!(
+                "fluid block: its Transform must be finite with a unit rotation, got {t}, {r}"
+            )));
+        }
+        let place = |p: Vec3| t + r * p;
         if !(self.min.is_finite() && self.max.is_finite() && self.velocity.is_finite()) {
             return Err(SphError::InvalidScene(
                 "fluid block: min, max and velocity must be finite".into(),
@@ -116,10 +138,24 @@ impl FluidBlock {
             )));
         }
         let d = &config.domain;
-        if !(d.contains(self.min) && d.contains(self.max)) {
+        let corners = (0..8).map(|c| {
+            place(Vec3::new(
+                if c & 1 == 0 { self.min.x } else { self.max.x },
+                if c & 2 == 0 { self.min.y } else { self.max.y },
+                if c & 4 == 0 { self.min.z } else { self.max.z },
+            ))
+        });
+        if !corners.clone().all(|c| d.contains(c)) {
             return Err(SphError::InvalidScene(format!(
-                "fluid block [{}, {}] lies outside the domain [{}, {}]",
-                self.min, self.max, d.min, d.max
+                "fluid block [{}, {}] (placed by its Transform: {}) lies outside the domain [{}, {}]",
+                self.min,
+                self.max,
+                corners
+                    .map(|c| c.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                d.min,
+                d.max
             )));
         }
         let count = self.lattice(config.spacing).count();
@@ -131,8 +167,9 @@ impl FluidBlock {
         }
         let mat = particles.add_material(self.material)?;
         particles.position.reserve(count);
+        let velocity = r * self.velocity;
         for p in self.lattice(config.spacing) {
-            particles.push_at(p, self.velocity, mat, self.temperature);
+            particles.push_at(place(p), velocity, mat, self.temperature);
         }
         Ok(count)
     }

@@ -13,9 +13,12 @@ use crate::error::SphError;
 /// last layer has moved on by one spacing Δ, a new [`FluidBlock`] one layer thick is spawned
 /// at the box's upstream face, from simulated time `start` to `stop` (s). The velocity must
 /// point along one axis of the box (the layer is normal to it); the box's other two extents
-/// give the cross-section of the stream.
+/// give the cross-section of the stream. The box and the velocity are in the frame of the
+/// entity's `Transform` (a required component, identity by default), which places the layers
+/// (translation and rotation).
 #[derive(Component, Clone, Debug, PartialEq, Reflect)]
 #[reflect(Component)]
+#[require(Transform, EmitterState)]
 pub struct FluidEmitter {
     pub min: Vec3,
     pub max: Vec3,
@@ -76,24 +79,19 @@ pub fn run_emitters(
     mut commands: Commands,
     config: Res<SphConfig>,
     mut diag: ResMut<SphDiagnostics>,
-    mut emitters: Query<(Entity, &FluidEmitter, Option<&mut EmitterState>)>,
+    mut emitters: Query<(Entity, &FluidEmitter, &mut EmitterState, Option<&Transform>)>,
 ) {
     let t = diag.simulated_seconds;
-    for (entity, e, state) in &mut emitters {
-        let Some(mut state) = state else {
-            match e.axis() {
-                Ok(_) => {
-                    commands.entity(entity).insert(EmitterState::default());
-                }
-                Err(err) => {
-                    error!("bevy_viscous_sph: emitter {entity}: {err}");
-                    commands.entity(entity).remove::<FluidEmitter>();
-                    diag.error = Some(err);
-                }
+    for (entity, e, mut state, placement) in &mut emitters {
+        let axis = match e.axis() {
+            Ok(axis) => axis,
+            Err(err) => {
+                error!("bevy_viscous_sph: emitter {entity}: {err}");
+                commands.entity(entity).remove::<FluidEmitter>();
+                diag.error = Some(err);
+                continue;
             }
-            continue;
         };
-        let Ok(axis) = e.axis() else { continue };
         if t < e.start || t > e.stop {
             continue;
         }
@@ -103,6 +101,9 @@ pub fn run_emitters(
         }
         state.last = Some(state.last.map_or(t, |last| last + period).max(t - period));
         state.layers += 1;
-        commands.spawn(e.layer(axis, config.spacing));
+        commands.spawn((
+            e.layer(axis, config.spacing),
+            placement.copied().unwrap_or_default(),
+        ));
     }
 }
