@@ -11,13 +11,16 @@ use crate::error::{SphError, non_negative, positive};
 /// as escaped; along a periodic axis they wrap around instead.
 #[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub struct Domain {
+    /// Lowest corner (m).
     pub min: Vec3,
+    /// Highest corner (m).
     pub max: Vec3,
     /// Periodic along x, y, z.
     pub periodic: [bool; 3],
 }
 
 impl Domain {
+    /// The box `min..max` (m), not periodic.
     pub fn new(min: Vec3, max: Vec3) -> Self {
         Self {
             min,
@@ -26,15 +29,18 @@ impl Domain {
         }
     }
 
+    /// The same domain, periodic along the axes given `true`.
     pub fn with_periodic(mut self, x: bool, y: bool, z: bool) -> Self {
         self.periodic = [x, y, z];
         self
     }
 
+    /// Side lengths `max − min` (m).
     pub fn size(&self) -> Vec3 {
         self.max - self.min
     }
 
+    /// Whether `p` lies in the box, faces included.
     pub fn contains(&self, p: Vec3) -> bool {
         p.cmpge(self.min).all() && p.cmple(self.max).all()
     }
@@ -76,12 +82,14 @@ pub struct SphConfig {
     /// velocity's residual, dt times the explicit viscous acceleration), or after
     /// `max_viscosity_iterations` (the step then goes on with the last iterate).
     pub viscosity_tolerance: f32,
+    /// Implicit viscosity: most conjugate-gradient iterations per step; default 200.
     pub max_viscosity_iterations: u32,
     /// Implicit viscosity: add the two-level (coarse) preconditioner to stiff solves
     /// ([`crate::viscosity::CoarseCorrection`]); off, Jacobi alone.
     pub viscosity_coarse_correction: bool,
     /// Largest and smallest time step (s).
     pub max_dt: f32,
+    /// Smallest time step (s); default 1e-7.
     pub min_dt: f32,
     /// Longest frame time accepted (s); a longer frame (a spike) is clamped to this.
     pub max_frame_time: f32,
@@ -97,6 +105,7 @@ pub struct SphConfig {
     /// Divergence solver on (Bender & Koschier's DFSPH) and its tolerance: average
     /// |Dρ/Dt|·dt/ρ0 (fraction).
     pub divergence_solver: bool,
+    /// Divergence solver tolerance: average |Dρ/Dt|·dt/ρ0 (fraction); default 0.1 %.
     pub divergence_tolerance: f32,
     /// Both solvers also stop only once the largest per-particle error is below
     /// `max_error_factor` × their tolerance. The paper and SPlisHSPlasH stop on the mean
@@ -110,7 +119,9 @@ pub struct SphConfig {
     pub max_density_correction: f32,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,
+    /// Most iterations of the density solve; default 100.
     pub max_pressure_iterations: u32,
+    /// Most iterations of the divergence solve; default 100.
     pub max_divergence_iterations: u32,
     /// Numerical speed of sound c_s (m/s) of the boundary artificial viscosity (eq. 18),
     /// used only by bodies with [`crate::SphBoundary::artificial_viscosity`] > 0.

@@ -8,7 +8,9 @@ use crate::neighbours::{NeighbourLists, Neighbours, Periodic};
 /// Geometry shared by every pass of one step: kernel, periodic images, rest volume.
 #[derive(Clone, Copy, Debug)]
 pub struct StepGeometry {
+    /// Cubic B-spline kernel at support h = 2Δ.
     pub kernel: CubicSpline,
+    /// Minimum-image wrapping along the domain's periodic axes.
     pub periodic: Periodic,
     /// Rest volume of a fluid particle V = m/ρ0 = Δ³ (m³).
     pub fluid_volume: f32,
@@ -45,11 +47,14 @@ fn min_factor_denominator(kernel: &CubicSpline, dx: f32) -> f32 {
 pub struct StartRates<'a> {
     /// Fluid and boundary-sample velocities at the start of the step (m/s).
     pub v: &'a [Vec3],
+    /// Boundary-sample velocities at the start of the step (m/s).
     pub vb: &'a [Vec3],
     /// Gravity (m/s²), the step (s) and the density solve's cap on the existing
     /// compression ([`crate::SphConfig::max_density_correction`]).
     pub gravity: Vec3,
+    /// Time step (s).
     pub dt: f32,
+    /// Cap on the existing compression ρ/ρ0 − 1 that one density solve removes (fraction).
     pub max_correction: f32,
     /// Out: Dρᵢ/Dt/ρ0 = Σⱼ V(vᵢ − vⱼ)·∇Wᵢⱼ + Σ_k V_k(vᵢ − v_k)·∇W_ik at `v` (1/s): the
     /// divergence solve's start error.

@@ -13,12 +13,16 @@ pub struct StepStats {
     pub dt: f32,
     /// Mean and largest predicted density error of the density solve (fractions).
     pub avg_density_error: f32,
+    /// Largest predicted density error of the density solve (fraction).
     pub max_density_error: f32,
+    /// Iterations of the density (pressure) solve.
     pub pressure_iterations: u32,
+    /// Iterations of the divergence-free solve (0 when it is off).
     pub divergence_iterations: u32,
     /// Conjugate-gradient iterations and final relative residual of the implicit viscosity
     /// solve (0 when the step was explicit).
     pub viscosity_iterations: u32,
+    /// Final relative residual of the implicit viscosity solve.
     pub viscosity_residual: f32,
     /// The implicit viscosity solve stopped on its cap above the tolerance.
     pub viscosity_unconverged: bool,
@@ -28,6 +32,7 @@ pub struct StepStats {
     pub viscosity_coarse: bool,
     /// Largest particle speed (m/s) and kinetic energy ½Σm|v|² (J) after the step.
     pub max_speed: f32,
+    /// Kinetic energy ½Σm|v|² of the fluid after the step (J).
     pub kinetic_energy: f64,
     /// Non-finite positions or velocities found (and removed) in this step: must stay 0.
     pub nan_count: u32,
@@ -38,19 +43,29 @@ pub struct StepStats {
 /// How many times each pass ran (counts of substeps).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Reflect)]
 pub struct PassCounts {
+    /// Neighbour searches (grid and neighbour lists rebuilt).
     pub neighbour_search: u64,
+    /// Z-order sorts of the particles (every `sort_interval` steps).
     pub z_order_sort: u64,
+    /// Density and α-factor passes (eq. 16).
     pub density: u64,
     /// Steps in which boundary samples contributed (any sample exists).
     pub boundary: u64,
+    /// Divergence-free solves.
     pub divergence_solve: u64,
+    /// Shear-rate and viscosity passes (eq. 10, 3, 4).
     pub strain_rate: u64,
+    /// Viscous velocity updates, explicit or implicit.
     pub viscosity: u64,
     /// Steps whose viscosity was solved implicitly (a subset of `viscosity`).
     pub implicit_viscosity: u64,
+    /// Density (pressure) solves.
     pub pressure_solve: u64,
+    /// Wall friction passes (eq. 22).
     pub friction: u64,
+    /// Position integrations (eq. 30).
     pub integration: u64,
+    /// Fluid–solid coupling passes (loads handed to bodies).
     pub coupling: u64,
     /// Boundary artificial viscosity (eq. 18).
     pub artificial_viscosity: u64,
@@ -58,19 +73,28 @@ pub struct PassCounts {
     pub adhesion: u64,
     /// Heat conduction (fluids with a thermal model), and its sub-steps in all.
     pub heat: u64,
+    /// Heat sub-steps over all heat passes.
     pub heat_substeps: u64,
 }
 
 /// Wall time spent in each pass since start (s), for profiling.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Reflect)]
 pub struct PassSeconds {
+    /// Z-order sort, grid and neighbour lists.
     pub neighbour_search: f64,
+    /// Density, α factors and boundary density (eq. 16).
     pub density: f64,
+    /// Divergence-free solve.
     pub divergence_solve: f64,
+    /// Shear rate, viscosity and boundary artificial viscosity.
     pub viscosity: f64,
+    /// Density (pressure) solve, adhesion included.
     pub pressure_solve: f64,
+    /// Wall friction (eq. 22).
     pub friction: f64,
+    /// Wall contact limit and position integration.
     pub integration: f64,
+    /// Heat conduction.
     pub heat: f64,
 }
 
@@ -78,21 +102,30 @@ pub struct PassSeconds {
 #[derive(Resource, Clone, Debug, Default, Reflect)]
 #[reflect(Resource)]
 pub struct SphDiagnostics {
+    /// Figures of the last step.
     pub last: StepStats,
+    /// Steps taken since start.
     pub steps: u64,
     /// Simulated time (s).
     pub simulated_seconds: f64,
     /// Frame time dropped by the frame clamp and the substep cap (s).
     pub dropped_seconds: f64,
+    /// Sum over steps of the mean density error (fraction); see [`Self::avg_density_error`].
     pub sum_avg_density_error: f64,
+    /// Largest density error of any step (fraction).
     pub max_density_error: f32,
+    /// Density-solver iterations over the run.
     pub sum_pressure_iterations: u64,
+    /// Divergence-solver iterations over the run.
     pub sum_divergence_iterations: u64,
+    /// Implicit viscosity iterations over the run.
     pub sum_viscosity_iterations: u64,
     /// Most iterations one step took in the density, divergence and implicit viscosity
     /// solves (equal to the config's cap when a solve stopped on the cap).
     pub peak_pressure_iterations: u32,
+    /// Most iterations one step took in the divergence solve.
     pub peak_divergence_iterations: u32,
+    /// Most iterations one step took in the implicit viscosity solve.
     pub peak_viscosity_iterations: u32,
     /// Implicit viscosity solves that stopped on the iteration cap.
     pub unconverged_viscosity_solves: u64,
@@ -103,10 +136,15 @@ pub struct SphDiagnostics {
     /// Substeps in which a dynamic body's velocity change from the fluid was capped at the
     /// fastest fluid speed plus its own ([`crate::coupling`]'s guard against squeezed fluid).
     pub capped_body_loads: u64,
+    /// Largest particle speed of any step (m/s).
     pub max_speed: f32,
+    /// Non-finite particles found and removed over the run.
     pub nan_count: u64,
+    /// Particles that left the domain over the run (removed).
     pub escaped: u64,
+    /// How many times each pass ran.
     pub passes: PassCounts,
+    /// Wall time spent in each pass (s).
     pub seconds: PassSeconds,
     /// The last configuration or scene error; while set for the config, the solver does not step.
     pub error: Option<SphError>,
@@ -131,6 +169,7 @@ impl SphDiagnostics {
         }
     }
 
+    /// Mean divergence-solver iterations per step.
     pub fn avg_divergence_iterations(&self) -> f64 {
         if self.steps == 0 {
             0.0
@@ -218,13 +257,16 @@ pub struct FluidError(pub SphError);
 /// removed: how many in that frame (also counted in [`SphDiagnostics::escaped`]).
 #[derive(bevy::prelude::Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FluidEscaped {
+    /// Particles removed in the frame.
     pub count: u64,
 }
 
 /// Sent when a [`crate::FluidBlock`] entity has become `count` particles.
 #[derive(bevy::prelude::Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FluidSpawned {
+    /// The [`crate::FluidBlock`] entity.
     pub block: bevy::prelude::Entity,
+    /// Particles it became.
     pub count: usize,
 }
 

@@ -7,8 +7,11 @@ use std::fmt;
 pub enum SphError {
     /// A parameter is outside its valid range (`field`, the value, what is required).
     InvalidParameter {
+        /// Name of the field.
         field: &'static str,
+        /// Its value (NaN when it is not one number, e.g. a vector).
         value: f64,
+        /// What the field must satisfy.
         requirement: &'static str,
     },
     /// A scene-level problem (no particles, block outside the domain, …).

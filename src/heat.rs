@@ -1,5 +1,5 @@
-//! Heat conduction for fluids with a [`ThermalModel`] (butter on a hot plate): an explicit SPH
-//! Laplacian between fluid particles and from solids held at a fixed temperature, sub-cycled
+//! Heat conduction for fluids with a [`crate::ThermalModel`] (butter on a hot plate): an explicit
+//! SPH Laplacian between fluid particles and from solids held at a fixed temperature, sub-cycled
 //! inside the fluid step so that it never limits the step.
 //!
 //! Not in the paper (its melting butter, experiment 5, gives no heat model); the form is

@@ -48,9 +48,13 @@ pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) 
 /// Outcome of [`integrate_positions`].
 #[derive(Clone, Copy, Debug, Default)]
 pub struct IntegrationStats {
+    /// Largest speed of the kept particles (m/s).
     pub max_speed: f32,
+    /// Kinetic energy ½Σm|v|² of the kept particles (J).
     pub kinetic_energy: f64,
+    /// Particles removed for leaving the domain.
     pub escaped: u32,
+    /// Particles removed for a non-finite position or velocity.
     pub nan_count: u32,
 }
 

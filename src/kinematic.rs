@@ -18,15 +18,21 @@ pub enum Motion {
     /// (right-handed), reached by a linear rise over the first `spin_up` seconds (0: at full
     /// speed from the start). A body off the axis travels on a circle and turns with it.
     Rotate {
+        /// A point on the rotation axis (m).
         center: Vec3,
+        /// Direction of the rotation axis (non-zero; normalised when used).
         axis: Vec3,
+        /// Full angular speed (rad/s).
         speed: f32,
+        /// Duration of the linear rise to full speed (s), ≥ 0.
         spin_up: f32,
     },
     /// Translation through the waypoints (time s, position m), linear between them; the body
     /// rests at the last one, or starts over when `repeat`.
     Path {
+        /// Waypoints (time s, position m), times increasing.
         points: Vec<(f32, Vec3)>,
+        /// Start over at the first waypoint after the last one.
         repeat: bool,
     },
 }
@@ -37,12 +43,14 @@ pub enum Motion {
 #[derive(Component, Clone, Debug, PartialEq, Reflect)]
 #[reflect(Component)]
 pub struct KinematicMotion {
+    /// The prescribed motion.
     pub motion: Motion,
     /// Pose at t = 0 (taken from the `Transform` at the first frame).
     pub origin: Option<Transform>,
 }
 
 impl KinematicMotion {
+    /// Drives the body along `motion`, starting from its pose at the first frame.
     pub fn new(motion: Motion) -> Self {
         Self {
             motion,

@@ -36,6 +36,8 @@
 //! app.update();
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod boundary;
 pub mod config;
 pub mod coupling;

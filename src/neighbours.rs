@@ -25,6 +25,7 @@ pub const CHUNK: usize = 256;
 /// otherwise. Hot loops are generic over it so that the common open case carries no
 /// per-pair check.
 pub trait Image: Copy + Sync {
+    /// xᵢ − xⱼ (m), wrapped to the nearest image along periodic axes.
     fn delta(&self, xi: Vec3, xj: Vec3) -> Vec3;
 }
 
@@ -56,6 +57,7 @@ pub struct Periodic {
 }
 
 impl Periodic {
+    /// The periodic axes of `domain`, with its side lengths as periods.
     pub fn new(domain: &Domain) -> Self {
         let period = domain.size();
         Self {
@@ -423,9 +425,13 @@ impl Grid {
 /// Entries of a run of adjacent cells: indices and positions (one slice per axis).
 #[derive(Clone, Copy, Debug)]
 pub struct Row<'a> {
+    /// Indices of the entries' points (particles or samples).
     pub index: &'a [u32],
+    /// x coordinates of the entries (m).
     pub x: &'a [f32],
+    /// y coordinates of the entries (m).
     pub y: &'a [f32],
+    /// z coordinates of the entries (m).
     pub z: &'a [f32],
 }
 
@@ -450,11 +456,17 @@ struct Chunk {
 /// that ∇ᵢWᵢⱼ = g·(xᵢ − xⱼ).
 #[derive(Clone, Copy, Debug)]
 pub struct Neighbours<'a> {
+    /// Indices of the fluid neighbours.
     pub fluid: &'a [u32],
+    /// W(r) of each fluid neighbour (1/m³).
     pub fluid_w: &'a [f32],
+    /// g = W′(r)/r of each fluid neighbour (1/m⁵).
     pub fluid_g: &'a [f32],
+    /// Indices of the boundary-sample neighbours.
     pub boundary: &'a [u32],
+    /// W(r) of each boundary neighbour (1/m³).
     pub boundary_w: &'a [f32],
+    /// g = W′(r)/r of each boundary neighbour (1/m⁵).
     pub boundary_g: &'a [f32],
 }
 
@@ -812,6 +824,7 @@ impl NeighbourLists {
         checked_view(values, self.boundary_bound, "boundary")
     }
 
+    /// Whether the lists hold no particle.
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }

@@ -21,30 +21,51 @@ pub enum Probe {
     /// Velocity (m/s, three components per point) at `points` evenly spaced points from
     /// `from` to `to` (both included).
     VelocityProfile {
+        /// Name of the series.
         name: String,
+        /// First point (m).
         from: [f32; 3],
+        /// Last point (m).
         to: [f32; 3],
+        /// Number of points, ≥ 1.
         points: u32,
     },
     /// Pressure (Pa) at a point.
-    Pressure { name: String, at: [f32; 3] },
+    Pressure {
+        /// Name of the series.
+        name: String,
+        /// The point (m).
+        at: [f32; 3],
+    },
     /// Height (m) of the fluid above the point `at`, measured against gravity: the top of
     /// the highest particle (its centre plus Δ/2) within Δ of the vertical line through `at`,
     /// minus the height of `at`; 0 when no fluid is above.
-    Height { name: String, at: [f32; 3] },
+    Height {
+        /// Name of the series.
+        name: String,
+        /// The point the height is measured from (m).
+        at: [f32; 3],
+    },
     /// Front position (m): the largest (x − `origin`)·`direction` over all particles, plus
     /// Δ/2 (the edge of the furthest particle).
     Front {
+        /// Name of the series.
         name: String,
+        /// Point the front is measured from (m).
         origin: [f32; 3],
+        /// Direction the front advances in (non-zero; normalised when used).
         direction: [f32; 3],
     },
     /// Pose and fluid load of the entity with this `Name` (it needs [`FluidForces`]):
     /// position (3, m), rotation quaternion (4, x y z w), force (3, N), torque (3, N·m).
-    Body { name: String },
+    Body {
+        /// `Name` of the entity, also the name of the series.
+        name: String,
+    },
 }
 
 impl Probe {
+    /// Name of the probe, which its series carries.
     pub fn name(&self) -> &str {
         match self {
             Probe::VelocityProfile { name, .. }
@@ -99,9 +120,13 @@ impl Probe {
 /// The time series of one probe: `values[k]` is the sample at `times[k]`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ProbeSeries {
+    /// Name of the probe.
     pub name: String,
+    /// Names of the values in each sample, see [`Probe::columns`].
     pub columns: Vec<String>,
+    /// Simulated time of each sample (s).
     pub times: Vec<f64>,
+    /// The samples, one value per column.
     pub values: Vec<Vec<f32>>,
 }
 
@@ -109,13 +134,17 @@ pub struct ProbeSeries {
 /// samples every `interval` seconds of simulated time, starting at t = 0.
 #[derive(Resource, Clone, Debug, Default, PartialEq)]
 pub struct ProbeRecorder {
+    /// Sampling interval of simulated time (s); 0 or less samples every frame.
     pub interval: f64,
+    /// The probes, in the order of `series`.
     pub probes: Vec<Probe>,
+    /// One series per probe.
     pub series: Vec<ProbeSeries>,
     next: f64,
 }
 
 impl ProbeRecorder {
+    /// Recorder sampling `probes` every `interval` s of simulated time, with empty series.
     pub fn new(interval: f64, probes: Vec<Probe>) -> Self {
         let series = probes
             .iter()

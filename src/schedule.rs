@@ -61,6 +61,7 @@ pub enum SphFrameSystems {
 /// The current substep's time step (s), readable by systems in [`SphSubstep`].
 #[derive(Resource, Clone, Copy, Debug, Default)]
 pub struct SphTimeStep {
+    /// Length of the substep (s).
     pub dt: f32,
     /// Whether this substep solves viscosity implicitly (see [`crate::config::ViscositySolver`]).
     pub implicit_viscosity: bool,

@@ -31,6 +31,8 @@ use crate::viscosity::{
 /// with [`BoundarySamples::body_of`].
 #[derive(Component, Clone, Copy, Debug)]
 pub struct BoundarySampled {
+    /// Index of the body in [`BoundarySamples::bodies`] at sampling time (`usize::MAX`: not
+    /// sampled).
     pub index: usize,
 }
 

@@ -14,7 +14,9 @@ use bevy::math::Vec3;
 /// the solid.
 #[derive(Clone, Debug, Default)]
 pub struct SurfaceMesh {
+    /// Vertex positions (m).
     pub vertices: Vec<Vec3>,
+    /// Vertex indices of each triangle, counter-clockwise seen from outside.
     pub triangles: Vec<[u32; 3]>,
 }
 

@@ -20,8 +20,12 @@ pub enum BodyKind {
 /// One solid: a range of samples and its surface parameters.
 #[derive(Clone, Debug)]
 pub struct BoundaryBody {
+    /// Entity the body was sampled from (a [`crate::StaticBoundary`] or [`crate::SphBoundary`]);
+    /// `None` for a body added without one.
     pub entity: Option<Entity>,
+    /// How the body moves.
     pub kind: BodyKind,
+    /// Indices of its samples in [`BoundarySamples`].
     pub samples: Range<usize>,
     /// Coulomb friction coefficient μ of eq. 22 (0: no friction pass for this body).
     pub friction: f32,
@@ -34,6 +38,7 @@ pub struct BoundaryBody {
     /// Force and torque (about the centre of mass) of the fluid on the body in the last step
     /// (N, N·m), eq. 20–21.
     pub force: Vec3,
+    /// Torque of the fluid on the body about its centre of mass in the last step (N·m), eq. 21.
     pub torque: Vec3,
     /// Whether the coupling pass sums this body's load (dynamic and kinematic bodies, and any
     /// body whose entity carries [`crate::coupling::FluidForces`]).
@@ -43,19 +48,24 @@ pub struct BoundaryBody {
     /// Impulse and angular impulse of the fluid since they were last handed to rapier
     /// (N·s, N·m·s), and the simulated time they cover (s).
     pub impulse: Vec3,
+    /// Angular impulse of the fluid about the centre of mass since the last hand-over (N·m·s).
     pub angular_impulse: Vec3,
+    /// Simulated time the accumulated impulses cover (s).
     pub impulse_time: f32,
     /// What is handed to rapier for these substeps (N·s, N·m·s): the fluid's impulse, or for
     /// a dynamic body in contact with fluid its added-mass-predicted share (see
     /// [`crate::coupling`]).
     pub handed_impulse: Vec3,
+    /// Angular impulse handed to rapier for these substeps (N·m·s).
     pub handed_angular_impulse: Vec3,
     /// The force and torque handed over in the last substep (N, N·m): the added-mass
     /// predictor's memory of the body's last acceleration beyond gravity.
     pub handed_force: Vec3,
+    /// The torque handed over in the last substep (N·m).
     pub handed_torque: Vec3,
     /// This plugin's share of the body's `ExternalForce` (N, N·m), replaced every frame.
     pub applied_force: Vec3,
+    /// This plugin's share of the body's `ExternalForce` torque (N·m), replaced every frame.
     pub applied_torque: Vec3,
 }
 
@@ -66,16 +76,20 @@ pub struct BoundaryBody {
 pub struct BodyMotion {
     /// Pose of the body frame (the samples' local frame) in the world.
     pub translation: Vec3,
+    /// Orientation of the body frame in the world.
     pub rotation: Quat,
     /// Linear velocity of the centre of mass and angular velocity (m/s, rad/s).
     pub linvel: Vec3,
+    /// Angular velocity (rad/s).
     pub angvel: Vec3,
     /// Centre of mass in the body frame (m).
     pub local_com: Vec3,
     /// Mass (kg; 0 while rapier has not computed it) and principal inertia (kg·m²) in the
     /// frame `inertia_frame` (body frame).
     pub mass: f32,
+    /// Principal moments of inertia (kg·m²) in the frame `inertia_frame`.
     pub principal_inertia: Vec3,
+    /// Rotation of the principal inertia frame relative to the body frame.
     pub inertia_frame: Quat,
     /// Gravity acting on the body (m/s², rapier's gravity × gravity scale).
     pub gravity: Vec3,
@@ -83,6 +97,7 @@ pub struct BodyMotion {
     pub volume: f32,
     /// The `Transform` last read, to tell rapier's (or the game's) writes from our prediction.
     pub read_translation: Vec3,
+    /// The rotation last read from the `Transform`.
     pub read_rotation: Quat,
     /// Simulated time since that read (s).
     pub elapsed: f32,
@@ -171,17 +186,21 @@ pub struct BoundarySamples {
     /// Position and normal in the body frame (collider bodies; equal to the world values for
     /// static solids).
     pub local_position: Vec<Vec3>,
+    /// Normal in the body frame.
     pub local_normal: Vec<Vec3>,
+    /// Every solid, owning contiguous ranges of the samples.
     pub bodies: Vec<BoundaryBody>,
     /// Set when samples were added, removed or moved: the boundary grid is rebuilt.
     pub(crate) dirty: bool,
 }
 
 impl BoundarySamples {
+    /// Number of samples.
     pub fn len(&self) -> usize {
         self.position.len()
     }
 
+    /// Whether there are no samples.
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
     }

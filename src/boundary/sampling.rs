@@ -24,9 +24,19 @@ use crate::neighbours::{Grid, Periodic};
 pub enum BoundaryShape {
     /// A container whose inside `min..max` holds fluid; walls are sampled outside it on every
     /// face whose axis is not periodic (so with periodic x and z, two plates normal to y).
-    Tank { min: Vec3, max: Vec3 },
+    Tank {
+        /// Lowest corner of the inside (m).
+        min: Vec3,
+        /// Highest corner of the inside (m).
+        max: Vec3,
+    },
     /// A solid box `min..max`; fluid stays outside; sampled inward from its faces.
-    Cuboid { min: Vec3, max: Vec3 },
+    Cuboid {
+        /// Lowest corner of the box (m).
+        min: Vec3,
+        /// Highest corner of the box (m).
+        max: Vec3,
+    },
 }
 
 /// How a solid is turned into samples.
@@ -35,7 +45,10 @@ pub enum BoundarySampling {
     /// One layer with eq. 14 volumes (Akinci et al. 2012).
     Surface,
     /// `layers` (≥ 2) layers of the fluid lattice with the lattice volume.
-    Lattice { layers: u32 },
+    Lattice {
+        /// Number of lattice layers (≥ 2).
+        layers: u32,
+    },
 }
 
 /// Most lattice cells (Δ³) the box of one lattice-sampled boundary may span (its padded
@@ -48,7 +61,10 @@ pub const MAX_LATTICE_CELLS: f64 = 2.0e8;
 #[reflect(Component)]
 #[require(Transform)]
 pub struct StaticBoundary {
+    /// Shape and position of the solid (m).
     pub shape: BoundaryShape,
+    /// How the solid is turned into samples ([`Self::tank`] and [`Self::cuboid`]: two lattice
+    /// layers).
     pub sampling: BoundarySampling,
     /// Coulomb friction coefficient μ ≥ 0 (eq. 22); 0 turns the friction pass off.
     pub friction: f32,
@@ -120,11 +136,13 @@ impl StaticBoundary {
         self
     }
 
+    /// The solid is sampled with `sampling`.
     pub fn with_sampling(mut self, sampling: BoundarySampling) -> Self {
         self.sampling = sampling;
         self
     }
 
+    /// The wall has Coulomb friction μ = `mu` ≥ 0 (eq. 22), see [`Self::friction`].
     pub fn with_friction(mut self, mu: f32) -> Self {
         self.friction = mu;
         self

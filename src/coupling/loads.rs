@@ -24,6 +24,7 @@ pub struct BodyLoads {
     per_chunk: Vec<[f64; 6]>,
     /// Force (N) and torque (N·m) on each body summed over the passes of this step.
     pub force: Vec<DVec3>,
+    /// Torque (N·m) on each body about its centre of mass, summed over the passes of this step.
     pub torque: Vec<DVec3>,
     /// Per sample: whether a fluid particle has it within its support this step (reused).
     wet: SampleMarks,

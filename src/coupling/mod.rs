@@ -44,6 +44,9 @@ pub use loads::{BodyLoads, LoadSink};
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Reflect)]
 #[reflect(Component)]
 pub struct FluidForces {
+    /// Force of the fluid on the body (N).
     pub force: Vec3,
+    /// Torque of the fluid about the body's centre of mass, or about the world origin for a
+    /// static solid (N·m).
     pub torque: Vec3,
 }

@@ -22,8 +22,11 @@ use crate::error::SphError;
 #[reflect(Component)]
 #[require(Transform)]
 pub struct FluidBlock {
+    /// Lowest corner of the box, in the entity's frame (m).
     pub min: Vec3,
+    /// Highest corner of the box, in the entity's frame (m).
     pub max: Vec3,
+    /// Rest density, rheology and thermal model of the fluid.
     pub material: FluidMaterial,
     /// Initial velocity (m/s).
     pub velocity: Vec3,
@@ -36,6 +39,7 @@ pub struct FluidBlock {
 /// Marker: the block's particles were added; `count` particles.
 #[derive(Component, Clone, Copy, Debug)]
 pub struct FluidBlockSpawned {
+    /// Number of particles the block became.
     pub count: usize,
 }
 
@@ -44,6 +48,8 @@ pub struct FluidBlockSpawned {
 pub struct FluidBlockError(pub SphError);
 
 impl FluidBlock {
+    /// A block from `min` to `max` (m) of `material`, at rest, at
+    /// [`crate::fluid::DEFAULT_TEMPERATURE`] (293.15 K), without a sphere.
     pub fn new(min: Vec3, max: Vec3, material: FluidMaterial) -> Self {
         Self {
             min,

@@ -20,18 +20,26 @@ use crate::error::SphError;
 #[reflect(Component)]
 #[require(Transform, EmitterState)]
 pub struct FluidEmitter {
+    /// Lowest corner of the box, in the entity's frame (m).
     pub min: Vec3,
+    /// Highest corner of the box, in the entity's frame (m).
     pub max: Vec3,
+    /// Velocity of the stream (m/s), non-zero along exactly one axis.
     pub velocity: Vec3,
+    /// Rest density, rheology and thermal model of the poured fluid.
     pub material: FluidMaterial,
+    /// Simulated time at which pouring starts (s).
     pub start: f64,
+    /// Simulated time at which pouring stops (s); must be after `start`.
     pub stop: f64,
 }
 
 /// Progress of an emitter: simulated time of its last layer (s).
 #[derive(Component, Clone, Copy, Debug, Default)]
 pub struct EmitterState {
+    /// Simulated time of the last layer (s); `None` before the first.
     pub last: Option<f64>,
+    /// Layers spawned so far.
     pub layers: u32,
 }
 

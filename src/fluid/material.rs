@@ -7,14 +7,17 @@ use bevy::reflect::Reflect;
 /// ν0, ν∞ in m²/s, I in s, n dimensionless. I = 0 gives a Newtonian fluid of viscosity ν0.
 #[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub struct CrossModel {
+    /// Zero-shear kinematic viscosity ν0 (m²/s).
     pub nu0: f32,
+    /// Infinite-shear kinematic viscosity ν∞ (m²/s), at most ν0.
     pub nu_inf: f32,
+    /// Time constant I (s); 0 gives a Newtonian fluid.
     pub i: f32,
+    /// Exponent n (dimensionless, > 0).
     pub n: f32,
 }
 
 impl CrossModel {
-    /// Newtonian fluid of kinematic viscosity `nu` (m²/s).
     /// Eq. 4 with ν0 = `zero_shear` and ν∞ = `infinite_shear` (m²/s), `time_constant` I (s)
     /// and `exponent` n: ν = ν∞ + (ν0 − ν∞)/(1 + (I·M)ⁿ).
     pub fn shear_thinning(
@@ -31,6 +34,7 @@ impl CrossModel {
         }
     }
 
+    /// Newtonian fluid of kinematic viscosity `nu` (m²/s): ν0 = ν∞ = `nu`, I = 0.
     pub fn newtonian(nu: f32) -> Self {
         Self {
             nu0: nu,
@@ -54,6 +58,7 @@ impl CrossModel {
         self.nu_inf + (self.nu0 - self.nu_inf) / (1.0 + (self.i * m).powf(self.n))
     }
 
+    /// Checks the parameters: ν0, ν∞, I ≥ 0, n > 0 and ν∞ ≤ ν0.
     pub fn validate(&self) -> Result<(), SphError> {
         non_negative("material.nu0", self.nu0)?;
         non_negative("material.nu_inf", self.nu_inf)?;
@@ -101,6 +106,8 @@ impl ThermalModel {
         }
     }
 
+    /// Checks the parameters: diffusivity and hardening ≥ 0, melting point > 0, f_max finite
+    /// and ≥ 1.
     pub fn validate(&self) -> Result<(), SphError> {
         non_negative("material.thermal.diffusivity", self.diffusivity)?;
         positive("material.thermal.melting_point", self.melting_point)?;
@@ -119,7 +126,9 @@ impl ThermalModel {
 /// A fluid: rest density ρ0 (kg/m³), its rheology, and optionally its temperature dependence.
 #[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub struct FluidMaterial {
+    /// Rest density ρ0 (kg/m³).
     pub rest_density: f32,
+    /// Cross-model viscosity (eq. 4).
     pub rheology: CrossModel,
     /// `None`: temperature plays no part (no heat pass for this fluid).
     pub thermal: Option<ThermalModel>,
@@ -204,6 +213,7 @@ impl FluidMaterial {
         }
     }
 
+    /// Checks the rest density (> 0), the rheology and the thermal model.
     pub fn validate(&self) -> Result<(), SphError> {
         positive("material.rest_density", self.rest_density)?;
         self.rheology.validate()?;

@@ -51,10 +51,12 @@ pub struct FluidParticles {
 }
 
 impl FluidParticles {
+    /// Number of particles.
     pub fn len(&self) -> usize {
         self.position.len()
     }
 
+    /// Whether there are no particles.
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
     }

@@ -18,9 +18,11 @@ pub struct PendingRelaxation(pub bool);
 /// Outcome of [`relax_overlaps`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Relaxation {
+    /// Relaxation passes run.
     pub iterations: u32,
     /// Largest density error ρ/ρ0 − 1 before and after (fractions).
     pub max_error_before: f32,
+    /// Largest density error ρ/ρ0 − 1 after relaxing (fraction).
     pub max_error_after: f32,
 }
 

@@ -6,21 +6,33 @@ use crate::neighbours::{Image, NeighbourLists, Neighbours, Open};
 
 /// What both solvers read: geometry, boundary samples, α factors, tolerances.
 pub struct SolverInput<'a> {
+    /// Neighbour lists of the step.
     pub lists: &'a NeighbourLists,
+    /// Kernel, periodic images and rest volume of the step.
     pub geo: &'a StepGeometry,
+    /// Time step (s).
     pub dt: f32,
+    /// Fluid positions (m).
     pub x: &'a [Vec3],
     /// ρᵢ/ρ0 is density/rest_density.
     pub density: &'a [f32],
+    /// Rest density ρ0 (kg/m³).
     pub rest_density: f32,
+    /// DFSPH factors αᵢ (m²), see [`crate::density`].
     pub factor: &'a [f32],
+    /// Boundary-sample positions (m).
     pub xb: &'a [Vec3],
+    /// Boundary-sample velocities (m/s).
     pub vb: &'a [Vec3],
+    /// Boundary-sample volumes V_k (m³), eq. 14.
     pub volb: &'a [f32],
+    /// Mean error at which the solve stops (fraction).
     pub tolerance: f32,
     /// Largest per-particle error allowed at convergence (fraction).
     pub max_tolerance: f32,
+    /// Fewest iterations.
     pub min_iterations: u32,
+    /// Most iterations; the solve stops there even above the tolerance.
     pub max_iterations: u32,
     /// Density solve: largest existing compression ρ/ρ0 − 1 one step removes (fraction).
     pub max_correction: f32,
@@ -29,6 +41,7 @@ pub struct SolverInput<'a> {
 /// Outcome of one solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SolverResult {
+    /// Iterations run.
     pub iterations: u32,
     /// Mean error at the end (fraction).
     pub avg_error: f32,
@@ -114,9 +127,13 @@ pub enum Start<'a> {
 /// errors at the end, before clamping to ≥ 0 and before leaving out the free surface), and
 /// a velocity buffer.
 pub struct SolverBuffers<'a> {
+    /// Stiffness κᵢ (m²/s²), kept between steps for the warm start.
     pub kappa: &'a mut [f32],
+    /// Increment of κᵢ in the current iteration (m²/s²).
     pub delta: &'a mut [f32],
+    /// Raw error of each particle (fraction): the start errors in, the errors at the end out.
     pub errors: &'a mut [f32],
+    /// Scratch velocities (m/s).
     pub v_tmp: &'a mut Vec<Vec3>,
 }
 

@@ -17,12 +17,15 @@ use crate::kinematic::KinematicMotion;
 /// A scene file that cannot be used.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneError {
+    /// The scene file, when known.
     pub file: Option<PathBuf>,
     /// 1-based line and column of the error, when the file was being read.
     pub line: Option<usize>,
+    /// 1-based column of the error, with `line`.
     pub column: Option<usize>,
     /// Path of the field in the file, e.g. `bodies[0].shape` (empty at the top level).
     pub field: String,
+    /// What is wrong.
     pub message: String,
 }
 

@@ -31,14 +31,19 @@ pub struct SceneFile {
     /// m/s², default (0, −9.81, 0).
     #[serde(default = "default_gravity", deserialize_with = "finite3")]
     pub gravity: [f32; 3],
+    /// The simulation box.
     #[serde(deserialize_with = "checked")]
     pub domain: SceneDomain,
+    /// Solver settings; every field optional.
     #[serde(default)]
     pub solver: SceneSolver,
+    /// Fluid blocks and emitters.
     #[serde(default, deserialize_with = "checked_list")]
     pub fluids: Vec<SceneFluid>,
+    /// Solids: tanks, static boxes and rapier bodies.
     #[serde(default, deserialize_with = "checked_list")]
     pub bodies: Vec<SceneBody>,
+    /// Probes and their sampling interval; default none.
     #[serde(default, deserialize_with = "checked")]
     pub probes: SceneProbes,
 }
@@ -51,8 +56,10 @@ fn default_gravity() -> [f32; 3] {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneDomain {
+    /// Lowest corner (m).
     #[serde(deserialize_with = "finite3")]
     pub min: [f32; 3],
+    /// Highest corner (m).
     #[serde(deserialize_with = "finite3")]
     pub max: [f32; 3],
     /// Periodic axes (x, y, z), default none.
@@ -76,6 +83,7 @@ pub struct SceneSolver {
     /// Divergence solve tolerance (fraction); `divergence_solver: Some(false)` turns it off.
     #[serde(deserialize_with = "positive_opt")]
     pub divergence_tolerance: Option<f32>,
+    /// Divergence-free solve on or off.
     pub divergence_solver: Option<bool>,
     /// Largest time step (s).
     #[serde(deserialize_with = "positive_opt")]
@@ -96,9 +104,12 @@ pub struct SceneSolver {
 /// when the explicit limit would shorten the step), `Explicit`, `Implicit`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ViscosityMethod {
+    /// Implicit only when the explicit limit would shorten the step.
     #[default]
     Auto,
+    /// Always explicit; the step obeys the viscous limit.
     Explicit,
+    /// Always implicit; no viscous step limit.
     Implicit,
 }
 
@@ -118,8 +129,10 @@ impl From<ViscosityMethod> for crate::ViscositySolver {
 pub enum SceneMaterial {
     /// Constant kinematic viscosity `nu` (m²/s), rest density `density` (kg/m³).
     Newtonian {
+        /// Rest density ρ0 (kg/m³).
         #[serde(deserialize_with = "positive")]
         density: f32,
+        /// Kinematic viscosity ν (m²/s).
         nu: f32,
         /// Temperature dependence (heat conduction, viscosity rising below the melting point).
         #[serde(default)]
@@ -127,12 +140,18 @@ pub enum SceneMaterial {
     },
     /// Cross model ν = ν∞ + (ν0 − ν∞)/(1 + (I·M)ⁿ); `i` is I (s), `n` is n.
     Cross {
+        /// Rest density ρ0 (kg/m³).
         #[serde(deserialize_with = "positive")]
         density: f32,
+        /// Zero-shear viscosity ν0 (m²/s).
         nu0: f32,
+        /// Infinite-shear viscosity ν∞ (m²/s), at most ν0.
         nu_inf: f32,
+        /// Time constant I (s).
         i: f32,
+        /// Exponent n.
         n: f32,
+        /// Temperature dependence (heat conduction, viscosity rising below the melting point).
         #[serde(default)]
         thermal: Option<SceneThermal>,
     },
@@ -143,9 +162,13 @@ pub enum SceneMaterial {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneThermal {
+    /// Thermal diffusivity a (m²/s).
     pub diffusivity: f32,
+    /// Melting point T_m (K).
     pub melting_point: f32,
+    /// Growth rate b of the viscosity factor below T_m (1/K).
     pub hardening: f32,
+    /// Largest viscosity factor f_max ≥ 1.
     pub max_factor: f32,
 }
 
@@ -155,12 +178,16 @@ pub struct SceneThermal {
 pub enum SceneFluid {
     /// A box of fluid on the cubic lattice, `min..max`, with an initial velocity.
     Block {
+        /// Lowest corner (m).
         #[serde(deserialize_with = "finite3")]
         min: [f32; 3],
+        /// Highest corner (m).
         #[serde(deserialize_with = "finite3")]
         max: [f32; 3],
+        /// The fluid's material.
         #[serde(deserialize_with = "checked")]
         material: SceneMaterial,
+        /// Initial velocity (m/s); default zero.
         #[serde(default, deserialize_with = "finite3")]
         velocity: [f32; 3],
         /// Initial temperature (K); default 293.15.
@@ -173,16 +200,22 @@ pub enum SceneFluid {
     /// A stream poured through the box `min..max` at `velocity` (along one axis) from
     /// `start` to `stop` (s).
     Emitter {
+        /// Lowest corner of the box (m).
         #[serde(deserialize_with = "finite3")]
         min: [f32; 3],
+        /// Highest corner of the box (m).
         #[serde(deserialize_with = "finite3")]
         max: [f32; 3],
+        /// The fluid's material.
         #[serde(deserialize_with = "checked")]
         material: SceneMaterial,
+        /// Velocity of the stream (m/s), non-zero along exactly one axis.
         #[serde(deserialize_with = "finite3")]
         velocity: [f32; 3],
+        /// Time pouring starts (s); default 0.
         #[serde(default)]
         start: f64,
+        /// Time pouring stops (s); after `start`.
         stop: f64,
     },
 }
@@ -191,8 +224,10 @@ pub enum SceneFluid {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneSphere {
+    /// Centre (m).
     #[serde(deserialize_with = "finite3")]
     pub center: [f32; 3],
+    /// Radius (m).
     pub radius: f32,
 }
 
@@ -203,6 +238,7 @@ pub struct SceneBody {
     /// Name in reports and `Body` probes.
     #[serde(default)]
     pub name: String,
+    /// Shape of the body.
     pub shape: SceneShape,
     /// Position of the body's origin (the shape's centre), m.
     #[serde(default, deserialize_with = "finite3")]
@@ -210,6 +246,7 @@ pub struct SceneBody {
     /// Orientation: rotation by `angle` degrees about `axis`.
     #[serde(default)]
     pub rotation: Option<SceneRotation>,
+    /// Static, kinematic or dynamic; default static.
     #[serde(default)]
     pub body: SceneBodyType,
     /// Coulomb friction μ (eq. 22).
@@ -242,28 +279,40 @@ pub struct SceneBody {
 pub enum SceneShape {
     /// Container whose inside is `min..max` (world frame; `position` and `rotation` unused).
     Tank {
+        /// Lowest corner of the inside (m).
         min: [f32; 3],
+        /// Highest corner of the inside (m).
         max: [f32; 3],
     },
+    /// Box centred on the body's origin.
     Cuboid {
+        /// Half the side lengths (m).
         half_extents: [f32; 3],
     },
+    /// Sphere centred on the body's origin.
     Ball {
+        /// Radius (m).
         radius: f32,
     },
     /// Along the body's y axis.
     Cylinder {
+        /// Half the length of the cylinder (m).
         half_height: f32,
+        /// Radius (m).
         radius: f32,
     },
     /// Along the body's y axis.
     Capsule {
+        /// Half the length of the segment between the end centres (m).
         half_height: f32,
+        /// Radius (m).
         radius: f32,
     },
     /// Triangle mesh from a Wavefront OBJ file (path relative to the scene file), scaled.
     Mesh {
+        /// Path of the OBJ file, relative to the scene file.
         path: String,
+        /// Factor on the vertex coordinates; default 1.
         #[serde(default = "one")]
         scale: f32,
     },
@@ -273,9 +322,11 @@ fn one() -> f32 {
     1.0
 }
 
+/// Rotation by `angle` degrees about `axis`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneRotation {
+    /// Rotation axis (non-zero; normalised when used).
     pub axis: [f32; 3],
     /// Degrees.
     pub angle: f32,
@@ -291,7 +342,10 @@ pub enum SceneBodyType {
     /// Moved by its `motion` (or at rest without one); pushes the fluid, reports its load.
     Kinematic,
     /// Moved by rapier under gravity, contacts and the fluid's load; `density` in kg/m³.
-    Dynamic { density: f32 },
+    Dynamic {
+        /// Density of the body (kg/m³).
+        density: f32,
+    },
 }
 
 /// Prescribed motion of a kinematic body, see [`crate::kinematic::Motion`].
@@ -301,15 +355,21 @@ pub enum SceneMotion {
     /// Rotation about the axis through `center` at `speed` rad/s, reached by a linear rise
     /// over the first `spin_up` s (default 0).
     Rotate {
+        /// A point on the axis (m).
         center: [f32; 3],
+        /// Direction of the axis.
         axis: [f32; 3],
+        /// Full angular speed (rad/s).
         speed: f32,
+        /// Duration of the linear rise to full speed (s); default 0.
         #[serde(default)]
         spin_up: f32,
     },
     /// Waypoints `(time, (x, y, z))`, linear between them; `repeat` starts over at the end.
     Path {
+        /// Waypoints (time s, position m), times increasing.
         points: Vec<(f32, [f32; 3])>,
+        /// Start over at the end; default false.
         #[serde(default)]
         repeat: bool,
     },
@@ -319,7 +379,9 @@ pub enum SceneMotion {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SceneProbes {
+    /// Sampling interval of simulated time (s); default 0.05.
     pub interval: f64,
+    /// The probes; default none.
     pub list: Vec<Probe>,
 }
 

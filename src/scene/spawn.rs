@@ -16,6 +16,7 @@ use crate::probes::ProbeRecorder;
 use crate::{BoundaryShape, SphBoundary, StaticBoundary};
 
 impl SceneMaterial {
+    /// The [`FluidMaterial`] of this entry, its thermal model included.
     pub fn to_material(&self) -> FluidMaterial {
         let (m, thermal) = match *self {
             SceneMaterial::Newtonian {
@@ -73,6 +74,7 @@ impl SceneFluid {
 }
 
 impl SceneMotion {
+    /// The [`Motion`] of this entry.
     pub fn to_motion(&self) -> Motion {
         match self {
             SceneMotion::Rotate {

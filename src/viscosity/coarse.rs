@@ -48,7 +48,7 @@ impl CoarseCorrection {
 
     /// Builds A_c = PᵀAP from the solve's matrix A = D − dt·C, where D is `diagonal` and C
     /// holds the fluid pair coefficients `pairs`, and factors it. Returns false, and the solve
-    /// uses Jacobi alone, if the fluid has more than [`MAX_CHUNKS`] chunks or A_c is not
+    /// uses Jacobi alone, if the fluid has more than `MAX_CHUNKS` (400) chunks or A_c is not
     /// numerically positive definite.
     pub fn factor(
         &mut self,

@@ -28,6 +28,7 @@ use crate::boundary::BoundarySamples;
 pub struct WallGrip<'a> {
     /// Per particle; empty: every particle grips (no friction body).
     pub grip: &'a [f32],
+    /// The boundary samples, for the friction μ of each sample's body.
     pub samples: &'a BoundarySamples,
 }
 
