@@ -133,9 +133,6 @@ pub struct SphDiagnostics {
     pub warm_viscosity_solves: u64,
     /// Implicit viscosity solves preconditioned with the coarse correction.
     pub coarse_viscosity_solves: u64,
-    /// Substeps in which a dynamic body's velocity change from the fluid was capped at the
-    /// fastest fluid speed plus its own ([`crate::coupling`]'s guard against squeezed fluid).
-    pub capped_body_loads: u64,
     /// Largest particle speed of any step (m/s).
     pub max_speed: f32,
     /// Non-finite particles found and removed over the run.

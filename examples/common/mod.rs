@@ -167,8 +167,6 @@ pub struct Report {
     pub max_speed: f32,
     pub nan_count: u64,
     pub escaped_particles: u64,
-    /// Substeps in which a body's velocity change from the fluid hit the coupling's cap.
-    pub capped_body_loads: u64,
     pub error: Option<String>,
     /// Boundary bodies with a `Name` (examples with rigid bodies).
     pub bodies: Vec<BodyReport>,
@@ -287,7 +285,6 @@ impl Report {
             max_speed: d.max_speed,
             nan_count: d.nan_count,
             escaped_particles: d.escaped,
-            capped_body_loads: d.capped_body_loads,
             error: d.error.as_ref().map(|e| e.to_string()),
             bodies: Vec::new(),
             probes: Vec::new(),

@@ -282,8 +282,6 @@ pub fn coupling_pass(
     let state = &mut *state;
     state.loads.measure_wetting(&state.lists, &samples);
     let loads = &state.loads;
-    let fluid_speed = state.max_speed;
-    let mut capped = 0u64;
     for (b, body) in samples.bodies.iter_mut().enumerate() {
         let (f, t) = (
             loads.force.get(b).copied().unwrap_or_default().as_vec3(),
@@ -311,24 +309,8 @@ pub fn coupling_pass(
                     );
                     handed = force * dt;
                     handed_angular = torque * dt;
-                    // Guard (not in the paper): the fluid changes a body's velocity in one
-                    // substep by at most the fastest fluid speed plus the body's own speed (it
-                    // can at most carry the body along). Fluid squeezed between a light body
-                    // and a wall can otherwise spike: measured, a 1.6 t car pressed onto the
-                    // street by debris got 23.5 MN in one frame and flew off at 46 m/s. Each
-                    // time it acts it is counted in `SphDiagnostics::capped_body_loads`.
-                    if m.mass > 0.0 {
-                        let cap = fluid_speed + m.linvel.length() + m.gravity.length() * dt;
-                        let dv = handed.length() / m.mass;
-                        if dv > cap {
-                            let k = cap / dv;
-                            handed *= k;
-                            handed_angular *= k;
-                            capped += 1;
-                        }
-                    }
-                    body.handed_force = handed / dt;
-                    body.handed_torque = handed_angular / dt;
+                    body.handed_force = force;
+                    body.handed_torque = torque;
                     m.linvel += m.gravity * dt;
                     m.apply_impulse(handed, handed_angular);
                     m.advance(dt);
@@ -340,7 +322,6 @@ pub fn coupling_pass(
         body.handed_impulse += handed;
         body.handed_angular_impulse += handed_angular;
     }
-    diag.capped_body_loads += capped;
     diag.passes.coupling += 1;
 }
 
