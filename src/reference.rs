@@ -1,5 +1,6 @@
 //! Known answers the validation cases and tests compare against: series and 1D solutions of
-//! channel flows, the Martin & Moyce (1952) dam-break data, Archimedes. SI units, f64.
+//! channel flows and of circular Couette flow, the Martin & Moyce (1952) dam-break data,
+//! Archimedes. SI units, f64.
 
 use crate::fluid::CrossModel;
 
@@ -69,6 +70,96 @@ pub fn shear_thinning_poiseuille(model: CrossModel, force: f64, l: f64, y: f64) 
         .sum()
 }
 
+/// Steady circular Couette flow of a generalised Newtonian (Cross) fluid between an inner
+/// cylinder of radius `r_inner` (m) turning at `omega` (rad/s) and a fixed outer one of radius
+/// `r_outer`: the full viscous stress in 1D. The torque balance makes ν(γ̇)·γ̇·r² = K a constant
+/// (γ̇ = −r·dΩ/dr, Ω the angular velocity, ν from eq. 4 with M = γ̇ in simple shear); K is found
+/// by bisection so that ∫_{r_inner}^{r_outer} γ̇(r)/r dr = ω. The torque on the inner cylinder
+/// per unit length is 2π·ρ0·K (N·m/m).
+#[derive(Clone, Copy, Debug)]
+pub struct CircularCouette {
+    /// The Cross (or Newtonian) model of the fluid.
+    pub model: CrossModel,
+    /// Inner (turning) and outer (fixed) radius (m).
+    pub r_inner: f64,
+    /// Outer, fixed, radius (m).
+    pub r_outer: f64,
+    /// The stress constant K = ν(γ̇)·γ̇·r² (m⁴/s²).
+    pub stress_constant: f64,
+}
+
+impl CircularCouette {
+    /// Solves for the stress constant of the flow with the inner cylinder at `omega` (rad/s).
+    pub fn solve(model: CrossModel, r_inner: f64, r_outer: f64, omega: f64) -> Self {
+        let mut flow = Self {
+            model,
+            r_inner,
+            r_outer,
+            stress_constant: 0.0,
+        };
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        while flow.with_constant(hi).angular_velocity(r_inner) < omega && hi < 1e30 {
+            hi *= 2.0;
+        }
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if flow.with_constant(mid).angular_velocity(r_inner) < omega {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        flow.stress_constant = 0.5 * (lo + hi);
+        flow
+    }
+
+    fn with_constant(&self, k: f64) -> Self {
+        Self {
+            stress_constant: k,
+            ..*self
+        }
+    }
+
+    /// Shear rate γ̇ (1/s) at radius `r`: ν(γ̇)·γ̇ = K/r², by bisection.
+    pub fn shear_rate(&self, r: f64) -> f64 {
+        let target = self.stress_constant / (r * r);
+        let (mut lo, mut hi) = (0.0f64, 1.0e9f64);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if self.model.viscosity(mid as f32) as f64 * mid < target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// Angular velocity Ω(r) = ∫_r^{r_outer} γ̇(s)/s ds (rad/s; trapezoid rule, 2000 intervals).
+    pub fn angular_velocity(&self, r: f64) -> f64 {
+        let r = r.clamp(self.r_inner, self.r_outer);
+        let n = 2000;
+        let ds = (self.r_outer - r) / n as f64;
+        (0..n)
+            .map(|k| {
+                let (a, b) = (r + k as f64 * ds, r + (k + 1) as f64 * ds);
+                0.5 * (self.shear_rate(a) / a + self.shear_rate(b) / b) * ds
+            })
+            .sum()
+    }
+
+    /// Azimuthal velocity r·Ω(r) (m/s).
+    pub fn velocity(&self, r: f64) -> f64 {
+        r * self.angular_velocity(r)
+    }
+
+    /// Torque of the fluid on the inner cylinder per unit length (N·m/m) for rest density
+    /// `rest_density` (kg/m³): 2π·ρ0·K.
+    pub fn torque_per_length(&self, rest_density: f64) -> f64 {
+        2.0 * PI * rest_density * self.stress_constant
+    }
+}
+
 /// Martin & Moyce (1952), column width a = 2.25 in, height 2a: surge front Z = x/a against
 /// T = t·√(2g/a), as (T, Z).
 pub const MARTIN_MOYCE: [(f64, f64); 10] = [
@@ -132,5 +223,35 @@ mod tests {
         assert!((martin_moyce_front(1.997).unwrap() - 2.292).abs() < 1e-12);
         let mid = martin_moyce_front(0.5 * (0.832 + 1.219)).unwrap();
         assert!((mid - 0.5 * (1.217 + 1.474)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn circular_couette_is_the_newtonian_solution_and_thins_the_cross_fluid() {
+        // Newtonian: Ω(r) = ω(1/r² − 1/R2²)/(1/R1² − 1/R2²), K = 2νω/(1/R1² − 1/R2²).
+        let (r1, r2, omega, nu) = (0.5, 1.0, 2.0, 0.1);
+        let flow = CircularCouette::solve(CrossModel::newtonian(nu as f32), r1, r2, omega);
+        let d = 1.0 / (r1 * r1) - 1.0 / (r2 * r2);
+        let k = 2.0 * nu * omega / d;
+        assert!(
+            (flow.stress_constant - k).abs() < 1e-4 * k,
+            "{} vs {k}",
+            flow.stress_constant
+        );
+        for r in [0.5, 0.6, 0.75, 0.9, 1.0] {
+            let exact = omega * (1.0 / (r * r) - 1.0 / (r2 * r2)) / d;
+            let got = flow.angular_velocity(r);
+            assert!(
+                (got - exact).abs() < 1e-4 * omega,
+                "Ω({r}) = {got}, exact {exact}"
+            );
+        }
+        // A shear-thinning fluid: a lower torque than the Newtonian one at its zero-shear ν0,
+        // and a profile whose shear concentrates at the rotor (Ω falls faster near r1).
+        let cross = CrossModel::shear_thinning(1.0, 0.01, 1.0, 0.5);
+        let thin = CircularCouette::solve(cross, r1, r2, omega);
+        let thick = CircularCouette::solve(CrossModel::newtonian(1.0), r1, r2, omega);
+        assert!(thin.torque_per_length(1000.0) < thick.torque_per_length(1000.0));
+        assert!((thin.angular_velocity(r1) - omega).abs() < 1e-3 * omega);
+        assert!(thin.angular_velocity(0.6) < thick.angular_velocity(0.6));
     }
 }
