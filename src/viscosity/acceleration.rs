@@ -94,6 +94,34 @@ fn wall_term(
     -v_rel * wall_coefficient(d, g, nu, vol, normal, depth, d_floor, eta2)
 }
 
+/// [`wall_term`] between a particle at `xi` with velocity `vi` and viscosity `nu` and
+/// boundary sample `b` (kernel gradient factor `g`).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn sample_wall_term(
+    geo: &StepGeometry,
+    samples: &BoundarySamples,
+    b: usize,
+    g: f32,
+    xi: Vec3,
+    vi: Vec3,
+    nu: f32,
+    d_floor: f32,
+    eta2: f32,
+) -> Vec3 {
+    wall_term(
+        geo.periodic.delta(xi, samples.position[b]),
+        g,
+        vi - samples.velocity[b],
+        nu,
+        samples.volume[b],
+        samples.normal[b],
+        samples.depth[b],
+        d_floor,
+        eta2,
+    )
+}
+
 /// The reaction of the viscous wall term on each sample (eq. 19 for friction from viscosity):
 /// −mᵢ times the acceleration [`viscous_acceleration`] gives particle i through sample k,
 /// with the same velocities (call it before v is replaced by v*).
@@ -117,18 +145,7 @@ pub fn viscous_wall_loads(
     loads.add_pairs(lists, samples, |i, nb, sink| {
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            let d = geo.periodic.delta(x[i], samples.position[b]);
-            let a = wall_term(
-                d,
-                g,
-                v[i] - samples.velocity[b],
-                nu[i],
-                samples.volume[b],
-                samples.normal[b],
-                samples.depth[b],
-                d_floor,
-                eta2,
-            );
+            let a = sample_wall_term(geo, samples, b, g, x[i], v[i], nu[i], d_floor, eta2);
             sink.add(b, a * (-mass * grip.factor(i, b)));
         }
     });
@@ -159,19 +176,8 @@ pub fn friction_wall_drag(
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
             if samples.bodies[samples.body[b] as usize].friction > 0.0 {
-                let d = geo.periodic.delta(x[i], samples.position[b]);
                 dv += grip.factor(i, b)
-                    * wall_term(
-                        d,
-                        g,
-                        v[i] - samples.velocity[b],
-                        nu[i],
-                        samples.volume[b],
-                        samples.normal[b],
-                        samples.depth[b],
-                        d_floor,
-                        eta2,
-                    );
+                    * sample_wall_term(geo, samples, b, g, x[i], v[i], nu[i], d_floor, eta2);
             }
         }
         dv * dt
