@@ -29,8 +29,8 @@ pub struct SolverState {
     /// Per particle, this step: the velocity change the viscous wall term gave it through
     /// Coulomb-friction samples (μ > 0), which the friction pass bounds.
     pub(crate) friction_wall_drag: Vec<Vec3>,
-    /// The friction pass's normal push of the wall on each particle (m/s; −1: no contact).
-    pub(crate) friction_push: Vec<f32>,
+    /// The friction pass's wall contact of each particle.
+    pub(crate) friction_contact: Vec<crate::boundary::friction::WallContact>,
     /// The wall grip of the next step, written by the friction pass.
     pub(crate) grip_tmp: Vec<f32>,
     /// Density rate per particle at the step's start, then after the divergence solve (1/s).

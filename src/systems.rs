@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::boundary::adhesion::boundary_adhesion;
 use crate::boundary::artificial_viscosity::boundary_artificial_viscosity;
 use crate::boundary::contact::{CONTACT_CFL, CONTACT_GAP, limit_wall_approach};
-use crate::boundary::friction::wall_friction;
+use crate::boundary::friction::{WallContact, wall_friction};
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
 use crate::config::SphConfig;
 use crate::density::{StartRates, density_and_factor};
@@ -624,55 +624,61 @@ pub fn friction_pass(
     // of the mean pressure).
     st.friction_wall_drag.resize(v.len(), Vec3::ZERO);
     let drag = &st.friction_wall_drag;
-    st.friction_push.resize(v.len(), -1.0);
-    st.lists.par_map(&mut st.friction_push, |i, nb| {
-        let (mut n, mut push) = (Vec3::ZERO, Vec3::ZERO);
+    st.friction_contact.resize(v.len(), WallContact::default());
+    st.lists.par_map(&mut st.friction_contact, |i, nb| {
+        let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
+        let mut push = Vec3::ZERO;
         for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
             let b = b as usize;
-            if boundary.bodies[boundary.body[b] as usize].friction > 0.0 {
-                n += boundary.normal[b] * w;
-                push += geo.periodic.delta(x[i], boundary.position[b]) * (boundary.volume[b] * g);
-            }
-        }
-        if n.length_squared() < 1e-12 {
-            return -1.0;
-        }
-        // The pressure push of both solves and the normal part of the viscous wall drag.
-        let n = n.normalize();
-        ((push * (-dt * (kappa[i] + kappa_v[i]))).dot(n) + drag[i].dot(n).max(0.0)).max(0.0)
-    });
-    let push_of = &st.friction_push;
-    let w0 = geo.kernel.w_zero();
-    st.v_tmp.resize(v.len(), Vec3::ZERO);
-    let grip_old = &p.wall_grip;
-    st.grip_tmp.resize(v.len(), 1.0);
-    st.lists.par_map2(&mut st.v_tmp, &mut st.grip_tmp, |i, nb| {
-        if push_of[i] < 0.0 {
-            return (v[i], 1.0);
-        }
-        let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
-        for (&b, &w) in nb.boundary.iter().zip(nb.boundary_w) {
-            let b = b as usize;
-            let m = boundary.bodies[boundary.body[b] as usize].friction;
+            let m = boundary.friction_of(b);
             if m > 0.0 {
                 n += boundary.normal[b] * w;
                 vw += boundary.velocity[b] * w;
                 mu += m * w;
                 wsum += w;
+                push += geo.periodic.delta(x[i], boundary.position[b]) * (boundary.volume[b] * g);
             }
         }
-        let (mut push, mut weight) = (push_of[i] * w0, w0);
+        if wsum <= 0.0 || n.length_squared() < 1e-12 {
+            return WallContact::default();
+        }
+        // The pressure push of both solves and the normal part of the viscous wall drag.
+        let n = n.normalize();
+        let push = (push * (-dt * (kappa[i] + kappa_v[i]))).dot(n) + drag[i].dot(n).max(0.0);
+        WallContact {
+            normal: n,
+            velocity: vw / wsum,
+            mu: mu / wsum,
+            push: push.max(0.0),
+        }
+    });
+    let contact = &st.friction_contact;
+    let w0 = geo.kernel.w_zero();
+    st.v_tmp.resize(v.len(), Vec3::ZERO);
+    let grip_old = &p.wall_grip;
+    st.grip_tmp.resize(v.len(), 1.0);
+    st.lists.par_map2(&mut st.v_tmp, &mut st.grip_tmp, |i, nb| {
+        let c = contact[i];
+        if c.push < 0.0 {
+            return (v[i], 1.0);
+        }
+        let (mut push, mut weight) = (c.push * w0, w0);
         for (&j, &w) in nb.fluid.iter().zip(nb.fluid_w) {
-            let pj = push_of[j as usize];
+            let pj = contact[j as usize].push;
             if pj >= 0.0 {
                 push += pj * w;
                 weight += w;
             }
         }
-        let n = n.normalize();
-        let vw = vw / wsum;
-        let (u, grip) = wall_friction(v[i] - vw, n, mu / wsum, push / weight, drag[i], grip_old[i]);
-        (vw + u, grip)
+        let (u, grip) = wall_friction(
+            v[i] - c.velocity,
+            c.normal,
+            c.mu,
+            push / weight,
+            drag[i],
+            grip_old[i],
+        );
+        (c.velocity + u, grip)
     });
     std::mem::swap(&mut p.wall_grip, &mut st.grip_tmp);
     if st.loads.active {
@@ -687,11 +693,7 @@ pub fn friction_pass(
             }
             // The kernel weights W_ik stored in the lists, of friction samples only.
             let weight = |s: usize, w: f32| {
-                if b.bodies[b.body[s] as usize].friction > 0.0 {
-                    w
-                } else {
-                    0.0
-                }
+                if b.friction_of(s) > 0.0 { w } else { 0.0 }
             };
             let pairs = || nb.boundary.iter().zip(nb.boundary_w);
             let wsum: f32 = pairs().map(|(&s, &w)| weight(s as usize, w)).sum();

@@ -520,13 +520,16 @@ fn components_and_resources_are_reflected() {
         .get(std::any::TypeId::of::<StaticBoundary>())
         .and_then(|r| r.data::<ReflectComponent>())
         .expect("StaticBoundary reflects as a component");
+    // A field read by name through reflection.
+    fn field<T: Reflect + Copy>(value: &dyn Reflect, path: &str) -> T {
+        *value
+            .reflect_path(path)
+            .unwrap()
+            .try_downcast_ref::<T>()
+            .unwrap()
+    }
     let value = reflect.reflect(app.world().entity(tank)).unwrap();
-    let mu = *value
-        .reflect_path("friction")
-        .unwrap()
-        .try_downcast_ref::<f32>()
-        .unwrap();
-    assert_eq!(mu, 0.3);
+    assert_eq!(field::<f32>(value.as_reflect(), "friction"), 0.3);
     for id in [
         std::any::TypeId::of::<SphConfig>(),
         std::any::TypeId::of::<SphDiagnostics>(),
@@ -538,19 +541,11 @@ fn components_and_resources_are_reflected() {
             "a resource is not registered as one"
         );
     }
-    let config: &dyn Reflect = app.world().resource::<SphConfig>();
-    let spacing = *config
-        .reflect_path("spacing")
-        .unwrap()
-        .try_downcast_ref::<f32>()
-        .unwrap();
-    assert_eq!(spacing, 0.05);
-    let diag: &dyn Reflect = app.world().resource::<SphDiagnostics>();
-    let steps = *diag
-        .reflect_path("steps")
-        .unwrap()
-        .try_downcast_ref::<u64>()
-        .unwrap();
+    assert_eq!(
+        field::<f32>(app.world().resource::<SphConfig>(), "spacing"),
+        0.05
+    );
+    let steps: u64 = field(app.world().resource::<SphDiagnostics>(), "steps");
     assert!(steps > 0, "no step counted");
 }
 

@@ -2,6 +2,33 @@
 
 use bevy::math::Vec3;
 
+/// What a particle sees of the Coulomb-friction walls (samples of bodies with μ > 0) in its
+/// support: the kernel-weighted wall normal (unit, into the fluid), wall velocity (m/s) and
+/// μ, and the wall's normal velocity change on it in the step (m/s; negative: no contact).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallContact {
+    /// Wall normal (unit, into the fluid).
+    pub normal: Vec3,
+    /// Wall velocity (m/s).
+    pub velocity: Vec3,
+    /// Friction coefficient μ.
+    pub mu: f32,
+    /// Normal velocity change the wall gave the particle in the step (m/s), ≥ 0; −1 when no
+    /// friction sample is in its support.
+    pub push: f32,
+}
+
+impl Default for WallContact {
+    fn default() -> Self {
+        Self {
+            normal: Vec3::ZERO,
+            velocity: Vec3::ZERO,
+            mu: 0.0,
+            push: -1.0,
+        }
+    }
+}
+
 /// Eq. 22 with a given bound: the normal part of `u` (velocity relative to the wall, `n` the
 /// unit wall normal into the fluid) is kept; the tangential part uₜ changes by at most `bound`
 /// (m/s) against its direction: it stops (static friction, zero relative slip) when
@@ -51,7 +78,8 @@ pub fn wall_friction(u: Vec3, n: Vec3, mu: f32, dv_n: f32, drag: Vec3, grip: f32
     if !bound.is_finite() {
         return (u, grip);
     }
-    let d = (drag - drag.dot(n) * n).length();
+    let drag_t = drag - drag.dot(n) * n;
+    let d = drag_t.length();
     if d <= bound {
         // Static: the rest of the bound stops what slip is left; the grip recovers.
         let grip = if d > 0.0 {
@@ -63,7 +91,6 @@ pub fn wall_friction(u: Vec3, n: Vec3, mu: f32, dv_n: f32, drag: Vec3, grip: f32
     } else {
         // The no-slip drag exceeds μΔvₙ: the wall lets the fluid slip, and its grip shrinks
         // so that the next step's drag meets the bound.
-        let drag_t = drag - drag.dot(n) * n;
         // Sliding already (grip < 1): the excess of the lagged drag is given back, so the
         // wall's tangential change is μΔvₙ. Not at the step a held particle lets go, when the
         // full no-slip drag of the fluid above would be returned to it alone.

@@ -210,6 +210,12 @@ impl BoundarySamples {
         self.bodies.iter().any(|b| b.temperature.is_some())
     }
 
+    /// Coulomb friction coefficient μ of the body that owns sample `k`.
+    #[inline(always)]
+    pub fn friction_of(&self, k: usize) -> f32 {
+        self.bodies[self.body[k] as usize].friction
+    }
+
     /// Whether any body has friction μ > 0 (the friction pass runs).
     pub fn any_friction(&self) -> bool {
         self.bodies.iter().any(|b| b.friction > 0.0)

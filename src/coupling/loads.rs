@@ -15,7 +15,7 @@ use crate::boundary::BoundarySamples;
 use crate::neighbours::{NeighbourLists, Neighbours};
 
 /// Loads of the current step, per body.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct BodyLoads {
     /// Whether the passes add loads this step (some body reports its load).
     pub active: bool,
@@ -27,21 +27,10 @@ pub struct BodyLoads {
     /// Torque (N·m) on each body about its centre of mass, summed over the passes of this step.
     pub torque: Vec<DVec3>,
     /// Per sample: whether a fluid particle has it within its support this step (reused).
-    wet: SampleMarks,
+    wet: Vec<AtomicBool>,
     /// Per body: the fraction of its samples that fluid touches this step
     /// ([`Self::measure_wetting`]; 0 where not measured).
     pub wetted: Vec<f32>,
-}
-
-/// One flag per boundary sample, set from parallel loops (a scratch buffer: a clone starts
-/// empty).
-#[derive(Debug, Default)]
-struct SampleMarks(Vec<AtomicBool>);
-
-impl Clone for SampleMarks {
-    fn clone(&self) -> Self {
-        Self::default()
-    }
 }
 
 /// Where a pass adds the reaction of a pair: `add(sample, force)` with the force on the
@@ -100,15 +89,14 @@ impl BodyLoads {
         if lists.is_empty() || !samples.bodies.iter().any(dynamic) {
             return;
         }
-        if self.wet.0.len() < samples.len() {
+        if self.wet.len() < samples.len() {
             self.wet
-                .0
                 .resize_with(samples.len(), || AtomicBool::new(false));
         }
-        for w in &self.wet.0[..samples.len()] {
+        for w in &self.wet[..samples.len()] {
             w.store(false, Ordering::Relaxed);
         }
-        let wet = &self.wet.0;
+        let wet = &self.wet;
         lists.par_for_each(|_, nb| {
             for &k in nb.boundary {
                 wet[k as usize].store(true, Ordering::Relaxed);

@@ -175,7 +175,7 @@ pub fn friction_wall_drag(
         let mut dv = Vec3::ZERO;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            if samples.bodies[samples.body[b] as usize].friction > 0.0 {
+            if samples.friction_of(b) > 0.0 {
                 dv += grip.factor(i, b)
                     * sample_wall_term(geo, samples, b, g, x[i], v[i], nu[i], d_floor, eta2);
             }

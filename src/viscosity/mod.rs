@@ -36,9 +36,7 @@ impl WallGrip<'_> {
     /// The factor of the wall term between particle `i` and sample `k`.
     #[inline(always)]
     pub fn factor(&self, i: usize, k: usize) -> f32 {
-        if self.grip.is_empty()
-            || self.samples.bodies[self.samples.body[k] as usize].friction <= 0.0
-        {
+        if self.grip.is_empty() || self.samples.friction_of(k) <= 0.0 {
             1.0
         } else {
             self.grip[i]
