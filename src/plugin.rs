@@ -107,9 +107,8 @@ impl Plugin for SphPlugin {
                 density_pass.in_set(SphSystems::Density),
                 (
                     heat_pass.run_if(|p: Res<FluidParticles>| p.any_thermal()),
-                    strain_rate_pass.run_if(|p: Res<FluidParticles>| {
-                        p.any_shear_dependent() || p.any_thermal()
-                    }),
+                    strain_rate_pass
+                        .run_if(|p: Res<FluidParticles>| p.any_viscous() || p.any_thermal()),
                     viscosity_pass,
                     artificial_viscosity_pass
                         .run_if(|b: Res<BoundarySamples>| b.any_artificial_viscosity()),

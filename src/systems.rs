@@ -22,7 +22,7 @@ use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density, solve_di
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
 use crate::viscosity::{
-    WallGrip, friction_wall_drag, implicit_viscosity, rigid_rotation, strain_rate,
+    WallGrip, friction_wall_drag, implicit_viscosity, lagged_viscous_terms, strain_rate,
     viscous_acceleration, viscous_wall_loads,
 };
 
@@ -306,15 +306,17 @@ pub fn strain_rate_pass(
     config: Res<SphConfig>,
     mut particles: ResMut<FluidParticles>,
     boundary: Res<BoundarySamples>,
-    state: Res<SolverState>,
+    mut state: ResMut<SolverState>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
     let t0 = Instant::now();
     let geo = state.geometry();
     let p = &mut *particles;
     let rho0 = p.rest_density();
+    let st = &mut *state;
+    st.velocity_gradient.resize(p.len(), Mat3::ZERO);
     strain_rate(
-        &state.lists,
+        &st.lists,
         &geo,
         rho0,
         &p.position,
@@ -331,6 +333,7 @@ pub fn strain_rate_pass(
         &boundary.depth,
         &mut p.shear_rate,
         &mut p.viscosity,
+        &mut st.velocity_gradient,
     );
     debug_assert_finite("strain rate", "viscosity", &p.viscosity);
     diag.passes.strain_rate += 1;
@@ -352,7 +355,6 @@ pub fn viscosity_pass(
     let p = &mut *particles;
     let rho0 = p.rest_density();
     let st = &mut *state;
-    let rotation = rigid_rotation(&p.position, &p.velocity, &geo.periodic);
     let grip = WallGrip {
         grip: if boundary.any_friction() {
             &p.wall_grip
@@ -361,7 +363,24 @@ pub fn viscosity_pass(
         },
         samples: &boundary,
     };
+    // Inviscid fluids skip the strain-rate pass; their pair coefficients are zero.
+    st.velocity_gradient.resize(p.len(), Mat3::ZERO);
     if time_step.implicit_viscosity {
+        st.viscous_lagged.resize(p.len(), Vec3::ZERO);
+        lagged_viscous_terms(
+            &st.lists,
+            &geo,
+            rho0,
+            config.spacing,
+            &p.position,
+            &p.velocity,
+            &p.density,
+            &p.viscosity,
+            &st.velocity_gradient,
+            &boundary,
+            grip,
+            &mut st.viscous_lagged,
+        );
         let r = implicit_viscosity(
             &st.lists,
             &geo,
@@ -378,7 +397,7 @@ pub fn viscosity_pass(
             &boundary.volume,
             &boundary.normal,
             &boundary.depth,
-            rotation,
+            &st.viscous_lagged,
             grip,
             config.viscosity_tolerance,
             config.max_viscosity_iterations,
@@ -405,12 +424,12 @@ pub fn viscosity_pass(
             &p.velocity,
             &p.density,
             &p.viscosity,
+            &st.velocity_gradient,
             &boundary.position,
             &boundary.velocity,
             &boundary.volume,
             &boundary.normal,
             &boundary.depth,
-            rotation,
             grip,
             &mut p.accel,
         );
@@ -431,6 +450,7 @@ pub fn viscosity_pass(
             &p.position,
             v_wall,
             &p.viscosity,
+            &st.velocity_gradient,
             &boundary,
             grip,
             &mut st.friction_wall_drag,
@@ -448,6 +468,7 @@ pub fn viscosity_pass(
             &p.position,
             v_wall,
             &p.viscosity,
+            &st.velocity_gradient,
             &boundary,
             grip,
         );

@@ -28,11 +28,12 @@ fn small_scene(material: FluidMaterial, friction: f32) -> App {
     app
 }
 
-/// A Newtonian scene without bodies or friction runs neither the strain-rate, the friction nor
-/// the coupling pass; a Cross fluid runs the strain-rate pass; a wall with μ > 0 the friction pass.
+/// An inviscid scene without bodies or friction runs neither the strain-rate, the friction nor
+/// the coupling pass; a viscous fluid runs the strain-rate pass (for ν and the stress's
+/// (∇v)ᵀ part); a wall with μ > 0 the friction pass.
 #[test]
 fn passes_a_scene_does_not_need_are_skipped() {
-    let mut app = small_scene(FluidMaterial::water(), 0.0);
+    let mut app = small_scene(FluidMaterial::newtonian(1000.0, 0.0), 0.0);
     run_until(&mut app, 0.2);
     let d = diagnostics(&app);
     assert!(d.steps > 0);
@@ -42,6 +43,13 @@ fn passes_a_scene_does_not_need_are_skipped() {
     assert_eq!(d.passes.density, d.steps);
     assert_eq!(d.passes.pressure_solve, d.steps);
     assert_eq!(d.passes.boundary, d.steps);
+    assert_clean(&app);
+
+    let mut app = small_scene(FluidMaterial::water(), 0.0);
+    run_until(&mut app, 0.2);
+    let d = diagnostics(&app);
+    assert_eq!(d.passes.strain_rate, d.steps);
+    assert_eq!(d.passes.friction, 0);
     assert_clean(&app);
 
     let mut app = small_scene(FluidMaterial::cross(1000.0, 1.0, 0.1, 1.0, 0.5), 0.5);

@@ -83,6 +83,14 @@ impl FluidParticles {
             .any(|m| m.rheology.is_shear_dependent())
     }
 
+    /// Whether any material has a viscosity (ν0 or ν∞ > 0): the strain-rate pass runs, for
+    /// the velocity gradient of the viscous stress's (∇v)ᵀ part.
+    pub fn any_viscous(&self) -> bool {
+        self.materials
+            .iter()
+            .any(|m| m.rheology.nu0 > 0.0 || m.rheology.nu_inf > 0.0)
+    }
+
     /// Whether any material has a temperature dependence (the heat pass runs).
     pub fn any_thermal(&self) -> bool {
         self.materials.iter().any(|m| m.thermal.is_some())

@@ -1,32 +1,47 @@
-use bevy::math::Vec3;
+use bevy::math::{Mat3, Vec3};
 
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
 use crate::density::StepGeometry;
 use crate::neighbours::NeighbourLists;
 
-use super::{WallGrip, fluid_coefficient, wall_coefficient, wall_coefficients};
+use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
 
 /// Predicted velocity v* = v + dt·(g + (1/ρ)∇·φ) (eq. 25), written to `v_star`.
 ///
-/// The viscous term is eq. 11 in the pairwise form of Morris et al. (1997) for variable
-/// viscosity, (1/ρ)∇·φᵢ ≈ Σⱼ mⱼ(μᵢ + μⱼ)/(ρᵢρⱼ) (xᵢⱼ·∇Wᵢⱼ)/(|xᵢⱼ|² + 0.01h²) vᵢⱼ with
-/// μ = ρν (symmetric in i and j, so fluid–fluid viscosity conserves momentum exactly), νᵢ from
-/// eq. 4 (φ = ρνM, eq. 2, and ∇·v = 0). Departure from the text's double sum of φ/ρ²: the
-/// double sum has a 2h stencil that decouples odd-even modes and needs stresses at boundary
-/// samples; the pairwise form has neither problem and reproduces ν∇²v to 1 % on a lattice with
-/// h = 2Δ (Monaghan's form (vᵢⱼ·xᵢⱼ)∇W, tried first, gives only 70 % of it there).
+/// The viscous term is eq. 11, (1/ρ)∇·φ with φ = μ(∇v + ∇vᵀ), μ = ρν(M) (eq. 2, 4), for
+/// variable viscosity, in the pairwise form of Morris et al. (1997) extended by the
+/// transposed gradient:
 ///
-/// Boundary samples are no-slip walls moving with the solid: vᵢ_k = β(vᵢ − v_k) with the
-/// mirror factor β of [`super::mirror_factor`].
+/// aᵢ = −Σⱼ cᵢⱼ [vᵢⱼ + ½(∇vᵢ + ∇vⱼ)ᵀ·xᵢⱼ] − Σ_k c_ik [β(vᵢ − v_k) + (∇vᵢ)ᵀ·x_ik]
 ///
-/// Departure (rigid rotation): Morris's form is not invariant under a rigid rotation of the
-/// fluid, since its pair force is along vᵢⱼ, not xᵢⱼ; where a neighbourhood is one-sided (a
-/// free surface) it brakes a rigid spin (a 0.25 m blob of ν = 1 m²/s spinning freely stopped
-/// within 1 s). The fluid-fluid pairs therefore see vᵢⱼ − ω×xᵢⱼ, with `rotation` ω the fluid's
-/// rigid rotation ([`super::rigid_rotation`]): that adds ω × Σⱼ cᵢⱼxᵢⱼ, and with the wall
-/// samples completing the sum (β = 1) the term vanishes wherever the neighbourhood is full, so
-/// channel flows and wall drag are unchanged while a rigid spin is an exact steady state.
+/// with the pair coefficient cᵢⱼ of [`super::fluid_coefficient`], the wall coefficient and
+/// mirror factor β of [`super::wall_coefficients`] (the transposed part of a wall pair without
+/// β: it is a gradient, not a difference across the wall) and ∇v the renormalised velocity
+/// gradient of [`super::strain_rate`]. Expanded for smooth fields, −Σⱼ cᵢⱼvᵢⱼ is ∇·(μ∇v) and
+/// the transposed sum is ∇·(μ∇vᵀ) = (∇v)ᵀ·∇μ + μ∇(∇·v): together the divergence of the whole
+/// stress. Morris's term alone drops (∇v)ᵀ·∇μ, which in a rotating flow of a shear-thinning
+/// fluid is a spurious force of the size of μ′ω. The μ∇(∇·v) part is zero for the
+/// incompressible flow the solver enforces and damps the discrete divergence left over.
+/// Taking it out (∇v − (∇·v)I in place of ∇v) made the one-sided sum at a free surface push
+/// expanding surface particles outwards: a spinning blob of ν = 1 m²/s blew apart.
+///
+/// Properties, pair by pair: each pair term is odd in i ↔ j, so fluid–fluid viscosity
+/// conserves linear momentum exactly; under a rigid rotation (∇v = Ω antisymmetric, which
+/// the renormalised gradient reproduces exactly, tr Ω = 0) vᵢⱼ + Ωᵀxᵢⱼ = Ωxᵢⱼ − Ωxᵢⱼ = 0, so a rigid
+/// spin is an exact steady state at free surfaces and co-rotating walls too, and no global
+/// rotation correction is needed. At a free surface the one-sided sum leaves a term along
+/// μ(∇v + ∇vᵀ)·n, which is zero where the traction-free condition holds (Morris's form
+/// alone leaves μ∇v·n, which brakes a spinning blob).
+///
+/// Departure (angular momentum): the pair force is not central, so angular momentum is
+/// conserved exactly for rigid motion and, to the order of the expansion, for linear flows
+/// (x × Sx summed over an isotropic neighbourhood vanishes), not pair by pair in general.
+/// The central form (vᵢⱼ·xᵢⱼ)xᵢⱼ (Monaghan 1997, Weiler et al. 2018) conserves it pair by
+/// pair, but its shear viscosity depends on the fourth moment of the neighbourhood, which the
+/// cubic lattice (h = 2Δ) makes anisotropic: 70 % of ν for a lattice-aligned shear, 144 % at
+/// 45° (`docs/design.md`), against Morris's 99 % for both; a viscous flow keeps its lattice
+/// for the whole run, so this form would misstate every channel flow.
 #[allow(clippy::too_many_arguments)]
 pub fn viscous_acceleration(
     lists: &NeighbourLists,
@@ -39,12 +54,12 @@ pub fn viscous_acceleration(
     v: &[Vec3],
     density: &[f32],
     nu: &[f32],
+    gradient: &[Mat3],
     xb: &[Vec3],
     vb: &[Vec3],
     volb: &[f32],
     normalb: &[Vec3],
     depthb: &[f32],
-    rotation: Vec3,
     grip: WallGrip<'_>,
     v_star: &mut [Vec3],
 ) {
@@ -53,49 +68,80 @@ pub fn viscous_acceleration(
     let mass = rest_density * geo.fluid_volume;
     let d_floor = 0.25 * spacing;
     lists.par_map(v_star, |i, nb| {
-        let (xi, vi, nui, rho_i) = (x[i], v[i], nu[i], density[i]);
+        let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
         let mut acc = Vec3::ZERO;
-        // First moment S = Σ c x of the pair coefficients, walls completing it.
-        let mut moment = Vec3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let j = j as usize;
             let d = geo.periodic.delta(xi, x[j]);
             let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
-            acc -= (vi - v[j]) * c;
-            moment += d * c;
+            acc -= (vi - v[j] + transposed_times(gi + gradient[j], d) * 0.5) * c;
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
             let d = geo.periodic.delta(xi, xb[b]);
             let (c, plain) =
                 wall_coefficients(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
-            acc -= (vi - vb[b]) * (c * grip.factor(i, b));
-            moment += d * plain;
+            acc -= ((vi - vb[b]) * c + transposed_times(gi, d) * plain) * grip.factor(i, b);
         }
-        vi + dt * (gravity + acc + rotation.cross(moment))
+        vi + dt * (gravity + acc)
     });
 }
 
-/// Acceleration of a fluid particle from one wall sample: −c_ik vᵢ_k with the wall
-/// coefficient of [`wall_coefficient`].
+/// The part of [`viscous_acceleration`] that the implicit solve
+/// ([`super::implicit_viscosity`]) takes from the step's start velocities `v` (m/s²):
+/// the stress's (∇v)ᵀ part, −L_T v (fluid and wall pairs), plus σ·L_F v, where L_F is the
+/// fluid–fluid part of the solve's (Morris) operator and σ = [`super::LAG_STABILISATION`]
+/// the weight of the stabilising term the solve also carries implicitly (see there).
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn wall_term(
-    d: Vec3,
-    g: f32,
-    v_rel: Vec3,
-    nu: f32,
-    vol: f32,
-    normal: Vec3,
-    depth: f32,
-    d_floor: f32,
-    eta2: f32,
-) -> Vec3 {
-    -v_rel * wall_coefficient(d, g, nu, vol, normal, depth, d_floor, eta2)
+pub fn lagged_viscous_terms(
+    lists: &NeighbourLists,
+    geo: &StepGeometry,
+    rest_density: f32,
+    spacing: f32,
+    x: &[Vec3],
+    v: &[Vec3],
+    density: &[f32],
+    nu: &[f32],
+    gradient: &[Mat3],
+    samples: &BoundarySamples,
+    grip: WallGrip<'_>,
+    out: &mut [Vec3],
+) {
+    let h = geo.kernel.support();
+    let eta2 = 0.01 * h * h;
+    let mass = rest_density * geo.fluid_volume;
+    let d_floor = 0.25 * spacing;
+    let sigma = super::LAG_STABILISATION;
+    lists.par_map(out, |i, nb| {
+        let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
+        let mut acc = Vec3::ZERO;
+        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+            let j = j as usize;
+            let d = geo.periodic.delta(xi, x[j]);
+            let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+            acc += ((vi - v[j]) * sigma - transposed_times(gi + gradient[j], d) * 0.5) * c;
+        }
+        for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+            let b = b as usize;
+            let d = geo.periodic.delta(xi, samples.position[b]);
+            let (_, plain) = wall_coefficients(
+                d,
+                g,
+                nui,
+                samples.volume[b],
+                samples.normal[b],
+                samples.depth[b],
+                d_floor,
+                eta2,
+            );
+            acc -= transposed_times(gi, d) * (plain * grip.factor(i, b));
+        }
+        acc
+    });
 }
 
-/// [`wall_term`] between a particle at `xi` with velocity `vi` and viscosity `nu` and
-/// boundary sample `b` (kernel gradient factor `g`).
+/// Acceleration of a fluid particle with velocity gradient `gi` from one wall sample: the
+/// wall term −c_ik β(vᵢ − v_k) − c_ik (∇vᵢ)ᵀ·x_ik of [`viscous_acceleration`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn sample_wall_term(
@@ -105,21 +151,23 @@ fn sample_wall_term(
     g: f32,
     xi: Vec3,
     vi: Vec3,
+    gi: Mat3,
     nu: f32,
     d_floor: f32,
     eta2: f32,
 ) -> Vec3 {
-    wall_term(
-        geo.periodic.delta(xi, samples.position[b]),
+    let d = geo.periodic.delta(xi, samples.position[b]);
+    let (c, plain) = wall_coefficients(
+        d,
         g,
-        vi - samples.velocity[b],
         nu,
         samples.volume[b],
         samples.normal[b],
         samples.depth[b],
         d_floor,
         eta2,
-    )
+    );
+    -(vi - samples.velocity[b]) * c - transposed_times(gi, d) * plain
 }
 
 /// The reaction of the viscous wall term on each sample (eq. 19 for friction from viscosity):
@@ -135,6 +183,7 @@ pub fn viscous_wall_loads(
     x: &[Vec3],
     v: &[Vec3],
     nu: &[f32],
+    gradient: &[Mat3],
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
 ) {
@@ -145,7 +194,18 @@ pub fn viscous_wall_loads(
     loads.add_pairs(lists, samples, |i, nb, sink| {
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            let a = sample_wall_term(geo, samples, b, g, x[i], v[i], nu[i], d_floor, eta2);
+            let a = sample_wall_term(
+                geo,
+                samples,
+                b,
+                g,
+                x[i],
+                v[i],
+                gradient[i],
+                nu[i],
+                d_floor,
+                eta2,
+            );
             sink.add(b, a * (-mass * grip.factor(i, b)));
         }
     });
@@ -164,6 +224,7 @@ pub fn friction_wall_drag(
     x: &[Vec3],
     v: &[Vec3],
     nu: &[f32],
+    gradient: &[Mat3],
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
     out: &mut [Vec3],
@@ -177,7 +238,18 @@ pub fn friction_wall_drag(
             let b = b as usize;
             if samples.friction_of(b) > 0.0 {
                 dv += grip.factor(i, b)
-                    * sample_wall_term(geo, samples, b, g, x[i], v[i], nu[i], d_floor, eta2);
+                    * sample_wall_term(
+                        geo,
+                        samples,
+                        b,
+                        g,
+                        x[i],
+                        v[i],
+                        gradient[i],
+                        nu[i],
+                        d_floor,
+                        eta2,
+                    );
             }
         }
         dv * dt

@@ -5,7 +5,7 @@ use crate::density::StepGeometry;
 use crate::neighbours::{CHUNK, NeighbourLists, PairValues};
 
 use super::coarse::{CoarseCorrection, sum};
-use super::{WallGrip, fluid_coefficient, wall_coefficients};
+use super::{LAG_STABILISATION, WallGrip, fluid_coefficient, wall_coefficient};
 
 /// Jacobi-scaled stiffness max Dᵢ = 1 + dt·Σcᵢⱼ above which the solve adds the coarse
 /// correction of [`CoarseCorrection`] (below it Jacobi converges in a few iterations and the
@@ -64,8 +64,23 @@ pub struct ImplicitResult {
 /// viscous change sat below the tolerance and was skipped), f64 sums, or after
 /// `max_iterations`, where the last iterate is kept.
 ///
-/// The rigid-rotation term ω × Σ c x of [`super::viscous_acceleration`] enters the
-/// right-hand side, so a rigid spin solves the system exactly.
+/// The (∇v)ᵀ part of [`super::viscous_acceleration`]'s stress, −L_T v, is taken from the
+/// step's start velocities (an implicit-explicit split: implicit, the discrete (∇v)ᵀ operator
+/// is neither symmetric nor the same per component, so conjugate gradients would not apply).
+/// For constant μ it is μ∇(∇·v), as strong on compressive modes as the fluid–fluid Morris
+/// operator L_F; the plain split's amplification there is (1 − λ_T)/(1 + λ), λ = dt·ν·k²,
+/// which tends to −1 for stiff fluids and passed it as soon as the discrete λ_T exceeded λ (a
+/// ν = 10 m²/s sheet, λ ≈ 14, blew up within 0.7 s). The solve therefore carries the
+/// stabilising term σ·L_F both implicitly and explicitly,
+/// (I + dt(L + σL_F))v′ = v + dt(g + walls − L_T v + σL_F v), σ = [`super::LAG_STABILISATION`]
+/// = ½: compressive modes of a stiff fluid are damped by (σ − 1)/(σ + 1) = −⅓ per step and
+/// stay bounded while the discrete λ_T < (1 + 2σ)λ; a steady state (v′ = v) is exactly the
+/// whole operator's; a smooth mode (λ ≪ 1) relaxes at the backward-Euler rate to first order;
+/// gravity and wall terms are untouched. `lagged` holds −L_T v + σL_F v per particle
+/// ([`super::lagged_viscous_terms`]). A rigid spin, for which L v = −L_T v, stays an exact
+/// steady state up to the solve's tolerance. (σ = 1 slowed the sliding sheet of the Coulomb
+/// incline test to 2.18 m/s² and let its floor read 0.347 for μ = 0.3; σ = ¼ and ½ both give
+/// 2.31 m/s² and 0.303–0.305, as without the (∇v)ᵀ part.)
 ///
 /// Departure from Weiler et al. (2018): they discretise ∇²v with the
 /// (vᵢⱼ·xᵢⱼ)∇Wᵢⱼ form, a 3×3 block per pair; the Morris form used here makes L the same
@@ -88,7 +103,7 @@ pub fn implicit_viscosity(
     volb: &[f32],
     normalb: &[Vec3],
     depthb: &[f32],
-    rotation: Vec3,
+    lagged: &[Vec3],
     grip: WallGrip<'_>,
     tolerance: f32,
     max_iterations: u32,
@@ -103,6 +118,7 @@ pub fn implicit_viscosity(
     let eta2 = 0.01 * h * h;
     let mass = rest_density * geo.fluid_volume;
     let d_floor = 0.25 * spacing;
+    let scale = 1.0 + LAG_STABILISATION;
     s.diagonal.resize(n, 1.0);
     for buf in [&mut s.b, &mut s.r, &mut s.z, &mut s.p, &mut s.q] {
         buf.resize(n, Vec3::ZERO);
@@ -117,30 +133,23 @@ pub fn implicit_viscosity(
         |i, nb, cs| {
             let (xi, nui, rho_i) = (x[i], nu[i], density[i]);
             let mut sum = 0.0f32;
-            let mut moment = Vec3::ZERO;
             for ((&j, &g), slot) in nb.fluid.iter().zip(nb.fluid_g).zip(cs) {
                 let j = j as usize;
                 let d = geo.periodic.delta(xi, x[j]);
-                let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+                let c = scale * fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
                 *slot = c;
                 sum += c;
-                moment += d * c;
             }
             let mut wall = Vec3::ZERO;
             for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
                 let b = b as usize;
                 let d = geo.periodic.delta(xi, xb[b]);
-                let (c, plain) =
-                    wall_coefficients(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
+                let c = wall_coefficient(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
                 let c = c * grip.factor(i, b);
                 sum += c;
                 wall += vb[b] * c;
-                moment += d * plain;
             }
-            (
-                1.0 + dt * sum,
-                v[i] + dt * (gravity + wall + rotation.cross(moment)),
-            )
+            (1.0 + dt * sum, v[i] + dt * (gravity + wall + lagged[i]))
         },
     );
     // x_nv: the velocity without viscosity; its residual r0 = b − A·x_nv is dt times the

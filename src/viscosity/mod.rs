@@ -4,8 +4,9 @@
 //! | function | equation |
 //! |---|---|
 //! | [`strain_rate`] | ∇v (eq. 10), M = ∇v + ∇vᵀ, shear rate M = √(½ M:M) (eq. 3), ν (eq. 4) |
-//! | [`viscous_acceleration`] | (1/ρ)∇·φ with φ = ρν(M)M (eq. 2, 11; Morris et al. 1997 pairwise form), plus gravity, explicit step |
-//! | [`implicit_viscosity`] | the same operator, backward Euler, conjugate gradients with the pair coefficients kept for the solve (stiff fluids) |
+//! | [`strain_rate`] also | the velocity gradient ∇v per particle, for the (∇v)ᵀ part of the stress |
+//! | [`viscous_acceleration`] | (1/ρ)∇·φ with φ = μ(∇v + ∇vᵀ), μ = ρν(M) (eq. 2, 11; Morris et al. 1997 pairwise form plus the transposed gradient), plus gravity, explicit step |
+//! | [`implicit_viscosity`] | the same operator: its ∇·(μ∇v) part backward Euler (conjugate gradients with the pair coefficients kept for the solve), its (∇v)ᵀ part from the step's start, stabilised ([`lagged_viscous_terms`]) (stiff fluids) |
 //! | [`CoarseCorrection`] | two-level preconditioner of stiff implicit solves (aggregates of z-ordered particles, dense coarse Cholesky) |
 
 mod acceleration;
@@ -13,7 +14,9 @@ mod coarse;
 mod implicit;
 mod strain_rate;
 
-pub use acceleration::{friction_wall_drag, viscous_acceleration, viscous_wall_loads};
+pub use acceleration::{
+    friction_wall_drag, lagged_viscous_terms, viscous_acceleration, viscous_wall_loads,
+};
 pub use coarse::CoarseCorrection;
 pub use implicit::{COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, implicit_viscosity};
 pub use strain_rate::strain_rate;
@@ -44,48 +47,17 @@ impl WallGrip<'_> {
     }
 }
 
-use bevy::math::{DMat3, DVec3, Vec3};
-use rayon::prelude::*;
+use bevy::math::{Mat3, Vec3};
 
-use crate::neighbours::Periodic;
+/// Weight σ of the stabilising term of the implicit viscosity solve: the solve's matrix carries
+/// (1 + σ) times the fluid–fluid Morris operator and its right-hand side σ times that operator
+/// applied to the step's start velocities ([`implicit_viscosity`]).
+pub const LAG_STABILISATION: f32 = 0.5;
 
-/// The fluid's rigid rotation ω = I⁻¹L (rad/s): angular momentum and inertia tensor about
-/// the centre of mass (equal masses, f64 sums). Zero for a periodic domain (no centre), for
-/// fewer than two particles or a degenerate inertia. See [`viscous_acceleration`] for why
-/// the viscous term needs it.
-pub fn rigid_rotation(x: &[Vec3], v: &[Vec3], periodic: &Periodic) -> Vec3 {
-    if x.len() < 2 || periodic.is_periodic() {
-        return Vec3::ZERO;
-    }
-    let n = x.len() as f64;
-    // One pass: first and second moments about the origin, then shifted to the centre of
-    // mass (parallel-axis theorem; f64 keeps the shift's cancellation harmless).
-    let inertia = |r: DVec3| {
-        DMat3::from_diagonal(DVec3::splat(r.length_squared()))
-            - DMat3::from_cols(r * r.x, r * r.y, r * r.z)
-    };
-    let zero = || (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, DMat3::ZERO);
-    let (sx, sv, sl, si) = x
-        .par_iter()
-        .zip(v.par_iter())
-        .map(|(x, v)| {
-            let (x, v) = (x.as_dvec3(), v.as_dvec3());
-            (x, v, x.cross(v), inertia(x))
-        })
-        .reduce(zero, |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3 + b.3));
-    let (c, u) = (sx / n, sv / n);
-    let l = sl - c.cross(u) * n;
-    let i = si - inertia(c) * n;
-    let det = i.determinant();
-    if !(det.abs() > 1e-30) {
-        return Vec3::ZERO;
-    }
-    let omega = i.inverse() * l;
-    if omega.is_finite() {
-        omega.as_vec3()
-    } else {
-        Vec3::ZERO
-    }
+/// (∇v)ᵀ·d for a velocity gradient `g` (column j = ∂v/∂x_j): component i is column i · d.
+#[inline(always)]
+pub fn transposed_times(g: Mat3, d: Vec3) -> Vec3 {
+    Vec3::new(g.x_axis.dot(d), g.y_axis.dot(d), g.z_axis.dot(d))
 }
 
 /// Morris et al. (1997) mirror factor β for a fluid particle and a lattice wall sample: the
@@ -141,8 +113,8 @@ pub fn wall_coefficient(
     wall_coefficients(d, g, nu, vol, normal, depth, d_floor, eta2).0
 }
 
-/// [`wall_coefficient`] and the same without the mirror factor (β = 1), which completes the
-/// first moment Σ c x of the rigid-rotation term.
+/// [`wall_coefficient`] and the same without the mirror factor (β = 1), the coefficient of
+/// the wall pair's (∇v)ᵀ part in [`viscous_acceleration`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn wall_coefficients(

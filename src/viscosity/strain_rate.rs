@@ -6,7 +6,7 @@ use crate::neighbours::NeighbourLists;
 
 use super::mirror_factor;
 
-/// Shear rate and Cross viscosity of every particle.
+/// Shear rate, Cross viscosity and velocity gradient ∇v of every particle.
 ///
 /// Eq. 10 with the sign that makes it a gradient: ∇vᵢ = Σⱼ (mⱼ/ρⱼ)(vⱼ − vᵢ) ⊗ ∇Wᵢⱼ
 /// + Σ_k V_k β(v_k − vᵢ) ⊗ ∇W_ik, β the wall mirror factor of [`mirror_factor`] as in the
@@ -19,9 +19,16 @@ use super::mirror_factor;
 /// linear velocity field gives its exact gradient however the particles are arranged. Without
 /// it M depended on the arrangement: a Cross Poiseuille flow at 15 particles across ran 20 %
 /// slow (too high a viscosity) while 10 and 20 across were within 2 %. Where Kᵢ is nearly
-/// singular (det < 0.25, a sparse free surface) the plain sum is kept.
+/// singular the plain sum is kept: a sparse neighbourhood (tr Kᵢ ≤ 0.75, a quarter of a full
+/// one's 3) or a flat one (det Kᵢ ≤ ¼(tr Kᵢ/3)³, a sheet or a filament). A particle on a flat
+/// free surface has Kᵢ ≈ ½I (det ⅛) and is renormalised; with an absolute det > 0.25 it was
+/// not, its gradient of a rigid rotation was ΩKᵢ instead of Ω, and the stress's (∇v)ᵀ part
+/// then braked a spinning blob (ω 0.5 → 0.06 rad/s in 1 s).
 ///
 /// A material with a [`crate::ThermalModel`] has its ν scaled by f(Tᵢ) (not in the paper).
+///
+/// `gradient` receives ∇vᵢ (column j = ∂v/∂x_j, renormalised where Kᵢ allows): the viscous
+/// term's (∇v)ᵀ part ([`super::viscous_acceleration`]) reads it.
 #[allow(clippy::too_many_arguments)]
 pub fn strain_rate(
     lists: &NeighbourLists,
@@ -41,9 +48,10 @@ pub fn strain_rate(
     depthb: &[f32],
     shear_rate: &mut [f32],
     viscosity: &mut [f32],
+    gradient: &mut [Mat3],
 ) {
     let mass = rest_density * geo.fluid_volume;
-    lists.par_map2(shear_rate, viscosity, |i, nb| {
+    lists.par_map3((shear_rate, viscosity, gradient), |i, nb| {
         let (xi, vi) = (x[i], v[i]);
         let mut grad = Mat3::ZERO;
         let mut k = Mat3::ZERO;
@@ -62,14 +70,15 @@ pub fn strain_rate(
             grad += outer((vb[b] - vi) * beta, gw);
             k -= outer(d, gw);
         }
-        if k.determinant() > 0.25 {
+        let trace = k.x_axis.x + k.y_axis.y + k.z_axis.z;
+        if trace > 0.75 && k.determinant() > 0.25 * (trace / 3.0).powi(3) {
             grad *= k.inverse();
         }
         let m = grad + grad.transpose();
         let mm = m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared();
         let rate = (0.5 * mm).sqrt();
         let nu = materials[material[i] as usize].viscosity(rate, temperature[i]);
-        (rate, nu)
+        (rate, nu, grad)
     });
 }
 
