@@ -22,8 +22,8 @@ use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density, solve_di
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
 use crate::viscosity::{
-    WallGrip, friction_wall_drag, implicit_viscosity, lagged_viscous_terms, strain_rate,
-    viscous_acceleration, viscous_wall_loads,
+    ViscousState, WallGrip, friction_wall_drag, implicit_viscosity, lagged_viscous_terms,
+    strain_rate, viscous_acceleration, viscous_wall_loads,
 };
 
 /// Marker: this [`StaticBoundary`] was sampled, into body `index` of [`BoundarySamples`] at the
@@ -365,6 +365,13 @@ pub fn viscosity_pass(
     };
     // Inviscid fluids skip the strain-rate pass; their pair coefficients are zero.
     st.velocity_gradient.resize(p.len(), Mat3::ZERO);
+    let state = ViscousState {
+        position: &p.position,
+        velocity: &p.velocity,
+        density: &p.density,
+        viscosity: &p.viscosity,
+        gradient: &st.velocity_gradient,
+    };
     if time_step.implicit_viscosity {
         st.viscous_lagged.resize(p.len(), Vec3::ZERO);
         lagged_viscous_terms(
@@ -372,11 +379,7 @@ pub fn viscosity_pass(
             &geo,
             rho0,
             config.spacing,
-            &p.position,
-            &p.velocity,
-            &p.density,
-            &p.viscosity,
-            &st.velocity_gradient,
+            state,
             &boundary,
             grip,
             &mut st.viscous_lagged,
@@ -420,16 +423,8 @@ pub fn viscosity_pass(
             config.spacing,
             time_step.dt,
             config.gravity,
-            &p.position,
-            &p.velocity,
-            &p.density,
-            &p.viscosity,
-            &st.velocity_gradient,
-            &boundary.position,
-            &boundary.velocity,
-            &boundary.volume,
-            &boundary.normal,
-            &boundary.depth,
+            state,
+            &boundary,
             grip,
             &mut p.accel,
         );

@@ -3,7 +3,7 @@ use bevy::math::{Mat3, Vec3};
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
 use crate::density::StepGeometry;
-use crate::neighbours::NeighbourLists;
+use crate::neighbours::{NeighbourLists, Neighbours};
 
 use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
 
@@ -50,41 +50,101 @@ pub fn viscous_acceleration(
     spacing: f32,
     dt: f32,
     gravity: Vec3,
-    x: &[Vec3],
-    v: &[Vec3],
-    density: &[f32],
-    nu: &[f32],
-    gradient: &[Mat3],
-    xb: &[Vec3],
-    vb: &[Vec3],
-    volb: &[f32],
-    normalb: &[Vec3],
-    depthb: &[f32],
+    state: ViscousState<'_>,
+    samples: &BoundarySamples,
     grip: WallGrip<'_>,
     v_star: &mut [Vec3],
 ) {
-    let h = geo.kernel.support();
-    let eta2 = 0.01 * h * h;
-    let mass = rest_density * geo.fluid_volume;
-    let d_floor = 0.25 * spacing;
+    let wall = WallTerm::new(geo, samples, spacing);
+    let fluid = FluidTerm::new(geo, rest_density, &wall, state);
+    let (x, v, nu, gradient) = (
+        state.position,
+        state.velocity,
+        state.viscosity,
+        state.gradient,
+    );
     lists.par_map(v_star, |i, nb| {
-        let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
-        let mut acc = Vec3::ZERO;
-        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            let j = j as usize;
-            let d = geo.periodic.delta(xi, x[j]);
-            let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
-            acc -= (vi - v[j] + transposed_times(gi + gradient[j], d) * 0.5) * c;
-        }
+        let (xi, vi, nui, gi) = (x[i], v[i], nu[i], gradient[i]);
+        let (morris, transposed) = fluid.sums(i, &nb);
+        let mut acc = -morris - transposed;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            let d = geo.periodic.delta(xi, xb[b]);
-            let (c, plain) =
-                wall_coefficients(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
-            acc -= ((vi - vb[b]) * c + transposed_times(gi, d) * plain) * grip.factor(i, b);
+            acc += wall.acceleration(b, g, xi, vi, gi, nui) * grip.factor(i, b);
         }
         vi + dt * (gravity + acc)
     });
+}
+
+/// The particle state the viscous term reads, per particle, at the step's start.
+#[derive(Clone, Copy)]
+pub struct ViscousState<'a> {
+    /// Positions (m).
+    pub position: &'a [Vec3],
+    /// Velocities (m/s).
+    pub velocity: &'a [Vec3],
+    /// Densities (kg/m³).
+    pub density: &'a [f32],
+    /// Kinematic viscosities ν (m²/s).
+    pub viscosity: &'a [f32],
+    /// Velocity gradients ∇v (1/s) of [`super::strain_rate`].
+    pub gradient: &'a [Mat3],
+}
+
+/// The fluid–fluid pairs of [`viscous_acceleration`]: the particles' state and the pair
+/// coefficient's constants.
+struct FluidTerm<'a> {
+    geo: &'a StepGeometry,
+    x: &'a [Vec3],
+    v: &'a [Vec3],
+    density: &'a [f32],
+    nu: &'a [f32],
+    gradient: &'a [Mat3],
+    /// Particle mass (kg).
+    mass: f32,
+    /// η² = 0.01h² (m²).
+    eta2: f32,
+}
+
+impl<'a> FluidTerm<'a> {
+    fn new(
+        geo: &'a StepGeometry,
+        rest_density: f32,
+        wall: &WallTerm<'_>,
+        state: ViscousState<'a>,
+    ) -> Self {
+        Self {
+            geo,
+            x: state.position,
+            v: state.velocity,
+            density: state.density,
+            nu: state.viscosity,
+            gradient: state.gradient,
+            mass: rest_density * geo.fluid_volume,
+            eta2: wall.eta2,
+        }
+    }
+
+    /// Σⱼ cᵢⱼ(vᵢ − vⱼ) and Σⱼ cᵢⱼ ½(∇vᵢ + ∇vⱼ)ᵀ·xᵢⱼ over particle `i`'s fluid neighbours.
+    #[inline(always)]
+    fn sums(&self, i: usize, nb: &Neighbours<'_>) -> (Vec3, Vec3) {
+        let (xi, vi, nui, rho_i, gi) = (
+            self.x[i],
+            self.v[i],
+            self.nu[i],
+            self.density[i],
+            self.gradient[i],
+        );
+        let (mut morris, mut transposed) = (Vec3::ZERO, Vec3::ZERO);
+        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+            let j = j as usize;
+            let d = self.geo.periodic.delta(xi, self.x[j]);
+            let (rho_j, nu_j) = (self.density[j], self.nu[j]);
+            let c = fluid_coefficient(d, g, rho_i, nui, rho_j, nu_j, self.mass, self.eta2);
+            morris += (vi - self.v[j]) * c;
+            transposed += transposed_times(gi + self.gradient[j], d) * (0.5 * c);
+        }
+        (morris, transposed)
+    }
 }
 
 /// The part of [`viscous_acceleration`] that the implicit solve
@@ -98,76 +158,76 @@ pub fn lagged_viscous_terms(
     geo: &StepGeometry,
     rest_density: f32,
     spacing: f32,
-    x: &[Vec3],
-    v: &[Vec3],
-    density: &[f32],
-    nu: &[f32],
-    gradient: &[Mat3],
+    state: ViscousState<'_>,
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
     out: &mut [Vec3],
 ) {
-    let h = geo.kernel.support();
-    let eta2 = 0.01 * h * h;
-    let mass = rest_density * geo.fluid_volume;
-    let d_floor = 0.25 * spacing;
+    let wall = WallTerm::new(geo, samples, spacing);
+    let fluid = FluidTerm::new(geo, rest_density, &wall, state);
+    let (x, nu, gradient) = (state.position, state.viscosity, state.gradient);
     let sigma = super::LAG_STABILISATION;
     lists.par_map(out, |i, nb| {
-        let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
-        let mut acc = Vec3::ZERO;
-        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            let j = j as usize;
-            let d = geo.periodic.delta(xi, x[j]);
-            let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
-            acc += ((vi - v[j]) * sigma - transposed_times(gi + gradient[j], d) * 0.5) * c;
-        }
+        let (xi, nui, gi) = (x[i], nu[i], gradient[i]);
+        let (morris, transposed) = fluid.sums(i, &nb);
+        let mut acc = morris * sigma - transposed;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            let d = geo.periodic.delta(xi, samples.position[b]);
-            let (_, plain) = wall_coefficients(
-                d,
-                g,
-                nui,
-                samples.volume[b],
-                samples.normal[b],
-                samples.depth[b],
-                d_floor,
-                eta2,
-            );
+            let (d, _, plain) = wall.coefficients(b, g, xi, nui);
             acc -= transposed_times(gi, d) * (plain * grip.factor(i, b));
         }
         acc
     });
 }
 
-/// Acceleration of a fluid particle with velocity gradient `gi` from one wall sample: the
-/// wall term −c_ik β(vᵢ − v_k) − c_ik (∇vᵢ)ᵀ·x_ik of [`viscous_acceleration`].
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn sample_wall_term(
-    geo: &StepGeometry,
-    samples: &BoundarySamples,
-    b: usize,
-    g: f32,
-    xi: Vec3,
-    vi: Vec3,
-    gi: Mat3,
-    nu: f32,
+/// The wall term of [`viscous_acceleration`] between fluid particles and the samples: what
+/// it needs besides the pair (the step geometry, the samples and the term's two lengths).
+struct WallTerm<'a> {
+    geo: &'a StepGeometry,
+    samples: &'a BoundarySamples,
+    /// Floor of the particle's distance to the wall in the mirror factor (m).
     d_floor: f32,
+    /// η² = 0.01h² (m²).
     eta2: f32,
-) -> Vec3 {
-    let d = geo.periodic.delta(xi, samples.position[b]);
-    let (c, plain) = wall_coefficients(
-        d,
-        g,
-        nu,
-        samples.volume[b],
-        samples.normal[b],
-        samples.depth[b],
-        d_floor,
-        eta2,
-    );
-    -(vi - samples.velocity[b]) * c - transposed_times(gi, d) * plain
+}
+
+impl<'a> WallTerm<'a> {
+    fn new(geo: &'a StepGeometry, samples: &'a BoundarySamples, spacing: f32) -> Self {
+        let h = geo.kernel.support();
+        Self {
+            geo,
+            samples,
+            d_floor: 0.25 * spacing,
+            eta2: 0.01 * h * h,
+        }
+    }
+
+    /// xᵢ − x_k and the coefficients (with and without the mirror factor) of sample `b`
+    /// (kernel gradient factor `g`) for a particle at `xi` of viscosity `nu`.
+    #[inline(always)]
+    fn coefficients(&self, b: usize, g: f32, xi: Vec3, nu: f32) -> (Vec3, f32, f32) {
+        let s = self.samples;
+        let d = self.geo.periodic.delta(xi, s.position[b]);
+        let (c, plain) = wall_coefficients(
+            d,
+            g,
+            nu,
+            s.volume[b],
+            s.normal[b],
+            s.depth[b],
+            self.d_floor,
+            self.eta2,
+        );
+        (d, c, plain)
+    }
+
+    /// Acceleration of a particle at `xi` with velocity `vi`, velocity gradient `gi` and
+    /// viscosity `nu` from sample `b`: −c_ik β(vᵢ − v_k) − c_ik (∇vᵢ)ᵀ·x_ik.
+    #[inline(always)]
+    fn acceleration(&self, b: usize, g: f32, xi: Vec3, vi: Vec3, gi: Mat3, nu: f32) -> Vec3 {
+        let (d, c, plain) = self.coefficients(b, g, xi, nu);
+        -(vi - self.samples.velocity[b]) * c - transposed_times(gi, d) * plain
+    }
 }
 
 /// The reaction of the viscous wall term on each sample (eq. 19 for friction from viscosity):
@@ -187,25 +247,12 @@ pub fn viscous_wall_loads(
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
 ) {
-    let h = geo.kernel.support();
-    let eta2 = 0.01 * h * h;
+    let wall = WallTerm::new(geo, samples, spacing);
     let mass = rest_density * geo.fluid_volume;
-    let d_floor = 0.25 * spacing;
     loads.add_pairs(lists, samples, |i, nb, sink| {
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            let a = sample_wall_term(
-                geo,
-                samples,
-                b,
-                g,
-                x[i],
-                v[i],
-                gradient[i],
-                nu[i],
-                d_floor,
-                eta2,
-            );
+            let a = wall.acceleration(b, g, x[i], v[i], gradient[i], nu[i]);
             sink.add(b, a * (-mass * grip.factor(i, b)));
         }
     });
@@ -229,27 +276,13 @@ pub fn friction_wall_drag(
     grip: WallGrip<'_>,
     out: &mut [Vec3],
 ) {
-    let h = geo.kernel.support();
-    let eta2 = 0.01 * h * h;
-    let d_floor = 0.25 * spacing;
+    let wall = WallTerm::new(geo, samples, spacing);
     lists.par_map(out, |i, nb| {
         let mut dv = Vec3::ZERO;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
             if samples.friction_of(b) > 0.0 {
-                dv += grip.factor(i, b)
-                    * sample_wall_term(
-                        geo,
-                        samples,
-                        b,
-                        g,
-                        x[i],
-                        v[i],
-                        gradient[i],
-                        nu[i],
-                        d_floor,
-                        eta2,
-                    );
+                dv += grip.factor(i, b) * wall.acceleration(b, g, x[i], v[i], gradient[i], nu[i]);
             }
         }
         dv * dt

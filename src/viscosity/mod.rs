@@ -15,7 +15,8 @@ mod implicit;
 mod strain_rate;
 
 pub use acceleration::{
-    friction_wall_drag, lagged_viscous_terms, viscous_acceleration, viscous_wall_loads,
+    ViscousState, friction_wall_drag, lagged_viscous_terms, viscous_acceleration,
+    viscous_wall_loads,
 };
 pub use coarse::CoarseCorrection;
 pub use implicit::{COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, implicit_viscosity};

@@ -8,10 +8,10 @@ use super::mirror_factor;
 
 /// Shear rate, Cross viscosity and velocity gradient ∇v of every particle.
 ///
-/// Eq. 10 with the sign that makes it a gradient: ∇vᵢ = Σⱼ (mⱼ/ρⱼ)(vⱼ − vᵢ) ⊗ ∇Wᵢⱼ
-/// + Σ_k V_k β(v_k − vᵢ) ⊗ ∇W_ik, β the wall mirror factor of [`mirror_factor`] as in the
-/// viscous term, so the wall shear rate is not underestimated (the text's vᵢ − vⱼ gives −∇v, harmless for M but wrong as a
-/// gradient). Eq. 3 reads "trace(M)²"; the shear rate meant is M = √(½ tr(M·M)) with
+/// Eq. 10 with the sign that makes it a gradient: ∇vᵢ = Σⱼ (mⱼ/ρⱼ)(vⱼ − vᵢ) ⊗ ∇Wᵢⱼ +
+/// Σ_k V_k β(v_k − vᵢ) ⊗ ∇W_ik, β the wall mirror factor of [`mirror_factor`] as in the
+/// viscous term, so the wall shear rate is not underestimated (the text's vᵢ − vⱼ gives −∇v,
+/// harmless for M but wrong as a gradient). Eq. 3 reads "trace(M)²"; the shear rate meant is M = √(½ tr(M·M)) with
 /// M = ∇v + ∇vᵀ, which equals |u′| in simple shear. Then ν = ν(M) by eq. 4.
 ///
 /// Departure from the text: the gradient is renormalised (Bonet & Lok 1999),
