@@ -67,7 +67,7 @@ pub use diagnostics::{FluidError, FluidEscaped, FluidSpawned, SphDiagnostics, St
 pub use error::SphError;
 pub use fluid::{
     CrossModel, FluidBlock, FluidBlockError, FluidEmitter, FluidMaterial, FluidParticles,
-    ThermalModel,
+    FluidSink, SinkCount, ThermalModel,
 };
 pub use kinematic::{KinematicMotion, Motion};
 pub use plugin::SphPlugin;
@@ -80,8 +80,9 @@ pub mod prelude {
     pub use crate::{
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, FluidBlock,
         FluidBlockError, FluidEmitter, FluidError, FluidEscaped, FluidForces, FluidMaterial,
-        FluidParticles, FluidSpawned, KinematicMotion, Motion, Probe, ProbeRecorder, SceneError,
-        SceneFile, SphBoundary, SphConfig, SphDiagnostics, SphError, SphFrameSystems, SphPlugin,
-        SphSubstep, SphSystems, StaticBoundary, ThermalModel, ViscositySolver,
+        FluidParticles, FluidSink, FluidSpawned, KinematicMotion, Motion, Probe, ProbeRecorder,
+        SceneError, SceneFile, SinkCount, SphBoundary, SphConfig, SphDiagnostics, SphError,
+        SphFrameSystems, SphPlugin, SphSubstep, SphSystems, StaticBoundary, ThermalModel,
+        ViscositySolver,
     };
 }

@@ -77,6 +77,8 @@ impl Plugin for SphPlugin {
             .register_type::<crate::FluidForces>()
             .register_type::<crate::KinematicMotion>()
             .register_type::<crate::FluidMaterial>()
+            .register_type::<crate::FluidSink>()
+            .register_type::<crate::SinkCount>()
             .register_type::<crate::SphError>();
 
         let mut substep = Schedule::new(SphSubstep);
@@ -119,7 +121,13 @@ impl Plugin for SphPlugin {
                 friction_pass
                     .run_if(|b: Res<BoundarySamples>| b.any_friction())
                     .in_set(SphSystems::Friction),
-                integration_pass.in_set(SphSystems::Integration),
+                (
+                    integration_pass,
+                    crate::fluid::sink_pass
+                        .run_if(|s: Query<(), With<crate::FluidSink>>| !s.is_empty()),
+                )
+                    .chain()
+                    .in_set(SphSystems::Integration),
                 coupling_pass
                     .run_if(|b: Res<BoundarySamples>| b.any_report())
                     .in_set(SphSystems::Coupling),

@@ -513,6 +513,8 @@ fn components_and_resources_are_reflected() {
         "FluidMaterial",
         "CrossModel",
         "Domain",
+        "FluidSink",
+        "SinkCount",
     ] {
         assert!(
             registry.get_with_short_type_path(name).is_some(),
@@ -670,4 +672,72 @@ fn blocks_emitters_and_static_boundaries_follow_their_transform() {
         .error
         .expect("a rotated static boundary is an error");
     assert!(error.to_string().contains("rotate"), "{error}");
+}
+
+/// A `FluidSink` (a drain: the box 0.2 × 0.2 × 0.3 m at the far end of the floor, reaching
+/// into it, placed by its `Transform`) removes the water that runs into it and counts it: after 1.5 s it holds a
+/// share of the dam-break block, what it counted plus what is left is the whole block
+/// (particles and mass), no particle centre is left inside its box, and nothing counts as
+/// escaped. A sink turned by 90° about y around its centre covers the same box (its extent is
+/// square in x and z here only by its rotation) and removes the same particles.
+#[test]
+fn a_sink_removes_and_counts_the_fluid_that_enters_it() {
+    let run = |rotated: bool| {
+        let mut app = small_scene(FluidMaterial::water(), 0.0);
+        let (min, max, placement) = if rotated {
+            (
+                Vec3::new(-0.15, -0.15, -0.1),
+                Vec3::new(0.15, 0.05, 0.1),
+                Transform::from_xyz(0.5, 0.05, 0.15)
+                    .with_rotation(Quat::from_rotation_y(std::f32::consts::FRAC_PI_2)),
+            )
+        } else {
+            (
+                Vec3::new(-0.1, -0.15, -0.15),
+                Vec3::new(0.1, 0.05, 0.15),
+                Transform::from_xyz(0.5, 0.05, 0.15),
+            )
+        };
+        let sink = app
+            .world_mut()
+            .spawn((FluidSink::new(min, max), placement))
+            .id();
+        let n0 = start(&mut app);
+        let config = app.world().resource::<SphConfig>().clone();
+        let m0 = particles(&app).total_mass(&config);
+        run_until(&mut app, 1.5);
+        assert_clean(&app);
+        let count = *app.world().get::<SinkCount>(sink).unwrap();
+        let p = particles(&app);
+        let inside = p
+            .position
+            .iter()
+            .filter(|x| (x.x - 0.5).abs() < 0.1 && x.y < 0.1 && (x.z - 0.15).abs() <= 0.15)
+            .count();
+        (n0, m0, count, p.len(), p.total_mass(&config), inside)
+    };
+    let (n0, m0, count, n, m, inside) = run(false);
+    println!(
+        "sink: {} of {n0} particles ({:.3} of {m0:.3} kg) removed in 1.5 s, {n} left, {inside} inside the box",
+        count.particles, count.mass
+    );
+    assert!(
+        count.particles > n0 as u64 / 20,
+        "the sink took only {} particles",
+        count.particles
+    );
+    assert_eq!(count.particles + n as u64, n0 as u64);
+    assert!(
+        ((count.mass + m) - m0).abs() < 1e-6 * m0,
+        "mass {} + {m} vs {m0}",
+        count.mass
+    );
+    assert_eq!(inside, 0);
+    assert!(
+        count.momentum.x > 0.0,
+        "the water ran in along +x: {}",
+        count.momentum
+    );
+    let (_, _, turned, _, _, _) = run(true);
+    assert_eq!(turned.particles, count.particles);
 }

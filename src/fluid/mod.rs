@@ -1,12 +1,16 @@
-//! Fluid particles (struct-of-arrays), materials and the blocks that spawn them.
+//! Fluid particles (struct-of-arrays), materials, the blocks and emitters that spawn them and
+//! the sinks that remove them.
 
 mod block;
 pub(crate) mod emitter;
 mod material;
 pub(crate) mod particles;
 pub mod relax;
+mod sink;
 
 pub use block::{FluidBlock, FluidBlockError, FluidBlockSpawned};
 pub use emitter::{EmitterState, FluidEmitter};
 pub use material::{CrossModel, FluidMaterial, ThermalModel};
 pub use particles::{DEFAULT_TEMPERATURE, FluidParticles};
+pub(crate) use sink::sink_pass;
+pub use sink::{FluidSink, SinkCount};
