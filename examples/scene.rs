@@ -3,12 +3,13 @@
 //!
 //! Without `--seconds` the scene's own `duration` is run; `--spacing` overrides the file's
 //! resolution. `--export DIR` writes a particle frame every 1/20 s of simulated time as legacy
-//! VTK polydata (`DIR/frame_00000.vtk`, …; positions with velocity, density, viscosity and
-//! pressure per point), which ParaView opens directly and Blender through its VTK importers.
+//! VTK polydata through the library's `FluidExport` (`DIR/frame_00000.vtk`, …; positions with
+//! velocity, density, viscosity, pressure and temperature per point), which ParaView opens
+//! directly and Blender through its VTK importers.
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use bevy::prelude::*;
 use bevy_viscous_sph::prelude::*;
@@ -55,12 +56,7 @@ fn main() {
         if let Err(e) = std::fs::create_dir_all(out) {
             fail(&format!("cannot create {}: {e}", out.display()));
         }
-        app.insert_resource(Export {
-            dir: out.clone(),
-            next: 0.0,
-            frame: 0,
-        })
-        .add_systems(PostUpdate, export_frames);
+        app.insert_resource(FluidExport::vtk(out.clone(), EXPORT_INTERVAL));
     }
     if flags.headless {
         common::run_headless(app, &name, &flags);
@@ -72,77 +68,4 @@ fn main() {
 fn fail(msg: &str) -> ! {
     eprintln!("{msg}");
     std::process::exit(2)
-}
-
-#[derive(Resource)]
-struct Export {
-    dir: PathBuf,
-    next: f64,
-    frame: u32,
-}
-
-fn export_frames(
-    mut export: ResMut<Export>,
-    diag: Res<SphDiagnostics>,
-    particles: Res<FluidParticles>,
-) {
-    let t = diag.simulated_seconds;
-    if particles.is_empty() || t + 1e-9 < export.next {
-        return;
-    }
-    let path = export.dir.join(format!("frame_{:05}.vtk", export.frame));
-    if let Err(e) = write_vtk(&path, &particles, t) {
-        eprintln!("export: {e}");
-    }
-    export.frame += 1;
-    export.next += EXPORT_INTERVAL;
-}
-
-/// Writes the particles as legacy VTK polydata (binary, big-endian as the format requires).
-fn write_vtk(path: &Path, p: &FluidParticles, t: f64) -> Result<(), String> {
-    use vtkio::model::*;
-    let n = p.len();
-    let flat = |v: &[Vec3]| v.iter().flat_map(|x| x.to_array()).collect::<Vec<f32>>();
-    let scalars = |name: &str, v: &[f32]| {
-        Attribute::DataArray(DataArray {
-            name: name.into(),
-            elem: ElementType::Scalars {
-                num_comp: 1,
-                lookup_table: None,
-            },
-            data: IOBuffer::new(v.to_vec()),
-        })
-    };
-    let piece = PolyDataPiece {
-        points: IOBuffer::new(flat(&p.position)),
-        verts: Some(VertexNumbers::Legacy {
-            num_cells: n as u32,
-            vertices: (0..n as u32).flat_map(|i| [1, i]).collect(),
-        }),
-        lines: None,
-        polys: None,
-        strips: None,
-        data: Attributes {
-            point: vec![
-                Attribute::DataArray(DataArray {
-                    name: "velocity".into(),
-                    elem: ElementType::Vectors,
-                    data: IOBuffer::new(flat(&p.velocity)),
-                }),
-                scalars("density", &p.density),
-                scalars("viscosity", &p.viscosity),
-                scalars("pressure", &p.pressure),
-            ],
-            cell: Vec::new(),
-        },
-    };
-    Vtk {
-        version: Version::new_legacy(4, 2),
-        title: format!("bevy_viscous_sph particles at t = {t:.4} s"),
-        byte_order: ByteOrder::BigEndian,
-        data: DataSet::inline(piece),
-        file_path: None,
-    }
-    .export_be(path)
-    .map_err(|e| format!("{}: {e:?}", path.display()))
 }

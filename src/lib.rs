@@ -44,6 +44,7 @@ pub mod coupling;
 pub mod density;
 pub mod diagnostics;
 pub mod error;
+pub mod export;
 pub mod fluid;
 pub mod heat;
 pub mod integration;
@@ -65,6 +66,7 @@ pub use config::{Domain, SphConfig, ViscositySolver};
 pub use coupling::FluidForces;
 pub use diagnostics::{FluidError, FluidEscaped, FluidSpawned, SphDiagnostics, StepStats};
 pub use error::SphError;
+pub use export::{ExportAttributes, ExportFormat, FluidExport};
 pub use fluid::{
     CrossModel, FluidBlock, FluidBlockError, FluidEmitter, FluidMaterial, FluidParticles,
     FluidSink, SinkCount, ThermalModel,
@@ -78,11 +80,11 @@ pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphThreadPool, SphTi
 /// Everything a game needs to add fluid.
 pub mod prelude {
     pub use crate::{
-        BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, FluidBlock,
-        FluidBlockError, FluidEmitter, FluidError, FluidEscaped, FluidForces, FluidMaterial,
-        FluidParticles, FluidSink, FluidSpawned, KinematicMotion, Motion, Probe, ProbeRecorder,
-        SceneError, SceneFile, SinkCount, SphBoundary, SphConfig, SphDiagnostics, SphError,
-        SphFrameSystems, SphPlugin, SphSubstep, SphSystems, StaticBoundary, ThermalModel,
-        ViscositySolver,
+        BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, ExportAttributes,
+        ExportFormat, FluidBlock, FluidBlockError, FluidEmitter, FluidError, FluidEscaped,
+        FluidExport, FluidForces, FluidMaterial, FluidParticles, FluidSink, FluidSpawned,
+        KinematicMotion, Motion, Probe, ProbeRecorder, SceneError, SceneFile, SinkCount,
+        SphBoundary, SphConfig, SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSubstep,
+        SphSystems, StaticBoundary, ThermalModel, ViscositySolver,
     };
 }

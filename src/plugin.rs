@@ -78,6 +78,7 @@ impl Plugin for SphPlugin {
             .register_type::<crate::KinematicMotion>()
             .register_type::<crate::FluidMaterial>()
             .register_type::<crate::FluidSink>()
+            .register_type::<crate::FluidExport>()
             .register_type::<crate::SinkCount>()
             .register_type::<crate::SphError>();
 
@@ -165,6 +166,7 @@ impl Plugin for SphPlugin {
                     push_loads_to_rapier,
                     record_probes,
                     send_diagnostic_messages,
+                    crate::export::export_frames.run_if(resource_exists::<crate::FluidExport>),
                 )
                     .in_set(SphFrameSystems::Handover),
             ),

@@ -11,21 +11,7 @@ use bevy_viscous_sph::prelude::*;
 use common::*;
 
 fn small_scene(material: FluidMaterial, friction: f32) -> App {
-    let tank = Vec3::new(0.6, 0.6, 0.3);
-    let config = SphConfig {
-        spacing: 0.05,
-        domain: Domain::new(Vec3::ZERO, tank),
-        ..default()
-    };
-    let mut app = build_app(config);
-    app.world_mut()
-        .spawn(StaticBoundary::tank(Vec3::ZERO, tank).with_friction(friction));
-    app.world_mut().spawn(FluidBlock::new(
-        Vec3::ZERO,
-        Vec3::new(0.3, 0.4, 0.3),
-        material,
-    ));
-    app
+    small_dam_break(material, friction)
 }
 
 /// An inviscid scene without bodies or friction runs neither the strain-rate, the friction nor

@@ -91,13 +91,17 @@ fn remove_in_sinks(
     total
 }
 
+/// Reused buffers of [`sink_pass`]: the boxes, the keep flags, the count and summed velocity
+/// per sink.
+type SinkScratch = (Vec<SinkBox>, Vec<bool>, Vec<(u64, Vec3)>);
+
 /// [`crate::SphSystems::Integration`], last: removes the particles that entered a
 /// [`FluidSink`] and counts them; runs only while a sink exists.
 pub(crate) fn sink_pass(
     config: Res<SphConfig>,
     mut particles: ResMut<FluidParticles>,
     mut sinks: Query<(&FluidSink, &Transform, &mut SinkCount)>,
-    mut scratch: Local<(Vec<SinkBox>, Vec<bool>, Vec<(u64, Vec3)>)>,
+    mut scratch: Local<SinkScratch>,
 ) {
     let (boxes, keep, removed) = &mut *scratch;
     boxes.clear();

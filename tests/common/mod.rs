@@ -143,3 +143,23 @@ pub fn layer_velocity(p: &FluidParticles, y: f32, dx: f32) -> (f32, f32) {
     assert!(n > 0, "no particle near y = {y}");
     ((s / n as f64) as f32, (sy / n as f64) as f32)
 }
+
+/// A small dam break: a 0.6 × 0.6 × 0.3 m tank (Δ = 0.05 m, walls with Coulomb `friction`)
+/// with a 0.3 × 0.4 × 0.3 m block of `material` in its corner.
+pub fn small_dam_break(material: FluidMaterial, friction: f32) -> App {
+    let tank = Vec3::new(0.6, 0.6, 0.3);
+    let config = SphConfig {
+        spacing: 0.05,
+        domain: Domain::new(Vec3::ZERO, tank),
+        ..default()
+    };
+    let mut app = build_app(config);
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, tank).with_friction(friction));
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(0.3, 0.4, 0.3),
+        material,
+    ));
+    app
+}
