@@ -32,9 +32,6 @@ pub struct SolverState {
     /// Per particle, this step: the velocity gradient ∇v (column j = ∂v/∂x_j) of the
     /// strain-rate pass, read by the viscous term's (∇v)ᵀ part.
     pub(crate) velocity_gradient: Vec<Mat3>,
-    /// Per particle, this step: the viscous terms the implicit solve takes from the step's
-    /// start velocities (m/s², [`crate::viscosity::lagged_viscous_terms`]).
-    pub(crate) viscous_lagged: Vec<Vec3>,
     /// The friction pass's wall contact of each particle.
     pub(crate) friction_contact: Vec<crate::boundary::friction::WallContact>,
     /// The wall grip of the next step, written by the friction pass.

@@ -22,8 +22,8 @@ use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density, solve_di
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
 use crate::viscosity::{
-    ViscousState, WallGrip, friction_wall_drag, implicit_viscosity, lagged_viscous_terms,
-    strain_rate, viscous_acceleration, viscous_wall_loads,
+    ViscousState, WallGrip, friction_wall_drag, implicit_viscosity, strain_rate,
+    viscous_acceleration, viscous_wall_loads,
 };
 
 /// Marker: this [`StaticBoundary`] was sampled, into body `index` of [`BoundarySamples`] at the
@@ -373,17 +373,6 @@ pub fn viscosity_pass(
         gradient: &st.velocity_gradient,
     };
     if time_step.implicit_viscosity {
-        st.viscous_lagged.resize(p.len(), Vec3::ZERO);
-        lagged_viscous_terms(
-            &st.lists,
-            &geo,
-            rho0,
-            config.spacing,
-            state,
-            &boundary,
-            grip,
-            &mut st.viscous_lagged,
-        );
         let r = implicit_viscosity(
             &st.lists,
             &geo,
@@ -391,16 +380,8 @@ pub fn viscosity_pass(
             config.spacing,
             time_step.dt,
             config.gravity,
-            &p.position,
-            &p.velocity,
-            &p.density,
-            &p.viscosity,
-            &boundary.position,
-            &boundary.velocity,
-            &boundary.volume,
-            &boundary.normal,
-            &boundary.depth,
-            &st.viscous_lagged,
+            state,
+            &boundary,
             grip,
             config.viscosity_tolerance,
             config.max_viscosity_iterations,

@@ -3,7 +3,7 @@ use bevy::math::{Mat3, Vec3};
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
 use crate::density::StepGeometry;
-use crate::neighbours::{NeighbourLists, Neighbours};
+use crate::neighbours::NeighbourLists;
 
 use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
 
@@ -56,16 +56,25 @@ pub fn viscous_acceleration(
     v_star: &mut [Vec3],
 ) {
     let wall = WallTerm::new(geo, samples, spacing);
-    let fluid = FluidTerm::new(geo, rest_density, &wall, state);
-    let (x, v, nu, gradient) = (
-        state.position,
-        state.velocity,
-        state.viscosity,
-        state.gradient,
-    );
+    let mass = rest_density * geo.fluid_volume;
+    let ViscousState {
+        position: x,
+        velocity: v,
+        density,
+        viscosity: nu,
+        gradient,
+    } = state;
     lists.par_map(v_star, |i, nb| {
-        let (xi, vi, nui, gi) = (x[i], v[i], nu[i], gradient[i]);
-        let (morris, transposed) = fluid.sums(i, &nb);
+        let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
+        // Morris's sum and the (∇v)ᵀ sum kept apart (the implicit solve sums them the same way).
+        let (mut morris, mut transposed) = (Vec3::ZERO, Vec3::ZERO);
+        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
+            let j = j as usize;
+            let d = geo.periodic.delta(xi, x[j]);
+            let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, wall.eta2);
+            morris += (vi - v[j]) * c;
+            transposed += transposed_times(gi + gradient[j], d) * (0.5 * c);
+        }
         let mut acc = -morris - transposed;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
@@ -90,109 +99,19 @@ pub struct ViscousState<'a> {
     pub gradient: &'a [Mat3],
 }
 
-/// The fluid–fluid pairs of [`viscous_acceleration`]: the particles' state and the pair
-/// coefficient's constants.
-struct FluidTerm<'a> {
-    geo: &'a StepGeometry,
-    x: &'a [Vec3],
-    v: &'a [Vec3],
-    density: &'a [f32],
-    nu: &'a [f32],
-    gradient: &'a [Mat3],
-    /// Particle mass (kg).
-    mass: f32,
-    /// η² = 0.01h² (m²).
-    eta2: f32,
-}
-
-impl<'a> FluidTerm<'a> {
-    fn new(
-        geo: &'a StepGeometry,
-        rest_density: f32,
-        wall: &WallTerm<'_>,
-        state: ViscousState<'a>,
-    ) -> Self {
-        Self {
-            geo,
-            x: state.position,
-            v: state.velocity,
-            density: state.density,
-            nu: state.viscosity,
-            gradient: state.gradient,
-            mass: rest_density * geo.fluid_volume,
-            eta2: wall.eta2,
-        }
-    }
-
-    /// Σⱼ cᵢⱼ(vᵢ − vⱼ) and Σⱼ cᵢⱼ ½(∇vᵢ + ∇vⱼ)ᵀ·xᵢⱼ over particle `i`'s fluid neighbours.
-    #[inline(always)]
-    fn sums(&self, i: usize, nb: &Neighbours<'_>) -> (Vec3, Vec3) {
-        let (xi, vi, nui, rho_i, gi) = (
-            self.x[i],
-            self.v[i],
-            self.nu[i],
-            self.density[i],
-            self.gradient[i],
-        );
-        let (mut morris, mut transposed) = (Vec3::ZERO, Vec3::ZERO);
-        for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            let j = j as usize;
-            let d = self.geo.periodic.delta(xi, self.x[j]);
-            let (rho_j, nu_j) = (self.density[j], self.nu[j]);
-            let c = fluid_coefficient(d, g, rho_i, nui, rho_j, nu_j, self.mass, self.eta2);
-            morris += (vi - self.v[j]) * c;
-            transposed += transposed_times(gi + self.gradient[j], d) * (0.5 * c);
-        }
-        (morris, transposed)
-    }
-}
-
-/// The part of [`viscous_acceleration`] that the implicit solve
-/// ([`super::implicit_viscosity`]) takes from the step's start velocities `v` (m/s²):
-/// the stress's (∇v)ᵀ part, −L_T v (fluid and wall pairs), plus σ·L_F v, where L_F is the
-/// fluid–fluid part of the solve's (Morris) operator and σ = [`super::LAG_STABILISATION`]
-/// the weight of the stabilising term the solve also carries implicitly (see there).
-#[allow(clippy::too_many_arguments)]
-pub fn lagged_viscous_terms(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    rest_density: f32,
-    spacing: f32,
-    state: ViscousState<'_>,
-    samples: &BoundarySamples,
-    grip: WallGrip<'_>,
-    out: &mut [Vec3],
-) {
-    let wall = WallTerm::new(geo, samples, spacing);
-    let fluid = FluidTerm::new(geo, rest_density, &wall, state);
-    let (x, nu, gradient) = (state.position, state.viscosity, state.gradient);
-    let sigma = super::LAG_STABILISATION;
-    lists.par_map(out, |i, nb| {
-        let (xi, nui, gi) = (x[i], nu[i], gradient[i]);
-        let (morris, transposed) = fluid.sums(i, &nb);
-        let mut acc = morris * sigma - transposed;
-        for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-            let b = b as usize;
-            let (d, _, plain) = wall.coefficients(b, g, xi, nui);
-            acc -= transposed_times(gi, d) * (plain * grip.factor(i, b));
-        }
-        acc
-    });
-}
-
 /// The wall term of [`viscous_acceleration`] between fluid particles and the samples: what
 /// it needs besides the pair (the step geometry, the samples and the term's two lengths).
-struct WallTerm<'a> {
+pub(super) struct WallTerm<'a> {
     geo: &'a StepGeometry,
     samples: &'a BoundarySamples,
     /// Floor of the particle's distance to the wall in the mirror factor (m).
     d_floor: f32,
     /// η² = 0.01h² (m²).
-    eta2: f32,
+    pub(super) eta2: f32,
 }
 
 impl<'a> WallTerm<'a> {
-    fn new(geo: &'a StepGeometry, samples: &'a BoundarySamples, spacing: f32) -> Self {
+    pub(super) fn new(geo: &'a StepGeometry, samples: &'a BoundarySamples, spacing: f32) -> Self {
         let h = geo.kernel.support();
         Self {
             geo,
@@ -205,7 +124,7 @@ impl<'a> WallTerm<'a> {
     /// xᵢ − x_k and the coefficients (with and without the mirror factor) of sample `b`
     /// (kernel gradient factor `g`) for a particle at `xi` of viscosity `nu`.
     #[inline(always)]
-    fn coefficients(&self, b: usize, g: f32, xi: Vec3, nu: f32) -> (Vec3, f32, f32) {
+    pub(super) fn coefficients(&self, b: usize, g: f32, xi: Vec3, nu: f32) -> (Vec3, f32, f32) {
         let s = self.samples;
         let d = self.geo.periodic.delta(xi, s.position[b]);
         let (c, plain) = wall_coefficients(

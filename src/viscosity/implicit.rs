@@ -4,8 +4,10 @@ use rayon::prelude::*;
 use crate::density::StepGeometry;
 use crate::neighbours::{CHUNK, NeighbourLists, PairValues};
 
+use super::acceleration::{ViscousState, WallTerm};
 use super::coarse::{CoarseCorrection, sum};
-use super::{LAG_STABILISATION, WallGrip, fluid_coefficient, wall_coefficient};
+use super::{LAG_STABILISATION, WallGrip, fluid_coefficient, transposed_times};
+use crate::boundary::BoundarySamples;
 
 /// Jacobi-scaled stiffness max Dᵢ = 1 + dt·Σcᵢⱼ above which the solve adds the coarse
 /// correction of [`CoarseCorrection`] (below it Jacobi converges in a few iterations and the
@@ -76,8 +78,8 @@ pub struct ImplicitResult {
 /// = ½: compressive modes of a stiff fluid are damped by (σ − 1)/(σ + 1) = −⅓ per step and
 /// stay bounded while the discrete λ_T < (1 + 2σ)λ; a steady state (v′ = v) is exactly the
 /// whole operator's; a smooth mode (λ ≪ 1) relaxes at the backward-Euler rate to first order;
-/// gravity and wall terms are untouched. `lagged` holds −L_T v + σL_F v per particle
-/// ([`super::lagged_viscous_terms`]). A rigid spin, for which L v = −L_T v, stays an exact
+/// gravity and wall terms are untouched. −L_T v + σL_F v is summed in the pass that builds
+/// the matrix, with the gradients of [`super::strain_rate`] in `state`. A rigid spin, for which L v = −L_T v, stays an exact
 /// steady state up to the solve's tolerance. (σ = 1 slowed the sliding sheet of the Coulomb
 /// incline test to 2.18 m/s² and let its floor read 0.347 for μ = 0.3; σ = ¼ and ½ both give
 /// 2.31 m/s² and 0.303–0.305, as without the (∇v)ᵀ part.)
@@ -94,16 +96,8 @@ pub fn implicit_viscosity(
     spacing: f32,
     dt: f32,
     gravity: Vec3,
-    x: &[Vec3],
-    v: &[Vec3],
-    density: &[f32],
-    nu: &[f32],
-    xb: &[Vec3],
-    vb: &[Vec3],
-    volb: &[f32],
-    normalb: &[Vec3],
-    depthb: &[f32],
-    lagged: &[Vec3],
+    state: ViscousState<'_>,
+    samples: &BoundarySamples,
     grip: WallGrip<'_>,
     tolerance: f32,
     max_iterations: u32,
@@ -112,44 +106,59 @@ pub fn implicit_viscosity(
     warm: &mut Vec<Vec3>,
     v_new: &mut [Vec3],
 ) -> ImplicitResult {
+    let ViscousState {
+        position: x,
+        velocity: v,
+        density,
+        viscosity: nu,
+        gradient,
+    } = state;
     let n = v.len();
     warm.resize(n, Vec3::ZERO);
-    let h = geo.kernel.support();
-    let eta2 = 0.01 * h * h;
+    let walls = WallTerm::new(geo, samples, spacing);
+    let eta2 = walls.eta2;
     let mass = rest_density * geo.fluid_volume;
-    let d_floor = 0.25 * spacing;
-    let scale = 1.0 + LAG_STABILISATION;
+    let sigma = LAG_STABILISATION;
+    let scale = 1.0 + sigma;
     s.diagonal.resize(n, 1.0);
     for buf in [&mut s.b, &mut s.r, &mut s.z, &mut s.p, &mut s.q] {
         buf.resize(n, Vec3::ZERO);
     }
-    // Diagonal D = 1 + dt(Σⱼ cᵢⱼ + Σ_k c_ik) and right-hand side b.
-    // The pair coefficients are kept for the products of the iterations.
+    // Diagonal D = 1 + dt(Σⱼ (1 + σ)cᵢⱼ + Σ_k c_ik) and right-hand side b, with the terms
+    // taken from the start velocities: −L_T v + σL_F v (the Morris sum and the (∇v)ᵀ sum kept
+    // apart, as in [`super::viscous_acceleration`]). The pair coefficients are kept for the
+    // products of the iterations.
     let s = &mut *s;
     lists.par_map2_pairs(
         &mut s.diagonal,
         &mut s.b,
         &mut s.coefficients,
         |i, nb, cs| {
-            let (xi, nui, rho_i) = (x[i], nu[i], density[i]);
+            let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
             let mut sum = 0.0f32;
+            let (mut morris, mut transposed) = (Vec3::ZERO, Vec3::ZERO);
             for ((&j, &g), slot) in nb.fluid.iter().zip(nb.fluid_g).zip(cs) {
                 let j = j as usize;
                 let d = geo.periodic.delta(xi, x[j]);
-                let c = scale * fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+                let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+                morris += (vi - v[j]) * c;
+                transposed += transposed_times(gi + gradient[j], d) * (0.5 * c);
+                let c = scale * c;
                 *slot = c;
                 sum += c;
             }
+            let mut lagged = morris * sigma - transposed;
             let mut wall = Vec3::ZERO;
             for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
                 let b = b as usize;
-                let d = geo.periodic.delta(xi, xb[b]);
-                let c = wall_coefficient(d, g, nui, volb[b], normalb[b], depthb[b], d_floor, eta2);
-                let c = c * grip.factor(i, b);
+                let (d, c, plain) = walls.coefficients(b, g, xi, nui);
+                let grip = grip.factor(i, b);
+                lagged -= transposed_times(gi, d) * (plain * grip);
+                let c = c * grip;
                 sum += c;
-                wall += vb[b] * c;
+                wall += samples.velocity[b] * c;
             }
-            (1.0 + dt * sum, v[i] + dt * (gravity + wall + lagged[i]))
+            (1.0 + dt * sum, vi + dt * (gravity + wall + lagged))
         },
     );
     // x_nv: the velocity without viscosity; its residual r0 = b − A·x_nv is dt times the

@@ -6,7 +6,7 @@
 //! | [`strain_rate`] | ∇v (eq. 10), M = ∇v + ∇vᵀ, shear rate M = √(½ M:M) (eq. 3), ν (eq. 4) |
 //! | [`strain_rate`] also | the velocity gradient ∇v per particle, for the (∇v)ᵀ part of the stress |
 //! | [`viscous_acceleration`] | (1/ρ)∇·φ with φ = μ(∇v + ∇vᵀ), μ = ρν(M) (eq. 2, 11; Morris et al. 1997 pairwise form plus the transposed gradient), plus gravity, explicit step |
-//! | [`implicit_viscosity`] | the same operator: its ∇·(μ∇v) part backward Euler (conjugate gradients with the pair coefficients kept for the solve), its (∇v)ᵀ part from the step's start, stabilised ([`lagged_viscous_terms`]) (stiff fluids) |
+//! | [`implicit_viscosity`] | the same operator: its ∇·(μ∇v) part backward Euler (conjugate gradients with the pair coefficients kept for the solve), its (∇v)ᵀ part from the step's start, stabilised (stiff fluids) |
 //! | [`CoarseCorrection`] | two-level preconditioner of stiff implicit solves (aggregates of z-ordered particles, dense coarse Cholesky) |
 
 mod acceleration;
@@ -15,8 +15,7 @@ mod implicit;
 mod strain_rate;
 
 pub use acceleration::{
-    ViscousState, friction_wall_drag, lagged_viscous_terms, viscous_acceleration,
-    viscous_wall_loads,
+    ViscousState, friction_wall_drag, viscous_acceleration, viscous_wall_loads,
 };
 pub use coarse::CoarseCorrection;
 pub use implicit::{COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, implicit_viscosity};
