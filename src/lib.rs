@@ -57,6 +57,7 @@ pub mod probes;
 pub mod reference;
 pub mod scene;
 pub mod schedule;
+pub mod snapshot;
 pub mod solver_state;
 pub mod systems;
 pub mod viscosity;
@@ -76,15 +77,17 @@ pub use plugin::SphPlugin;
 pub use probes::{Probe, ProbeRecorder, ProbeSeries};
 pub use scene::{SceneError, SceneFile};
 pub use schedule::{SphFrameSystems, SphSubstep, SphSystems, SphThreadPool, SphTimeStep};
+pub use snapshot::{FluidSnapshot, SnapshotError};
 
 /// Everything a game needs to add fluid.
 pub mod prelude {
     pub use crate::{
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, ExportAttributes,
         ExportFormat, FluidBlock, FluidBlockError, FluidEmitter, FluidError, FluidEscaped,
-        FluidExport, FluidForces, FluidMaterial, FluidParticles, FluidSink, FluidSpawned,
-        KinematicMotion, Motion, Probe, ProbeRecorder, SceneError, SceneFile, SinkCount,
-        SphBoundary, SphConfig, SphDiagnostics, SphError, SphFrameSystems, SphPlugin, SphSubstep,
-        SphSystems, StaticBoundary, ThermalModel, ViscositySolver,
+        FluidExport, FluidForces, FluidMaterial, FluidParticles, FluidSink, FluidSnapshot,
+        FluidSpawned, KinematicMotion, Motion, Probe, ProbeRecorder, SceneError, SceneFile,
+        SinkCount, SnapshotError, SphBoundary, SphConfig, SphDiagnostics, SphError,
+        SphFrameSystems, SphPlugin, SphSubstep, SphSystems, StaticBoundary, ThermalModel,
+        ViscositySolver,
     };
 }

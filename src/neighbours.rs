@@ -21,6 +21,50 @@ use crate::kernel::CubicSpline;
 /// Particles per neighbour-list chunk (one rayon task).
 pub const CHUNK: usize = 256;
 
+thread_local! {
+    /// Block results of [`ordered_fold`], reused from call to call (no allocation once grown).
+    static BLOCK_RESULTS: std::cell::RefCell<Vec<[f64; 2]>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Folds per-block results `blocks` (an indexed parallel iterator over fixed blocks: the
+/// lists' chunks or `par_chunks` of a fixed size) with `combine` in block order, on the calling
+/// thread. rayon's own `sum`/`reduce` combine in a tree that follows the work stealing, so
+/// their f64 sums can differ in the last bits from run to run; this gives the same bits every
+/// time, which a resumed run ([`crate::snapshot`]) and the conjugate gradients rely on.
+pub(crate) fn ordered_fold(
+    blocks: impl IndexedParallelIterator<Item = [f64; 2]>,
+    combine: impl Fn([f64; 2], [f64; 2]) -> [f64; 2],
+) -> [f64; 2] {
+    BLOCK_RESULTS.with(|cell| {
+        let mut results = cell.take();
+        blocks.collect_into_vec(&mut results);
+        let folded = results.iter().copied().fold([0.0; 2], &combine);
+        cell.replace(results);
+        folded
+    })
+}
+
+/// [`ordered_fold`] summing one value per block.
+pub(crate) fn ordered_sum(blocks: impl IndexedParallelIterator<Item = f64>) -> f64 {
+    ordered_fold(blocks.map(|x| [x, 0.0]), |a, b| [a[0] + b[0], 0.0])[0]
+}
+
+/// [`ordered_fold`] summing two values per block.
+pub(crate) fn ordered_sum2(blocks: impl IndexedParallelIterator<Item = (f64, f64)>) -> (f64, f64) {
+    let [a, b] = ordered_fold(blocks.map(|(a, b)| [a, b]), |a, b| {
+        [a[0] + b[0], a[1] + b[1]]
+    });
+    (a, b)
+}
+
+/// [`ordered_fold`] of (sum, max) pairs: the error norms of the solvers.
+fn ordered_sum_max(blocks: impl IndexedParallelIterator<Item = (f64, f32)>) -> (f64, f32) {
+    let [sum, max] = ordered_fold(blocks.map(|(s, m)| [s, m as f64]), |a, b| {
+        [a[0] + b[0], a[1].max(b[1])]
+    });
+    (sum, max as f32)
+}
+
 /// xᵢ − xⱼ as the passes see it: [`Open`] for a domain without periodic axes, [`Periodic`]
 /// otherwise. Hot loops are generic over it so that the common open case carries no
 /// per-pair check.
@@ -1001,21 +1045,22 @@ impl NeighbourLists {
             Some(self.generation),
             "pair values of other neighbour lists"
         );
-        self.chunks
-            .par_iter()
-            .zip(pairs.chunks.par_iter())
-            .zip(out.par_chunks_mut(CHUNK))
-            .map(|((c, pv), o)| {
-                let mut sum = 0.0f64;
-                for (l, slot) in o.iter_mut().enumerate() {
-                    let (s, e) = (c.fluid_offset[l] as usize, c.fluid_offset[l + 1] as usize);
-                    let (t, x) = f(c.start + l, c.get(l), &pv[s..e]);
-                    *slot = t;
-                    sum += x;
-                }
-                sum
-            })
-            .sum()
+        ordered_sum(
+            self.chunks
+                .par_iter()
+                .zip(pairs.chunks.par_iter())
+                .zip(out.par_chunks_mut(CHUNK))
+                .map(|((c, pv), o)| {
+                    let mut sum = 0.0f64;
+                    for (l, slot) in o.iter_mut().enumerate() {
+                        let (s, e) = (c.fluid_offset[l] as usize, c.fluid_offset[l + 1] as usize);
+                        let (t, x) = f(c.start + l, c.get(l), &pv[s..e]);
+                        *slot = t;
+                        sum += x;
+                    }
+                    sum
+                }),
+        )
     }
 
     /// Like [`Self::par_map`] with four outputs.
@@ -1044,20 +1089,21 @@ impl NeighbourLists {
         b: &mut [B],
         f: impl Fn(usize, Neighbours<'_>) -> (A, B, f32) + Sync,
     ) -> (f64, f32) {
-        self.chunks
-            .par_iter()
-            .zip(a.par_chunks_mut(CHUNK).zip(b.par_chunks_mut(CHUNK)))
-            .map(|(c, (oa, ob))| {
-                let (mut sum, mut max) = (0.0f64, 0.0f32);
-                for (l, (sa, sb)) in oa.iter_mut().zip(ob.iter_mut()).enumerate() {
-                    let (x, y, e) = f(c.start + l, c.get(l));
-                    (*sa, *sb) = (x, y);
-                    sum += e as f64;
-                    max = max.max(e);
-                }
-                (sum, max)
-            })
-            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)))
+        ordered_sum_max(
+            self.chunks
+                .par_iter()
+                .zip(a.par_chunks_mut(CHUNK).zip(b.par_chunks_mut(CHUNK)))
+                .map(|(c, (oa, ob))| {
+                    let (mut sum, mut max) = (0.0f64, 0.0f32);
+                    for (l, (sa, sb)) in oa.iter_mut().zip(ob.iter_mut()).enumerate() {
+                        let (x, y, e) = f(c.start + l, c.get(l));
+                        (*sa, *sb) = (x, y);
+                        sum += e as f64;
+                        max = max.max(e);
+                    }
+                    (sum, max)
+                }),
+        )
     }
 
     /// Like [`Self::par_map`], where `f` also returns a value whose sum (f64) and maximum
@@ -1067,20 +1113,21 @@ impl NeighbourLists {
         out: &mut [T],
         f: impl Fn(usize, Neighbours<'_>) -> (T, f32) + Sync,
     ) -> (f64, f32) {
-        self.chunks
-            .par_iter()
-            .zip(out.par_chunks_mut(CHUNK))
-            .map(|(c, o)| {
-                let (mut sum, mut max) = (0.0f64, 0.0f32);
-                for (l, slot) in o.iter_mut().enumerate() {
-                    let (t, e) = f(c.start + l, c.get(l));
-                    *slot = t;
-                    sum += e as f64;
-                    max = max.max(e);
-                }
-                (sum, max)
-            })
-            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)))
+        ordered_sum_max(
+            self.chunks
+                .par_iter()
+                .zip(out.par_chunks_mut(CHUNK))
+                .map(|(c, o)| {
+                    let (mut sum, mut max) = (0.0f64, 0.0f32);
+                    for (l, slot) in o.iter_mut().enumerate() {
+                        let (t, e) = f(c.start + l, c.get(l));
+                        *slot = t;
+                        sum += e as f64;
+                        max = max.max(e);
+                    }
+                    (sum, max)
+                }),
+        )
     }
 
     /// Number of chunks (of [`CHUNK`] particles).

@@ -2,10 +2,11 @@
 
 use crate::error::{SphError, non_negative, positive};
 use bevy::reflect::Reflect;
+use serde::{Deserialize, Serialize};
 
 /// Cross-model kinematic viscosity, eq. 4: ν(M) = ν∞ + (ν0 − ν∞) / (1 + (I·M)ⁿ).
 /// ν0, ν∞ in m²/s, I in s, n dimensionless. I = 0 gives a Newtonian fluid of viscosity ν0.
-#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
+#[derive(Clone, Copy, Debug, PartialEq, Reflect, Serialize, Deserialize)]
 pub struct CrossModel {
     /// Zero-shear kinematic viscosity ν0 (m²/s).
     pub nu0: f32,
@@ -81,7 +82,7 @@ impl CrossModel {
 /// ν(M, T) = f(T)·ν_Cross(M) with f(T) = min(exp(b·(T_m − T)), f_max) below T_m and 1 above:
 /// the whole Cross curve (ν0 and ν∞) is scaled, so a cold block stays solid-like under shear
 /// too, and a melted one has the paper's values.
-#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
+#[derive(Clone, Copy, Debug, PartialEq, Reflect, Serialize, Deserialize)]
 pub struct ThermalModel {
     /// Thermal diffusivity a = k/(ρc_p) (m²/s).
     pub diffusivity: f32,
@@ -124,7 +125,7 @@ impl ThermalModel {
 }
 
 /// A fluid: rest density ρ0 (kg/m³), its rheology, and optionally its temperature dependence.
-#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
+#[derive(Clone, Copy, Debug, PartialEq, Reflect, Serialize, Deserialize)]
 pub struct FluidMaterial {
     /// Rest density ρ0 (kg/m³).
     pub rest_density: f32,

@@ -13,7 +13,7 @@
 use bevy::math::Vec3;
 use rayon::prelude::*;
 
-use crate::neighbours::{CHUNK, NeighbourLists, PairValues};
+use crate::neighbours::{CHUNK, NeighbourLists, PairValues, ordered_sum};
 
 /// Aggregates aimed at: the smallest aggregates whose count stays at or below this (the
 /// factorisation is m³/6 multiply-adds once per solve, the coarse solve m² per iteration).
@@ -103,19 +103,20 @@ impl CoarseCorrection {
             *y = Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
         }
         let size = self.size;
-        z.par_chunks_mut(size)
-            .zip(r.par_chunks(size).zip(diagonal.par_chunks(size)))
-            .zip(self.solution.par_iter())
-            .with_min_len(CHUNK / size)
-            .map(|((z, (r, d)), &y)| {
-                let mut rz = 0.0f64;
-                for ((z, r), d) in z.iter_mut().zip(r).zip(d) {
-                    *z = *r / *d + y;
-                    rz += r.dot(*z) as f64;
-                }
-                rz
-            })
-            .sum()
+        ordered_sum(
+            z.par_chunks_mut(size)
+                .zip(r.par_chunks(size).zip(diagonal.par_chunks(size)))
+                .zip(self.solution.par_iter())
+                .with_min_len(CHUNK / size)
+                .map(|((z, (r, d)), &y)| {
+                    let mut rz = 0.0f64;
+                    for ((z, r), d) in z.iter_mut().zip(r).zip(d) {
+                        *z = *r / *d + y;
+                        rz += r.dot(*z) as f64;
+                    }
+                    rz
+                }),
+        )
     }
 
     /// Pᵀr into the coarse buffer (padding aggregates zero).

@@ -2,7 +2,7 @@ use bevy::math::Vec3;
 use rayon::prelude::*;
 
 use crate::density::StepGeometry;
-use crate::neighbours::{CHUNK, NeighbourLists, PairValues};
+use crate::neighbours::{CHUNK, NeighbourLists, PairValues, ordered_sum, ordered_sum2};
 
 use super::acceleration::{ViscousState, WallTerm};
 use super::coarse::{CoarseCorrection, sum};
@@ -251,35 +251,51 @@ pub fn implicit_viscosity(
         let alpha = (rz / pq) as f32;
         let (rr, rz_new) = if result.coarse {
             let size = s.coarse.size();
-            let rr = v_new
-                .par_chunks_mut(size)
-                .zip(s.r.par_chunks_mut(size))
-                .zip(s.p.par_chunks(size).zip(s.q.par_chunks(size)))
-                .zip(s.coarse.restricted_mut().par_iter_mut())
-                .with_min_len(CHUNK / size)
-                .map(|(((x, r), (p, q)), rc)| {
-                    let mut rr = 0.0f64;
-                    for (((x, r), p), q) in x.iter_mut().zip(r.iter_mut()).zip(p).zip(q) {
-                        *x += *p * alpha;
-                        *r -= *q * alpha;
-                        rr += r.dot(*r) as f64;
-                    }
-                    *rc = sum(r);
-                    rr
-                })
-                .sum::<f64>();
+            let rr = ordered_sum(
+                v_new
+                    .par_chunks_mut(size)
+                    .zip(s.r.par_chunks_mut(size))
+                    .zip(s.p.par_chunks(size).zip(s.q.par_chunks(size)))
+                    .zip(s.coarse.restricted_mut().par_iter_mut())
+                    .with_min_len(CHUNK / size)
+                    .map(|(((x, r), (p, q)), rc)| {
+                        let mut rr = 0.0f64;
+                        for (((x, r), p), q) in x.iter_mut().zip(r.iter_mut()).zip(p).zip(q) {
+                            *x += *p * alpha;
+                            *r -= *q * alpha;
+                            rr += r.dot(*r) as f64;
+                        }
+                        *rc = sum(r);
+                        rr
+                    }),
+            );
             (rr, s.coarse.apply(&s.r, &s.diagonal, &mut s.z))
         } else {
-            (&mut *v_new, &mut s.r, &mut s.z)
-                .into_par_iter()
-                .zip((&s.p, &s.q, &s.diagonal).into_par_iter())
-                .map(|((x, r, z), (p, q, d))| {
-                    *x += *p * alpha;
-                    *r -= *q * alpha;
-                    *z = *r / *d;
-                    (r.dot(*r) as f64, r.dot(*z) as f64)
-                })
-                .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+            ordered_sum2(
+                v_new
+                    .par_chunks_mut(CHUNK)
+                    .zip(s.r.par_chunks_mut(CHUNK).zip(s.z.par_chunks_mut(CHUNK)))
+                    .zip(
+                        s.p.par_chunks(CHUNK)
+                            .zip(s.q.par_chunks(CHUNK).zip(s.diagonal.par_chunks(CHUNK))),
+                    )
+                    .map(|((x, (r, z)), (p, (q, d)))| {
+                        let (mut rr, mut rz) = (0.0f64, 0.0f64);
+                        for (((x, r), z), ((p, q), d)) in x
+                            .iter_mut()
+                            .zip(r.iter_mut())
+                            .zip(z.iter_mut())
+                            .zip(p.iter().zip(q).zip(d))
+                        {
+                            *x += *p * alpha;
+                            *r -= *q * alpha;
+                            *z = *r / *d;
+                            rr += r.dot(*r) as f64;
+                            rz += r.dot(*z) as f64;
+                        }
+                        (rr, rz)
+                    }),
+            )
         };
         result.iterations += 1;
         r_norm = rr.sqrt();
@@ -331,11 +347,16 @@ fn product(
 
 /// z = D⁻¹r, returning r·z (f64) from the same pass.
 fn precondition(r: &[Vec3], diagonal: &[f32], z: &mut [Vec3]) -> f64 {
-    z.par_iter_mut()
-        .zip(r.par_iter().zip(diagonal.par_iter()))
-        .map(|(z, (r, d))| {
-            *z = *r / *d;
-            r.dot(*z) as f64
-        })
-        .sum()
+    ordered_sum(
+        z.par_chunks_mut(CHUNK)
+            .zip(r.par_chunks(CHUNK).zip(diagonal.par_chunks(CHUNK)))
+            .map(|(z, (r, d))| {
+                let mut rz = 0.0f64;
+                for ((z, r), d) in z.iter_mut().zip(r).zip(d) {
+                    *z = *r / *d;
+                    rz += r.dot(*z) as f64;
+                }
+                rz
+            }),
+    )
 }
