@@ -465,3 +465,64 @@ fn a_sampled_bowl_holds_deep_honey_at_the_default_sampling() {
     assert_eq!(outside, 0, "particles crossed the bowl's shell");
     assert_eq!(d.nan_count, 0);
 }
+
+/// A scene's `sinks` and `export`: the drain under the poured stream takes what reaches it
+/// and counts it, the frames are written into `dir` next to the scene file, and bad entries
+/// name their field.
+#[test]
+fn scene_sinks_drain_and_export_writes_frames() {
+    let dir = std::env::temp_dir().join(format!("sph_scene_io_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = r#"Scene(
+        duration: 0.6,
+        gravity: (0.0, 0.0, 0.0),
+        domain: (min: (0.0, 0.0, 0.0), max: (1.0, 2.0, 1.0)),
+        fluids: [Emitter(min: (0.4, 1.5, 0.4), max: (0.6, 1.6, 0.6),
+                         material: Newtonian(density: 1000.0, nu: 1e-3),
+                         velocity: (0.0, -1.0, 0.0), start: 0.0, stop: 0.5)],
+        sinks: [(min: (0.3, 0.8, 0.3), max: (0.7, 1.2, 0.7))],
+        export: (dir: "frames", interval: 0.1, format: Ply),
+    )"#;
+    let scene = SceneFile::parse(text).unwrap();
+    let mut app = build_app_with_rapier(scene.config(Some(0.05)));
+    scene
+        .apply(&mut app, &dir, Some(0.05))
+        .expect("scene applies");
+    run_until(&mut app, 0.6);
+    assert_clean(&app);
+    let left = particles(&app).len() as u64;
+    let drained: u64 = app
+        .world_mut()
+        .query::<&SinkCount>()
+        .iter(app.world())
+        .map(|c| c.particles)
+        .sum();
+    // The stream (1 m/s, from y = 1.5 m) reaches the drain's top (1.2 m) after 0.3 s.
+    println!("{drained} particles drained, {left} left");
+    assert!(drained > 20, "the drain took {drained}");
+    assert!(
+        (144..=176).contains(&(drained + left)),
+        "{} poured",
+        drained + left
+    );
+    let frames: Vec<_> = std::fs::read_dir(dir.join("frames"))
+        .expect("the frames directory")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ply"))
+        .collect();
+    println!("{} PLY frames", frames.len());
+    assert!((5..=8).contains(&frames.len()), "{} frames", frames.len());
+    std::fs::remove_dir_all(&dir).ok();
+
+    let bad_sink = text.replace("max: (0.7, 1.2, 0.7)", "max: (0.7, 0.5, 0.7)");
+    let e = SceneFile::parse(&bad_sink).expect_err("an inverted sink");
+    println!("{e}");
+    assert!(e.to_string().contains("sinks[0]"), "{e}");
+    let bad_export = text.replace("interval: 0.1", "interval: -1.0");
+    let e = SceneFile::parse(&bad_export).expect_err("a negative interval");
+    println!("{e}");
+    assert!(
+        e.to_string().contains("export") && e.to_string().contains("interval"),
+        "{e}"
+    );
+}

@@ -117,6 +117,17 @@ pub(crate) fn checked<'de, D: Deserializer<'de>, T: Deserialize<'de> + Check>(
     Ok(t)
 }
 
+/// `deserialize_with` for an optional entry that implements [`Check`].
+pub(crate) fn checked_opt<'de, D: Deserializer<'de>, T: Deserialize<'de> + Check>(
+    d: D,
+) -> Result<Option<T>, D::Error> {
+    let t = Option::<T>::deserialize(d)?;
+    if let Some(t) = &t {
+        t.check().map_err(de::Error::custom)?;
+    }
+    Ok(t)
+}
+
 /// An element of a checked list, checked while its path is still known.
 struct Checked<T>(T);
 
@@ -212,6 +223,27 @@ fn box_check(min: [f32; 3], max: [f32; 3]) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!("max {max:?} must exceed min {min:?} on every axis"))
+    }
+}
+
+impl Check for SceneSink {
+    fn check(&self) -> Result<(), String> {
+        box_check(self.min, self.max)
+    }
+}
+
+impl Check for SceneExport {
+    fn check(&self) -> Result<(), String> {
+        if self.dir.trim().is_empty() {
+            return Err("export `dir` must name a directory".into());
+        }
+        if !(self.interval.is_finite() && self.interval >= 0.0) {
+            return Err(format!(
+                "export `interval` must be a finite number of seconds ≥ 0, got {}",
+                self.interval
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::probes::Probe;
 use load::{
-    checked, checked_list, finite3, non_negative, positive, positive_f64, positive_opt,
-    unit_interval,
+    checked, checked_list, checked_opt, finite3, non_negative, positive, positive_f64,
+    positive_opt, unit_interval,
 };
 
 /// A whole scene.
@@ -46,6 +46,50 @@ pub struct SceneFile {
     /// Probes and their sampling interval; default none.
     #[serde(default, deserialize_with = "checked")]
     pub probes: SceneProbes,
+    /// Drains: boxes that remove the fluid entering them ([`crate::FluidSink`]); default none.
+    #[serde(default, deserialize_with = "checked_list")]
+    pub sinks: Vec<SceneSink>,
+    /// Particle frames written while the scene runs ([`crate::FluidExport`]); default none.
+    #[serde(default, deserialize_with = "checked_opt")]
+    pub export: Option<SceneExport>,
+}
+
+/// A drain: the box `min..max` (world frame, m) removes the fluid that enters it and counts
+/// it in its entity's [`crate::SinkCount`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneSink {
+    /// Lowest corner (m).
+    #[serde(deserialize_with = "finite3")]
+    pub min: [f32; 3],
+    /// Highest corner (m).
+    #[serde(deserialize_with = "finite3")]
+    pub max: [f32; 3],
+}
+
+/// Particle frames: every `interval` s of simulated time (0: every frame) into `dir`
+/// (relative to the scene file), as `Vtk` (legacy binary polydata, the default) or `Ply`,
+/// with every attribute (velocity, density, viscosity, pressure, temperature).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneExport {
+    /// Directory of the frames, relative to the scene file's directory.
+    pub dir: String,
+    /// Simulated time between frames (s), ≥ 0.
+    pub interval: f64,
+    /// `Vtk` or `Ply`; default `Vtk`.
+    #[serde(default)]
+    pub format: SceneExportFormat,
+}
+
+/// File format of [`SceneExport`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SceneExportFormat {
+    /// Legacy VTK polydata, binary (ParaView).
+    #[default]
+    Vtk,
+    /// Binary little-endian PLY (Blender, MeshLab).
+    Ply,
 }
 
 fn default_gravity() -> [f32; 3] {

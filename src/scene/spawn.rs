@@ -10,7 +10,8 @@ use super::*;
 use crate::config::{Domain, SphConfig};
 use crate::coupling::FluidForces;
 use crate::error::SphError;
-use crate::fluid::{FluidBlock, FluidEmitter, FluidMaterial};
+use crate::export::FluidExport;
+use crate::fluid::{FluidBlock, FluidEmitter, FluidMaterial, FluidSink};
 use crate::kinematic::{KinematicMotion, Motion};
 use crate::probes::ProbeRecorder;
 use crate::{BoundaryShape, SphBoundary, StaticBoundary};
@@ -167,6 +168,19 @@ impl SceneFile {
         }
         for (k, b) in self.bodies.iter().enumerate() {
             spawn_body(world, b, dir).map_err(|m| SceneError::at(format!("bodies[{k}]"), m))?;
+        }
+        for (k, sink) in self.sinks.iter().enumerate() {
+            world.spawn((
+                Name::new(format!("sink {k}")),
+                FluidSink::new(Vec3::from(sink.min), Vec3::from(sink.max)),
+            ));
+        }
+        if let Some(e) = &self.export {
+            let out = dir.join(&e.dir);
+            world.insert_resource(match e.format {
+                SceneExportFormat::Vtk => FluidExport::vtk(out, e.interval),
+                SceneExportFormat::Ply => FluidExport::ply(out, e.interval),
+            });
         }
         Ok(())
     }
