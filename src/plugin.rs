@@ -54,7 +54,20 @@ impl SphPlugin {
 }
 
 impl Plugin for SphPlugin {
+    /// With the `asset` feature and an `AssetPlugin` in the app: scene files as assets
+    /// ([`crate::scene::asset`]).
+    fn finish(&self, app: &mut App) {
+        #[cfg(feature = "asset")]
+        crate::scene::asset::build(app);
+        #[cfg(not(feature = "asset"))]
+        let _ = app;
+    }
+
     fn build(&self, app: &mut App) {
+        // Here too, for apps stepped by `update()` without `finish()` (AssetPlugin added
+        // before this plugin); `finish` covers the other order.
+        #[cfg(feature = "asset")]
+        crate::scene::asset::build(app);
         app.init_resource::<SphConfig>()
             .init_resource::<FluidParticles>()
             .init_resource::<BoundarySamples>()

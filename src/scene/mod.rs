@@ -5,6 +5,8 @@
 //! Every field is listed in the README with a complete example (`assets/scenes/dam_break.ron`).
 //! Vectors are `(x, y, z)` in metres, velocities in m/s, times in seconds, viscosities in m²/s.
 
+#[cfg(feature = "asset")]
+pub mod asset;
 mod load;
 mod spawn;
 

@@ -127,11 +127,23 @@ impl SceneFile {
     /// `dir` is where relative paths (meshes) start. The app needs [`crate::SphPlugin`], and
     /// `RapierPhysicsPlugin` for kinematic and dynamic bodies. Errors name the entry.
     pub fn apply(&self, app: &mut App, dir: &Path, spacing: Option<f32>) -> Result<(), SceneError> {
+        self.apply_world(app.world_mut(), MeshSource::Dir(dir), spacing)
+            .map(|_| ())
+    }
+
+    /// [`Self::apply`] on a `World`, with the meshes read from `meshes`; returns the entities
+    /// it spawned.
+    pub(crate) fn apply_world(
+        &self,
+        world: &mut World,
+        meshes: MeshSource<'_>,
+        spacing: Option<f32>,
+    ) -> Result<Vec<Entity>, SceneError> {
         let config = self.config(spacing);
         config
             .validate()
             .map_err(|e| SceneError::at("solver", e.to_string()))?;
-        let world = app.world_mut();
+        let mut spawned = Vec::new();
         world.insert_resource(config);
         world.insert_resource(ProbeRecorder::new(
             self.probes.interval,
@@ -147,7 +159,7 @@ impl SceneFile {
                     temperature,
                     within,
                 } => {
-                    world.spawn(FluidBlock {
+                    let e = world.spawn(FluidBlock {
                         velocity: Vec3::from(*velocity),
                         temperature: temperature.unwrap_or(crate::fluid::DEFAULT_TEMPERATURE),
                         sphere: within.map(|s| (Vec3::from(s.center), s.radius)),
@@ -157,36 +169,75 @@ impl SceneFile {
                             material.to_material(),
                         )
                     });
+                    spawned.push(e.id());
                 }
                 SceneFluid::Emitter { .. } => {
                     let e = f
                         .to_emitter()
                         .map_err(|e| SceneError::at(format!("fluids[{k}]"), e.to_string()))?;
-                    world.spawn(e);
+                    spawned.push(world.spawn(e).id());
                 }
             }
         }
         for (k, b) in self.bodies.iter().enumerate() {
-            spawn_body(world, b, dir).map_err(|m| SceneError::at(format!("bodies[{k}]"), m))?;
+            let e = spawn_body(world, b, &meshes)
+                .map_err(|m| SceneError::at(format!("bodies[{k}]"), m))?;
+            spawned.extend(e);
         }
         for (k, sink) in self.sinks.iter().enumerate() {
-            world.spawn((
+            let e = world.spawn((
                 Name::new(format!("sink {k}")),
                 FluidSink::new(Vec3::from(sink.min), Vec3::from(sink.max)),
             ));
+            spawned.push(e.id());
         }
         if let Some(e) = &self.export {
-            let out = dir.join(&e.dir);
+            let out = meshes.dir().join(&e.dir);
             world.insert_resource(match e.format {
                 SceneExportFormat::Vtk => FluidExport::vtk(out, e.interval),
                 SceneExportFormat::Ply => FluidExport::ply(out, e.interval),
             });
         }
-        Ok(())
+        Ok(spawned)
     }
 }
 
-fn spawn_body(world: &mut World, b: &SceneBody, dir: &Path) -> Result<(), String> {
+/// Where a scene's meshes come from: files relative to the scene file's directory, or the
+/// meshes a scene asset's loader read (keyed by the path written in the file).
+pub(crate) enum MeshSource<'a> {
+    /// Read `dir.join(path)` from the file system.
+    Dir(&'a Path),
+    /// Already read: the directory (for `export`) and the meshes by path.
+    #[cfg_attr(not(feature = "asset"), allow(dead_code))]
+    Loaded(&'a Path, &'a std::collections::HashMap<String, ObjMesh>),
+}
+
+/// Vertices (unscaled) and triangles of an OBJ file.
+pub(crate) type ObjMesh = (Vec<Vec3>, Vec<[u32; 3]>);
+
+impl MeshSource<'_> {
+    fn dir(&self) -> &Path {
+        match self {
+            Self::Dir(d) | Self::Loaded(d, _) => d,
+        }
+    }
+
+    fn mesh(&self, path: &str, scale: f32) -> Result<ObjMesh, String> {
+        match self {
+            Self::Dir(dir) => read_obj(&dir.join(path), scale),
+            Self::Loaded(_, meshes) => meshes
+                .get(path)
+                .map(|(v, i)| (v.iter().map(|p| *p * scale).collect(), i.clone()))
+                .ok_or_else(|| format!("mesh {path} was not loaded")),
+        }
+    }
+}
+
+fn spawn_body(
+    world: &mut World,
+    b: &SceneBody,
+    meshes: &MeshSource<'_>,
+) -> Result<Vec<Entity>, String> {
     let rotation = b.rotation.map_or(Quat::IDENTITY, |r| {
         Quat::from_axis_angle(Vec3::from(r.axis).normalize(), r.angle.to_radians())
     });
@@ -217,17 +268,22 @@ fn spawn_body(world: &mut World, b: &SceneBody, dir: &Path) -> Result<(), String
             );
         }
         // Rapier sees the same solid, so that bodies rest on it (the fluid sees the lattice).
-        for (centre, half) in contact_boxes(&s.shape) {
-            world.spawn((
-                RigidBody::Fixed,
-                Collider::cuboid(half.x, half.y, half.z),
-                Transform::from_translation(centre),
-            ));
-        }
+        let mut spawned: Vec<Entity> = contact_boxes(&s.shape)
+            .into_iter()
+            .map(|(centre, half)| {
+                world
+                    .spawn((
+                        RigidBody::Fixed,
+                        Collider::cuboid(half.x, half.y, half.z),
+                        Transform::from_translation(centre),
+                    ))
+                    .id()
+            })
+            .collect();
         let mut s = s.with_friction(b.friction);
         s.temperature = b.temperature;
-        world.spawn((name, s));
-        return Ok(());
+        spawned.push(world.spawn((name, s)).id());
+        return Ok(spawned);
     }
     let collider = match &b.shape {
         SceneShape::Cuboid { half_extents: h } => Collider::cuboid(h[0], h[1], h[2]),
@@ -241,7 +297,7 @@ fn spawn_body(world: &mut World, b: &SceneBody, dir: &Path) -> Result<(), String
             radius,
         } => Collider::capsule_y(*half_height, *radius),
         SceneShape::Mesh { path, scale } => {
-            let (v, i) = read_obj(&dir.join(path), *scale)?;
+            let (v, i) = meshes.mesh(path, *scale)?;
             Collider::trimesh(v, i).map_err(|e| format!("mesh {path}: {e}"))?
         }
         SceneShape::Tank { .. } => unreachable!("handled above"),
@@ -274,7 +330,7 @@ fn spawn_body(world: &mut World, b: &SceneBody, dir: &Path) -> Result<(), String
             ));
         }
     }
-    Ok(())
+    Ok(vec![e.id()])
 }
 
 /// Rapier boxes (centre, half extents) for a lattice solid: the solid itself, or for a tank
@@ -306,9 +362,14 @@ fn contact_boxes(shape: &BoundaryShape) -> Vec<(Vec3, Vec3)> {
 pub fn read_obj(path: &Path, scale: f32) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    parse_obj(&text, &path.display().to_string(), scale)
+}
+
+/// [`read_obj`] of the text of a file called `name` (for messages).
+pub fn parse_obj(text: &str, name: &str, scale: f32) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), String> {
     let (mut v, mut f) = (Vec::new(), Vec::new());
     for (n, line) in text.lines().enumerate() {
-        let bad = |what: &str| format!("{}:{}: {what}", path.display(), n + 1);
+        let bad = |what: &str| format!("{name}:{}: {what}", n + 1);
         let mut it = line.split_whitespace();
         match it.next() {
             Some("v") => {
@@ -349,7 +410,7 @@ pub fn read_obj(path: &Path, scale: f32) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), S
         }
     }
     if f.is_empty() {
-        return Err(format!("{}: no triangle", path.display()));
+        return Err(format!("{name}: no triangle"));
     }
     Ok((v, f))
 }
