@@ -2,6 +2,7 @@
 
 use bevy::math::Vec3;
 
+use crate::boundary::BoundarySamples;
 use crate::kernel::CubicSpline;
 use crate::neighbours::{NeighbourLists, Neighbours, Periodic};
 
@@ -16,6 +17,40 @@ pub struct StepGeometry {
     pub fluid_volume: f32,
     /// Smallest denominator of the DFSPH factor (1/m²), see [`density_and_factor`].
     pub min_factor_denominator: f32,
+    /// Particle spacing Δ (m).
+    pub spacing: f32,
+}
+
+/// What a pass of one step reads about the step itself: its neighbour lists and geometry,
+/// its length and the fluid's rest density.
+#[derive(Clone, Copy, Debug)]
+pub struct StepView<'a> {
+    /// Neighbour lists of the step.
+    pub lists: &'a NeighbourLists,
+    /// Kernel, periodic images, rest volume and spacing.
+    pub geo: &'a StepGeometry,
+    /// Time step (s).
+    pub dt: f32,
+    /// Rest density ρ0 (kg/m³).
+    pub rest_density: f32,
+}
+
+impl StepView<'_> {
+    /// Mass of a particle, ρ0·Δ³ (kg).
+    pub fn particle_mass(&self) -> f32 {
+        self.rest_density * self.geo.fluid_volume
+    }
+}
+
+/// The fluid particles' state a pass reads: positions, velocities, densities.
+#[derive(Clone, Copy, Debug)]
+pub struct FluidView<'a> {
+    /// Positions (m).
+    pub x: &'a [Vec3],
+    /// Velocities (m/s).
+    pub v: &'a [Vec3],
+    /// Densities (kg/m³).
+    pub density: &'a [f32],
 }
 
 impl StepGeometry {
@@ -27,6 +62,7 @@ impl StepGeometry {
             periodic,
             fluid_volume,
             min_factor_denominator: min_factor_denominator(&kernel, spacing),
+            spacing,
         }
     }
 }
@@ -80,18 +116,21 @@ pub struct StartRates<'a> {
 /// neighbourhood (a denominator above a quarter of the interior one) is unaffected.
 ///
 /// Writes `density` (kg/m³) and `factor`, and with `rates` the [`StartRates`] outputs.
-#[allow(clippy::too_many_arguments)]
 pub fn density_and_factor(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    rest_density: f32,
+    step: StepView<'_>,
     x: &[Vec3],
-    xb: &[Vec3],
-    vb: &[f32],
+    samples: &BoundarySamples,
     density: &mut [f32],
     factor: &mut [f32],
     rates: Option<StartRates<'_>>,
 ) {
+    let StepView {
+        lists,
+        geo,
+        rest_density,
+        ..
+    } = step;
+    let (xb, vb) = (&samples.position[..], &samples.volume[..]);
     match rates {
         None => lists.par_map2(density, factor, |i, nb| {
             let t = terms::<false>(geo, x, xb, vb, &[], &[], i, nb);
@@ -217,13 +256,20 @@ mod tests {
         lists.build(&x, &grid, Some(&wall_grid), &kernel, &geo.periodic);
         let volumes = vec![dx * dx * dx; walls.len()];
         let (mut density, mut factor) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        let samples = BoundarySamples {
+            position: walls.to_vec(),
+            volume: volumes,
+            ..Default::default()
+        };
         density_and_factor(
-            &lists,
-            &geo,
-            1000.0,
+            StepView {
+                lists: &lists,
+                geo: &geo,
+                dt: 0.0,
+                rest_density: 1000.0,
+            },
             &x,
-            walls,
-            &volumes,
+            &samples,
             &mut density,
             &mut factor,
             None,

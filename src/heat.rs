@@ -8,11 +8,9 @@
 //! air (the free surface is insulated), perfect contact with heated solids, insulated solids
 //! without a temperature, no latent heat.
 
-use bevy::math::Vec3;
-
-use crate::density::StepGeometry;
+use crate::boundary::BoundarySamples;
+use crate::density::{FluidView, StepView};
 use crate::fluid::FluidMaterial;
-use crate::neighbours::NeighbourLists;
 use crate::viscosity::{fluid_coefficient, wall_coefficient};
 
 /// η² = `ETA2_FACTOR`·h² keeps 1/(r² + η²) finite for close pairs (Cleary & Monaghan).
@@ -62,24 +60,29 @@ pub fn diffusivities(material: &[u16], materials: &[FluidMaterial], out: &mut Ve
 /// These are the viscous coefficients of Morris et al. (1997) with the conductivity over the
 /// heat capacity, ρ0a, in place of μ = ρν: [`fluid_coefficient`] with νᵢ = ρ0aᵢⱼ/ρᵢ,
 /// νⱼ = ρ0aᵢⱼ/ρⱼ, and [`wall_coefficient`] with ν = aᵢ times ρ0/ρᵢ.
-#[allow(clippy::too_many_arguments)]
 pub fn conduct_heat(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    dt: f32,
-    x: &[Vec3],
-    density: &[f32],
-    rest_density: f32,
+    step: StepView<'_>,
+    fluid: FluidView<'_>,
     diffusivity: &[f32],
     t: &[f32],
-    spacing: f32,
-    xb: &[Vec3],
-    volb: &[f32],
-    normalb: &[Vec3],
-    depthb: &[f32],
+    samples: &BoundarySamples,
     sample_temperature: &[f32],
     t_new: &mut [f32],
 ) {
+    let StepView {
+        lists,
+        geo,
+        dt,
+        rest_density,
+    } = step;
+    let FluidView { x, density, .. } = fluid;
+    let spacing = geo.spacing;
+    let (xb, volb, normalb, depthb) = (
+        &samples.position[..],
+        &samples.volume[..],
+        &samples.normal[..],
+        &samples.depth[..],
+    );
     let h = geo.kernel.support();
     let eta2 = ETA2_FACTOR * h * h;
     let mass = rest_density * geo.fluid_volume;

@@ -11,7 +11,7 @@ use crate::boundary::contact::{CONTACT_CFL, CONTACT_GAP, limit_wall_approach};
 use crate::boundary::friction::{WallContact, wall_friction};
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
 use crate::config::SphConfig;
-use crate::density::{StartRates, density_and_factor};
+use crate::density::{FluidView, StartRates, StepView, density_and_factor};
 use crate::diagnostics::{SphDiagnostics, StepStats, debug_assert_finite};
 use crate::fluid::relax::PendingRelaxation;
 use crate::fluid::{FluidBlock, FluidBlockError, FluidBlockSpawned, FluidParticles};
@@ -22,7 +22,7 @@ use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density, solve_di
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
 use crate::viscosity::{
-    ViscousState, WallGrip, friction_wall_drag, implicit_viscosity, strain_rate,
+    Rheology, ViscousState, WallGrip, friction_wall_drag, implicit_viscosity, strain_rate,
     viscous_acceleration, viscous_wall_loads,
 };
 
@@ -180,12 +180,14 @@ pub fn density_pass(
     st.density_gate.resize(n, 0.0);
     st.solve_errors.resize(n, 0.0);
     density_and_factor(
-        &st.lists,
-        &geo,
-        rho0,
+        StepView {
+            lists: &st.lists,
+            geo: &geo,
+            dt: time_step.dt,
+            rest_density: rho0,
+        },
         &p.position,
-        &boundary.position,
-        &boundary.volume,
+        &boundary,
         &mut p.density,
         &mut p.factor,
         Some(StartRates {
@@ -251,7 +253,6 @@ pub fn density_pass(
 /// ([`crate::heat`]), sub-cycled at its own stability limit. Runs when a material has a
 /// [`crate::ThermalModel`].
 pub fn heat_pass(
-    config: Res<SphConfig>,
     time_step: Res<SphTimeStep>,
     mut particles: ResMut<FluidParticles>,
     boundary: Res<BoundarySamples>,
@@ -277,19 +278,20 @@ pub fn heat_pass(
     st.heat_tmp.resize(p.len(), 0.0);
     for _ in 0..n {
         conduct_heat(
-            &st.lists,
-            &geo,
-            dt,
-            &p.position,
-            &p.density,
-            rho0,
+            StepView {
+                lists: &st.lists,
+                geo: &geo,
+                dt,
+                rest_density: rho0,
+            },
+            FluidView {
+                x: &p.position,
+                v: &p.velocity,
+                density: &p.density,
+            },
             &st.heat_diffusivity,
             &p.temperature,
-            config.spacing,
-            &boundary.position,
-            &boundary.volume,
-            &boundary.normal,
-            &boundary.depth,
+            &boundary,
             &st.sample_temperature,
             &mut st.heat_tmp,
         );
@@ -303,7 +305,6 @@ pub fn heat_pass(
 
 /// [`crate::SphSystems::Viscosity`], first half: shear rate and ν (eq. 10, 3, 4).
 pub fn strain_rate_pass(
-    config: Res<SphConfig>,
     mut particles: ResMut<FluidParticles>,
     boundary: Res<BoundarySamples>,
     mut state: ResMut<SolverState>,
@@ -316,21 +317,23 @@ pub fn strain_rate_pass(
     let st = &mut *state;
     st.velocity_gradient.resize(p.len(), Mat3::ZERO);
     strain_rate(
-        &st.lists,
-        &geo,
-        rho0,
-        &p.position,
-        &p.velocity,
-        &p.density,
-        &p.material,
-        &p.materials,
-        &p.temperature,
-        config.spacing,
-        &boundary.position,
-        &boundary.velocity,
-        &boundary.volume,
-        &boundary.normal,
-        &boundary.depth,
+        StepView {
+            lists: &st.lists,
+            geo: &geo,
+            dt: 0.0, // not read
+            rest_density: rho0,
+        },
+        FluidView {
+            x: &p.position,
+            v: &p.velocity,
+            density: &p.density,
+        },
+        Rheology {
+            material: &p.material,
+            materials: &p.materials,
+            temperature: &p.temperature,
+        },
+        &boundary,
         &mut p.shear_rate,
         &mut p.viscosity,
         &mut st.velocity_gradient,
@@ -472,14 +475,18 @@ pub fn artificial_viscosity_pass(
     let rho0 = p.rest_density();
     st.v_tmp.resize(p.len(), Vec3::ZERO);
     boundary_artificial_viscosity(
-        &st.lists,
-        &geo,
-        rho0,
+        StepView {
+            lists: &st.lists,
+            geo: &geo,
+            dt: time_step.dt,
+            rest_density: rho0,
+        },
         config.sound_speed,
-        time_step.dt,
-        &p.position,
-        &p.velocity,
-        &p.density,
+        FluidView {
+            x: &p.position,
+            v: &p.velocity,
+            density: &p.density,
+        },
         &boundary,
         &mut st.v_tmp,
         &mut st.loads,
@@ -560,15 +567,19 @@ pub fn pressure_pass(
     if boundary.any_adhesion() {
         st.v_tmp.resize(p.len(), Vec3::ZERO);
         boundary_adhesion(
-            &st.lists,
-            &geo,
-            rho0,
-            time_step.dt,
-            &p.position,
-            &p.density,
+            StepView {
+                lists: &st.lists,
+                geo: &geo,
+                dt: time_step.dt,
+                rest_density: rho0,
+            },
+            FluidView {
+                x: &p.position,
+                v: &p.velocity,
+                density: &p.density,
+            },
             &p.factor,
             &boundary,
-            &p.velocity,
             &mut st.v_tmp,
             &mut st.loads,
         );
@@ -726,10 +737,13 @@ pub fn integration_pass(
         let p = &mut *particles;
         st.v_tmp.resize(p.len(), Vec3::ZERO);
         limit_wall_approach(
-            &st.lists,
-            &geo,
+            StepView {
+                lists: &st.lists,
+                geo: &geo,
+                dt: time_step.dt,
+                rest_density: p.rest_density(),
+            },
             CONTACT_GAP * config.spacing,
-            time_step.dt,
             &p.position,
             &p.velocity,
             &boundary,

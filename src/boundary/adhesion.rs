@@ -5,8 +5,7 @@ use bevy::math::Vec3;
 
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
-use crate::density::StepGeometry;
-use crate::neighbours::NeighbourLists;
+use crate::density::{FluidView, StepView};
 
 /// The DFSPH solves keep κ ≥ 0 (eq. 12: no negative pressure, no clumping at the free
 /// surface), so the boundary pressure force of eq. 17 never attracts. At a body with adhesion
@@ -14,20 +13,21 @@ use crate::neighbours::NeighbourLists;
 /// would have applied, scaled by a, through that body's samples only:
 /// κ⁻ᵢ = a·αᵢ(ρᵢ/ρ0 − 1)/dt², Δvᵢ = −dt·κ⁻ᵢ Σ_k V_k∇W_ik (towards the solid). The reaction
 /// goes to `loads`. Writes the new velocities to `v_out`.
-#[allow(clippy::too_many_arguments)]
 pub fn boundary_adhesion(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    rest_density: f32,
-    dt: f32,
-    x: &[Vec3],
-    density: &[f32],
+    step: StepView<'_>,
+    fluid: FluidView<'_>,
     factor: &[f32],
     samples: &BoundarySamples,
-    v: &[Vec3],
     v_out: &mut [Vec3],
     loads: &mut BodyLoads,
 ) {
+    let StepView {
+        lists,
+        geo,
+        dt,
+        rest_density,
+    } = step;
+    let FluidView { x, v, density } = fluid;
     let mass = rest_density * geo.fluid_volume;
     // −dt·κ⁻ᵢ·V_k∇W_ik for one pair (m/s), zero where nothing attracts.
     let kick = |i: usize, b: usize, g: f32| -> Vec3 {

@@ -5,8 +5,7 @@ use bevy::math::Vec3;
 
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
-use crate::density::StepGeometry;
-use crate::neighbours::NeighbourLists;
+use crate::density::{FluidView, StepView};
 
 /// Adds to `v` the velocity change of one step `dt` from the boundary friction
 /// aᵢ = −Σ_k Ψ_k Π_ik ∇W_ik, Π_ik = −ν min(v_ik·x_ik, 0)/(|x_ik|² + εh²),
@@ -18,20 +17,21 @@ use crate::neighbours::NeighbourLists;
 /// which has no consistent units; this is the artificial-viscosity friction the paper builds
 /// on (Akinci 2012), with Monaghan's ν = 2δhc_s/(ρᵢ + ρⱼ) and ρⱼ = ρ0 at the wall. The
 /// reaction −mᵢaᵢ of each pair goes to `loads`.
-#[allow(clippy::too_many_arguments)]
 pub fn boundary_artificial_viscosity(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    rest_density: f32,
+    step: StepView<'_>,
     sound_speed: f32,
-    dt: f32,
-    x: &[Vec3],
-    v: &[Vec3],
-    density: &[f32],
+    fluid: FluidView<'_>,
     samples: &BoundarySamples,
     v_out: &mut [Vec3],
     loads: &mut BodyLoads,
 ) {
+    let StepView {
+        lists,
+        geo,
+        dt,
+        rest_density,
+    } = step;
+    let FluidView { x, v, density } = fluid;
     let h = geo.kernel.support();
     let eps_h2 = 0.01 * h * h;
     let mass = rest_density * geo.fluid_volume;

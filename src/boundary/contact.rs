@@ -3,8 +3,7 @@
 use bevy::math::Vec3;
 
 use crate::boundary::{BodyKind, BoundarySamples};
-use crate::density::StepGeometry;
-use crate::neighbours::NeighbourLists;
+use crate::density::StepView;
 
 /// Closest distance to a wall surface a step may bring a particle to (0: up to the surface;
 /// a gap of Δ/4 was tried and made the wall kick particles back harder).
@@ -30,17 +29,15 @@ pub const CONTACT_CFL: f32 = 0.5;
 /// still escaped at λ = 2; with the per-sample planes none). Static solids only: a moving
 /// body would need the contact impulse's reaction (tried on all bodies: a ball entering water
 /// at 10 m/s gained 24 % energy).
-#[allow(clippy::too_many_arguments)]
 pub fn limit_wall_approach(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
+    step: StepView<'_>,
     gap: f32,
-    dt: f32,
     x: &[Vec3],
     v: &[Vec3],
     boundary: &BoundarySamples,
     v_out: &mut [Vec3],
 ) {
+    let StepView { lists, geo, dt, .. } = step;
     lists.par_map(v_out, |i, nb| {
         let mut vi = v[i];
         for &b in nb.boundary {

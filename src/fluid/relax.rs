@@ -6,7 +6,7 @@ use bevy::prelude::*;
 use crate::boundary::BoundarySamples;
 use crate::boundary::contact::limit_wall_approach;
 use crate::config::SphConfig;
-use crate::density::density_and_factor;
+use crate::density::{StepView, density_and_factor};
 use crate::fluid::FluidParticles;
 use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density};
 use crate::solver_state::SolverState;
@@ -67,12 +67,14 @@ pub fn relax_overlaps(
         st.lists
             .build(&p.position, &st.grid, bgrid, &geo.kernel, &geo.periodic);
         density_and_factor(
-            &st.lists,
-            &geo,
-            rho0,
+            StepView {
+                lists: &st.lists,
+                geo: &geo,
+                dt: 1.0,
+                rest_density: rho0,
+            },
             &p.position,
-            &boundary.position,
-            &boundary.volume,
+            boundary,
             &mut p.density,
             &mut p.factor,
             None,
@@ -128,10 +130,13 @@ pub fn relax_overlaps(
             // The displacement as a velocity over a unit time (static walls do not move
             // along their normals, so their sliding surface velocity changes nothing).
             limit_wall_approach(
-                &st.lists,
-                &geo,
+                StepView {
+                    lists: &st.lists,
+                    geo: &geo,
+                    dt: 1.0,
+                    rest_density: rho0,
+                },
                 0.5 * config.spacing,
-                1.0,
                 &p.position,
                 &displacement,
                 boundary,

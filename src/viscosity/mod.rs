@@ -19,7 +19,7 @@ pub use acceleration::{
 };
 pub use coarse::CoarseCorrection;
 pub use implicit::{COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, implicit_viscosity};
-pub use strain_rate::strain_rate;
+pub use strain_rate::{Rheology, strain_rate};
 
 use crate::boundary::BoundarySamples;
 

@@ -1,8 +1,19 @@
 use bevy::math::{Mat3, Vec3};
 
-use crate::density::StepGeometry;
+use crate::boundary::BoundarySamples;
+use crate::density::{FluidView, StepView};
 use crate::fluid::FluidMaterial;
-use crate::neighbours::NeighbourLists;
+
+/// What sets each particle's viscosity besides its shear rate: its material and temperature.
+#[derive(Clone, Copy, Debug)]
+pub struct Rheology<'a> {
+    /// Index into `materials`, per particle.
+    pub material: &'a [u16],
+    /// The materials.
+    pub materials: &'a [FluidMaterial],
+    /// Temperature per particle (K).
+    pub temperature: &'a [f32],
+}
 
 use super::mirror_factor;
 
@@ -29,27 +40,35 @@ use super::mirror_factor;
 ///
 /// `gradient` receives ∇vᵢ (column j = ∂v/∂x_j, renormalised where Kᵢ allows): the viscous
 /// term's (∇v)ᵀ part ([`super::viscous_acceleration`]) reads it.
-#[allow(clippy::too_many_arguments)]
 pub fn strain_rate(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    rest_density: f32,
-    x: &[Vec3],
-    v: &[Vec3],
-    density: &[f32],
-    material: &[u16],
-    materials: &[FluidMaterial],
-    temperature: &[f32],
-    spacing: f32,
-    xb: &[Vec3],
-    vb: &[Vec3],
-    volb: &[f32],
-    normalb: &[Vec3],
-    depthb: &[f32],
+    step: StepView<'_>,
+    fluid: FluidView<'_>,
+    rheology: Rheology<'_>,
+    samples: &BoundarySamples,
     shear_rate: &mut [f32],
     viscosity: &mut [f32],
     gradient: &mut [Mat3],
 ) {
+    let StepView {
+        lists,
+        geo,
+        rest_density,
+        ..
+    } = step;
+    let FluidView { x, v, density } = fluid;
+    let Rheology {
+        material,
+        materials,
+        temperature,
+    } = rheology;
+    let spacing = geo.spacing;
+    let (xb, vb, volb, normalb, depthb) = (
+        &samples.position[..],
+        &samples.velocity[..],
+        &samples.volume[..],
+        &samples.normal[..],
+        &samples.depth[..],
+    );
     let mass = rest_density * geo.fluid_volume;
     lists.par_map3((shear_rate, viscosity, gradient), |i, nb| {
         let (xi, vi) = (x[i], v[i]);
