@@ -22,7 +22,8 @@ use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density, solve_di
 use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
 use crate::viscosity::{
-    Rheology, ViscousState, WallGrip, friction_wall_drag, implicit_viscosity, strain_rate,
+    ImplicitSolve, Rheology, ViscousState, WallGrip, friction_wall_drag, implicit_viscosity,
+    strain_rate,
     viscous_acceleration, viscous_wall_loads,
 };
 
@@ -375,20 +376,24 @@ pub fn viscosity_pass(
         viscosity: &p.viscosity,
         gradient: &st.velocity_gradient,
     };
+    let step = StepView {
+        lists: &st.lists,
+        geo: &geo,
+        dt: time_step.dt,
+        rest_density: rho0,
+    };
     if time_step.implicit_viscosity {
         let r = implicit_viscosity(
-            &st.lists,
-            &geo,
-            rho0,
-            config.spacing,
-            time_step.dt,
-            config.gravity,
+            step,
             state,
             &boundary,
             grip,
-            config.viscosity_tolerance,
-            config.max_viscosity_iterations,
-            config.viscosity_coarse_correction,
+            ImplicitSolve {
+                gravity: config.gravity,
+                tolerance: config.viscosity_tolerance,
+                max_iterations: config.max_viscosity_iterations,
+                coarse_correction: config.viscosity_coarse_correction,
+            },
             &mut st.implicit,
             &mut p.viscous_change,
             &mut p.accel,
@@ -400,18 +405,7 @@ pub fn viscosity_pass(
         st.pending.viscosity_coarse = r.coarse;
         diag.passes.implicit_viscosity += 1;
     } else {
-        viscous_acceleration(
-            &st.lists,
-            &geo,
-            rho0,
-            config.spacing,
-            time_step.dt,
-            config.gravity,
-            state,
-            &boundary,
-            grip,
-            &mut p.accel,
-        );
+        viscous_acceleration(step, config.gravity, state, &boundary, grip, &mut p.accel);
     }
     // The wall term used the old velocities (explicit) or the solved ones (implicit).
     let v_wall = if time_step.implicit_viscosity {
@@ -421,36 +415,20 @@ pub fn viscosity_pass(
     };
     if boundary.any_friction() {
         st.friction_wall_drag.resize(p.len(), Vec3::ZERO);
-        friction_wall_drag(
-            &st.lists,
-            &geo,
-            config.spacing,
-            time_step.dt,
-            &p.position,
-            v_wall,
-            &p.viscosity,
-            &st.velocity_gradient,
-            &boundary,
-            grip,
-            &mut st.friction_wall_drag,
-        );
+        let state = ViscousState {
+            velocity: v_wall,
+            ..state
+        };
+        friction_wall_drag(step, state, &boundary, grip, &mut st.friction_wall_drag);
     }
     if st.loads.active {
         // The reaction of the viscous wall term on the samples, with the velocities the
         // wall term used.
-        viscous_wall_loads(
-            &mut st.loads,
-            &st.lists,
-            &geo,
-            rho0,
-            config.spacing,
-            &p.position,
-            v_wall,
-            &p.viscosity,
-            &st.velocity_gradient,
-            &boundary,
-            grip,
-        );
+        let state = ViscousState {
+            velocity: v_wall,
+            ..state
+        };
+        viscous_wall_loads(&mut st.loads, step, state, &boundary, grip);
     }
     std::mem::swap(&mut p.velocity, &mut p.accel);
     debug_assert_finite("viscosity", "velocity", &p.velocity);

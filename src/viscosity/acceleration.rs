@@ -2,8 +2,7 @@ use bevy::math::{Mat3, Vec3};
 
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
-use crate::density::StepGeometry;
-use crate::neighbours::NeighbourLists;
+use crate::density::{StepGeometry, StepView};
 
 use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
 
@@ -42,21 +41,17 @@ use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
 /// cubic lattice (h = 2Δ) makes anisotropic: 70 % of ν for a lattice-aligned shear, 144 % at
 /// 45° (`docs/design.md`), against Morris's 99 % for both; a viscous flow keeps its lattice
 /// for the whole run, so this form would misstate every channel flow.
-#[allow(clippy::too_many_arguments)]
 pub fn viscous_acceleration(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    rest_density: f32,
-    spacing: f32,
-    dt: f32,
+    step: StepView<'_>,
     gravity: Vec3,
     state: ViscousState<'_>,
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
     v_star: &mut [Vec3],
 ) {
-    let wall = WallTerm::new(geo, samples, spacing);
-    let mass = rest_density * geo.fluid_volume;
+    let StepView { lists, geo, dt, .. } = step;
+    let wall = WallTerm::new(geo, samples, geo.spacing);
+    let mass = step.particle_mass();
     let ViscousState {
         position: x,
         velocity: v,
@@ -152,22 +147,23 @@ impl<'a> WallTerm<'a> {
 /// The reaction of the viscous wall term on each sample (eq. 19 for friction from viscosity):
 /// −mᵢ times the acceleration [`viscous_acceleration`] gives particle i through sample k,
 /// with the same velocities (call it before v is replaced by v*).
-#[allow(clippy::too_many_arguments)]
 pub fn viscous_wall_loads(
     loads: &mut BodyLoads,
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    rest_density: f32,
-    spacing: f32,
-    x: &[Vec3],
-    v: &[Vec3],
-    nu: &[f32],
-    gradient: &[Mat3],
+    step: StepView<'_>,
+    state: ViscousState<'_>,
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
 ) {
-    let wall = WallTerm::new(geo, samples, spacing);
-    let mass = rest_density * geo.fluid_volume;
+    let StepView { lists, geo, .. } = step;
+    let ViscousState {
+        position: x,
+        velocity: v,
+        viscosity: nu,
+        gradient,
+        ..
+    } = state;
+    let wall = WallTerm::new(geo, samples, geo.spacing);
+    let mass = step.particle_mass();
     loads.add_pairs(lists, samples, |i, nb, sink| {
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
@@ -181,21 +177,22 @@ pub fn viscous_wall_loads(
 /// each particle through the samples of bodies with Coulomb friction (μ > 0), with the
 /// velocities `v` the wall term used: the part of the wall's tangential impulse that the
 /// friction pass bounds by μ times the normal one ([`crate::boundary::friction`]).
-#[allow(clippy::too_many_arguments)]
 pub fn friction_wall_drag(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    spacing: f32,
-    dt: f32,
-    x: &[Vec3],
-    v: &[Vec3],
-    nu: &[f32],
-    gradient: &[Mat3],
+    step: StepView<'_>,
+    state: ViscousState<'_>,
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
     out: &mut [Vec3],
 ) {
-    let wall = WallTerm::new(geo, samples, spacing);
+    let StepView { lists, geo, dt, .. } = step;
+    let ViscousState {
+        position: x,
+        velocity: v,
+        viscosity: nu,
+        gradient,
+        ..
+    } = state;
+    let wall = WallTerm::new(geo, samples, geo.spacing);
     lists.par_map(out, |i, nb| {
         let mut dv = Vec3::ZERO;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {

@@ -1,7 +1,7 @@
 use bevy::math::Vec3;
 use rayon::prelude::*;
 
-use crate::density::StepGeometry;
+use crate::density::StepView;
 use crate::neighbours::{CHUNK, NeighbourLists, PairValues, ordered_sum, ordered_sum2};
 
 use super::acceleration::{ViscousState, WallTerm};
@@ -27,6 +27,20 @@ pub struct ImplicitScratch {
     coefficients: PairValues,
     /// Two-level preconditioner of stiff solves.
     coarse: CoarseCorrection,
+}
+
+/// What the implicit viscosity solve is asked: the gravity of the right-hand side and when
+/// the conjugate gradients stop.
+#[derive(Clone, Copy, Debug)]
+pub struct ImplicitSolve {
+    /// Gravity (m/s²), part of the right-hand side v + dt·g.
+    pub gravity: Vec3,
+    /// Relative residual ‖r‖/‖r0‖ at which the iterations stop.
+    pub tolerance: f32,
+    /// Most iterations.
+    pub max_iterations: u32,
+    /// Whether stiff solves may use the two-level preconditioner.
+    pub coarse_correction: bool,
 }
 
 /// Outcome of one implicit viscosity solve.
@@ -88,24 +102,29 @@ pub struct ImplicitResult {
 /// (vᵢⱼ·xᵢⱼ)∇Wᵢⱼ form, a 3×3 block per pair; the Morris form used here makes L the same
 /// scalar matrix for each component, consistent with the explicit path, which therefore agrees
 /// with it to first order in dt.
-#[allow(clippy::too_many_arguments)]
 pub fn implicit_viscosity(
-    lists: &NeighbourLists,
-    geo: &StepGeometry,
-    rest_density: f32,
-    spacing: f32,
-    dt: f32,
-    gravity: Vec3,
+    step: StepView<'_>,
     state: ViscousState<'_>,
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
-    tolerance: f32,
-    max_iterations: u32,
-    coarse_correction: bool,
+    solve: ImplicitSolve,
     s: &mut ImplicitScratch,
     warm: &mut Vec<Vec3>,
     v_new: &mut [Vec3],
 ) -> ImplicitResult {
+    let StepView {
+        lists,
+        geo,
+        dt,
+        rest_density,
+    } = step;
+    let ImplicitSolve {
+        gravity,
+        tolerance,
+        max_iterations,
+        coarse_correction,
+    } = solve;
+    let spacing = geo.spacing;
     let ViscousState {
         position: x,
         velocity: v,

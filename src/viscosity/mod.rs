@@ -18,7 +18,7 @@ pub use acceleration::{
     ViscousState, friction_wall_drag, viscous_acceleration, viscous_wall_loads,
 };
 pub use coarse::CoarseCorrection;
-pub use implicit::{COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, implicit_viscosity};
+pub use implicit::{COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, ImplicitSolve, implicit_viscosity};
 pub use strain_rate::{Rheology, strain_rate};
 
 use crate::boundary::BoundarySamples;
