@@ -81,10 +81,8 @@ fn min_factor_denominator(kernel: &CubicSpline, dx: f32) -> f32 {
 /// What [`density_and_factor`] can also compute, in the same sweep, for the solves that
 /// follow it in the step (so that they need no sweep of their own to start).
 pub struct StartRates<'a> {
-    /// Fluid and boundary-sample velocities at the start of the step (m/s).
+    /// Fluid velocities at the start of the step (m/s); the samples' are theirs.
     pub v: &'a [Vec3],
-    /// Boundary-sample velocities at the start of the step (m/s).
-    pub vb: &'a [Vec3],
     /// Gravity (m/s²), the step (s) and the density solve's cap on the existing
     /// compression ([`crate::SphConfig::max_density_correction`]).
     pub gravity: Vec3,
@@ -130,16 +128,15 @@ pub fn density_and_factor(
         rest_density,
         ..
     } = step;
-    let (xb, vb) = (&samples.position[..], &samples.volume[..]);
     match rates {
         None => lists.par_map2(density, factor, |i, nb| {
-            let t = terms::<false>(geo, x, xb, vb, &[], &[], i, nb);
+            let t = terms::<false>(geo, x, samples, &[], i, nb);
             ((t.rho * rest_density as f64) as f32, t.alpha)
         }),
         Some(r) => {
             let (g, dt, cap) = (r.gravity, r.dt, r.max_correction);
             lists.par_map4((density, factor, r.rate, r.gate_base), |i, nb| {
-                let t = terms::<true>(geo, x, xb, vb, r.v, r.vb, i, nb);
+                let t = terms::<true>(geo, x, samples, r.v, i, nb);
                 let compression = (t.rho as f32 - 1.0).min(cap);
                 (
                     (t.rho * rest_density as f64) as f32,
@@ -162,18 +159,21 @@ struct Terms {
     boundary_gradient: Vec3,
 }
 
-#[allow(clippy::too_many_arguments)]
+/// `v` (fluid velocities) is read only with `RATE`.
 #[inline(always)]
 fn terms<const RATE: bool>(
     geo: &StepGeometry,
     x: &[Vec3],
-    xb: &[Vec3],
-    volb: &[f32],
+    samples: &BoundarySamples,
     v: &[Vec3],
-    vb: &[Vec3],
     i: usize,
     nb: Neighbours<'_>,
 ) -> Terms {
+    let (xb, volb, vb) = (
+        &samples.position[..],
+        &samples.volume[..],
+        &samples.velocity[..],
+    );
     let k = &geo.kernel;
     let vol = geo.fluid_volume;
     let xi = x[i];

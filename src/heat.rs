@@ -105,7 +105,7 @@ pub fn conduct_heat(
             }
             let (d, rho_i, rho_j) = (geo.periodic.delta(xi, xv.get(j)), density[i], rho.get(j));
             let k = rest_density * 2.0 * ai * aj / (ai + aj);
-            let c = fluid_coefficient(d, g, rho_i, k / rho_i, rho_j, k / rho_j, mass, eta2);
+            let c = fluid_coefficient(d, g, (rho_i, k / rho_i), (rho_j, k / rho_j), mass, eta2);
             rate -= c * (ti - tv.get(j));
         }
         if !nb.boundary.is_empty() {
@@ -123,7 +123,7 @@ pub fn conduct_heat(
                 }
                 let d = geo.periodic.delta(xi, xbv.get(b));
                 let (n, depth) = (nbv.get(b), dbv.get(b));
-                let c = wall_coefficient(d, g, ai, vbv.get(b), n, depth, 0.25 * spacing, eta2);
+                let c = wall_coefficient(d, g, ai, vbv.get(b), (n, depth), 0.25 * spacing, eta2);
                 rate -= to_volume * c * (ti - tk);
             }
         }

@@ -514,20 +514,17 @@ pub struct Neighbours<'a> {
     pub boundary_g: &'a [f32],
 }
 
-/// Gathers the entries of `grid` within √`h2` of `xi` (except `skip`) into `cand`/`cand_r2`
-/// and returns their number; `rows` from [`Grid::stencil_rows`], or `None` to walk cell by
-/// cell.
-#[allow(clippy::too_many_arguments)]
+/// Gathers the entries of `grid` within √`h2` of `xi` (except `skip`) into the candidates
+/// `(cand, cand_r2)` (indices, squared distances) and returns their number; `rows` from
+/// [`Grid::stencil_rows`], or `None` to walk cell by cell.
 #[inline(always)]
 fn gather(
     grid: &Grid,
     rows: Option<&[(u32, u32)]>,
     xi: Vec3,
-    skip: u32,
-    h2: f32,
+    (skip, h2): (u32, f32),
     periodic: &Periodic,
-    cand: &mut Vec<u32>,
-    cand_r2: &mut Vec<f32>,
+    (cand, cand_r2): (&mut Vec<u32>, &mut Vec<f32>),
 ) -> usize {
     let mut n = 0usize;
     let mut take = |row: Row<'_>| {
@@ -874,7 +871,6 @@ impl NeighbourLists {
     }
 
     /// Rebuilds the lists of `fluid` positions against the fluid grid and the boundary grid. Parallel over chunks; buffers are reused.
-    #[allow(clippy::too_many_arguments)]
     pub fn build(
         &mut self,
         fluid: &[Vec3],
@@ -922,11 +918,9 @@ impl NeighbourLists {
                                 grid,
                                 stencil,
                                 xi,
-                                skip,
-                                h2,
+                                (skip, h2),
                                 periodic,
-                                cand,
-                                r2,
+                                (&mut *cand, &mut *r2),
                             );
                             append(kernel, &cand[..m], &r2[..m], out.0, out.1, out.2);
                         };

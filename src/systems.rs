@@ -23,8 +23,7 @@ use crate::schedule::SphTimeStep;
 use crate::solver_state::SolverState;
 use crate::viscosity::{
     ImplicitSolve, Rheology, ViscousState, WallGrip, friction_wall_drag, implicit_viscosity,
-    strain_rate,
-    viscous_acceleration, viscous_wall_loads,
+    strain_rate, viscous_acceleration, viscous_wall_loads,
 };
 
 /// Marker: this [`StaticBoundary`] was sampled, into body `index` of [`BoundarySamples`] at the
@@ -193,7 +192,6 @@ pub fn density_pass(
         &mut p.factor,
         Some(StartRates {
             v: &p.velocity,
-            vb: &boundary.velocity,
             gravity: config.gravity,
             dt: time_step.dt,
             max_correction: config.max_density_correction,

@@ -137,20 +137,35 @@ pub struct SolverBuffers<'a> {
     pub v_tmp: &'a mut Vec<Vec3>,
 }
 
-/// Shared Jacobi loop: `error(i, nb, v)` gives a particle's raw error (fraction) and
-/// `counted(nb)` whether it takes part; δκ = max(error, 0)·αᵢ·`to_kappa`.
-#[allow(clippy::too_many_arguments)]
-fn iterate<I: Image>(
+/// What a solve drives to zero: `error(i, nb, v)` gives a particle's raw error and
+/// `counted(nb)` whether it takes part; δκ = max(error, 0)·αᵢ·`to_kappa`, and the error
+/// norms are of the errors times `error_scale` (fractions).
+struct Residual<E, C> {
+    error: E,
+    counted: C,
+    to_kappa: f32,
+    error_scale: f32,
+}
+
+/// Shared Jacobi loop over the [`Residual`] `res`.
+fn iterate<I: Image, E, C>(
     img: I,
     inp: &SolverInput<'_>,
     start: Start<'_>,
-    to_kappa: f32,
-    error: impl Fn(usize, Neighbours<'_>, &[Vec3]) -> f32 + Sync,
-    counted: impl Fn(Neighbours<'_>) -> bool + Sync,
-    error_scale: f32,
+    res: Residual<E, C>,
     v: &mut Vec<Vec3>,
     buf: SolverBuffers<'_>,
-) -> SolverResult {
+) -> SolverResult
+where
+    E: Fn(usize, Neighbours<'_>, &[Vec3]) -> f32 + Sync,
+    C: Fn(Neighbours<'_>) -> bool + Sync,
+{
+    let Residual {
+        error,
+        counted,
+        to_kappa,
+        error_scale,
+    } = res;
     let SolverBuffers {
         kappa,
         delta,
@@ -247,17 +262,15 @@ fn density_solve<I: Image>(
     buf: SolverBuffers<'_>,
 ) -> SolverResult {
     let dt = inp.dt;
-    iterate(
-        img,
-        inp,
-        start,
-        1.0 / (dt * dt),
-        |i, nb, v| density_start_error(inp, i) + dt * density_rate(img, inp, i, nb, v),
-        |_| true,
-        1.0,
-        v,
-        buf,
-    )
+    let res = Residual {
+        error: |i, nb: Neighbours<'_>, v: &[Vec3]| {
+            density_start_error(inp, i) + dt * density_rate(img, inp, i, nb, v)
+        },
+        counted: |_: Neighbours<'_>| true,
+        to_kappa: 1.0 / (dt * dt),
+        error_scale: 1.0,
+    };
+    iterate(img, inp, start, res, v, buf)
 }
 
 /// The part of the density solve's error that does not depend on the velocities:
@@ -292,15 +305,11 @@ fn divergence_solve<I: Image>(
     buf: SolverBuffers<'_>,
 ) -> SolverResult {
     let dt = inp.dt;
-    iterate(
-        img,
-        inp,
-        start,
-        1.0 / dt,
-        |i, nb, v| density_rate(img, inp, i, nb, v),
-        |nb| nb.fluid.len() + nb.boundary.len() >= 20,
-        dt,
-        v,
-        buf,
-    )
+    let res = Residual {
+        error: |i, nb: Neighbours<'_>, v: &[Vec3]| density_rate(img, inp, i, nb, v),
+        counted: |nb: Neighbours<'_>| nb.fluid.len() + nb.boundary.len() >= 20,
+        to_kappa: 1.0 / dt,
+        error_scale: dt,
+    };
+    iterate(img, inp, start, res, v, buf)
 }

@@ -66,7 +66,7 @@ pub fn viscous_acceleration(
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let j = j as usize;
             let d = geo.periodic.delta(xi, x[j]);
-            let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, wall.eta2);
+            let c = fluid_coefficient(d, g, (rho_i, nui), (density[j], nu[j]), mass, wall.eta2);
             morris += (vi - v[j]) * c;
             transposed += transposed_times(gi + gradient[j], d) * (0.5 * c);
         }
@@ -127,8 +127,7 @@ impl<'a> WallTerm<'a> {
             g,
             nu,
             s.volume[b],
-            s.normal[b],
-            s.depth[b],
+            (s.normal[b], s.depth[b]),
             self.d_floor,
             self.eta2,
         );

@@ -159,7 +159,7 @@ pub fn implicit_viscosity(
             for ((&j, &g), slot) in nb.fluid.iter().zip(nb.fluid_g).zip(cs) {
                 let j = j as usize;
                 let d = geo.periodic.delta(xi, x[j]);
-                let c = fluid_coefficient(d, g, rho_i, nui, density[j], nu[j], mass, eta2);
+                let c = fluid_coefficient(d, g, (rho_i, nui), (density[j], nu[j]), mass, eta2);
                 morris += (vi - v[j]) * c;
                 transposed += transposed_times(gi + gradient[j], d) * (0.5 * c);
                 let c = scale * c;

@@ -18,7 +18,9 @@ pub use acceleration::{
     ViscousState, friction_wall_drag, viscous_acceleration, viscous_wall_loads,
 };
 pub use coarse::CoarseCorrection;
-pub use implicit::{COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, ImplicitSolve, implicit_viscosity};
+pub use implicit::{
+    COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, ImplicitSolve, implicit_viscosity,
+};
 pub use strain_rate::{Rheology, strain_rate};
 
 use crate::boundary::BoundarySamples;
@@ -78,16 +80,13 @@ pub fn mirror_factor(d: Vec3, normal: Vec3, depth: f32, d_floor: f32) -> f32 {
 /// Viscous coupling coefficient cᵢⱼ ≥ 0 (1/s) of two fluid particles in Morris et al.'s
 /// (1997) pairwise form of eq. 11: aᵢ = −Σⱼ cᵢⱼ(vᵢ − vⱼ) with
 /// cᵢⱼ = m(μᵢ + μⱼ)/(ρᵢρⱼ)·|xᵢⱼ·∇Wᵢⱼ|/(|xᵢⱼ|² + η²), μ = ρν; symmetric in i and j.
-/// `d` = xᵢ − xⱼ, `g` = W′(r)/r (≤ 0), `eta2` = 0.01h².
-#[allow(clippy::too_many_arguments)]
+/// `d` = xᵢ − xⱼ, `g` = W′(r)/r (≤ 0), `i` and `j` the pair's (ρ, ν), `eta2` = 0.01h².
 #[inline(always)]
 pub fn fluid_coefficient(
     d: Vec3,
     g: f32,
-    rho_i: f32,
-    nu_i: f32,
-    rho_j: f32,
-    nu_j: f32,
+    (rho_i, nu_i): (f32, f32),
+    (rho_j, nu_j): (f32, f32),
     mass: f32,
     eta2: f32,
 ) -> f32 {
@@ -97,33 +96,30 @@ pub fn fluid_coefficient(
 }
 
 /// Viscous coefficient c_ik ≥ 0 (1/s) of a fluid particle and a wall sample of volume V_k:
-/// aᵢ = −c_ik(vᵢ − v_k) with c_ik = 2νᵢV_kβ|x·∇W|/(|x|² + η²), β from [`mirror_factor`].
-#[allow(clippy::too_many_arguments)]
+/// aᵢ = −c_ik(vᵢ − v_k) with c_ik = 2νᵢV_kβ|x·∇W|/(|x|² + η²), β from [`mirror_factor`] of
+/// the sample's `surface` (normal, depth) with the floor `d_floor`.
 #[inline(always)]
 pub fn wall_coefficient(
     d: Vec3,
     g: f32,
     nu: f32,
     vol: f32,
-    normal: Vec3,
-    depth: f32,
+    surface: (Vec3, f32),
     d_floor: f32,
     eta2: f32,
 ) -> f32 {
-    wall_coefficients(d, g, nu, vol, normal, depth, d_floor, eta2).0
+    wall_coefficients(d, g, nu, vol, surface, d_floor, eta2).0
 }
 
 /// [`wall_coefficient`] and the same without the mirror factor (β = 1), the coefficient of
 /// the wall pair's (∇v)ᵀ part in [`viscous_acceleration`].
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn wall_coefficients(
     d: Vec3,
     g: f32,
     nu: f32,
     vol: f32,
-    normal: Vec3,
-    depth: f32,
+    (normal, depth): (Vec3, f32),
     d_floor: f32,
     eta2: f32,
 ) -> (f32, f32) {
