@@ -321,9 +321,8 @@ fn invalid_input_in_an_app_is_reported_not_panicking() {
 struct SeenPool(Vec<(usize, bool)>);
 
 /// The substeps run on a worker of the configured pool: `threads: Some(1)` a one-thread
-/// pool of the plugin's own, `None` the global pool; both give the same fluid to float
-/// rounding (the parallel sums split differently): after 0.2 s the centroids agree within
-/// 1e-5 m, the tops within 1e-4 m and the mean speeds within 0.01 %.
+/// pool of the plugin's own, `None` the global pool; both give the same fluid bit for bit
+/// (the passes split work into fixed chunks and fold their sums in chunk order).
 #[test]
 fn substeps_run_on_a_worker_of_the_configured_pool() {
     let run = |threads: Option<usize>| {
@@ -356,25 +355,19 @@ fn substeps_run_on_a_worker_of_the_configured_pool() {
         global.iter().all(|&s| s == (global_threads, true)),
         "{global:?} (global pool: {global_threads} threads)"
     );
-    // Particles are compared as a whole (the z-order sort may order them differently).
     assert_eq!(a.len(), b.len());
-    let centroid = |p: &FluidParticles| p.position.iter().sum::<Vec3>() / p.len() as f32;
-    let top = |p: &FluidParticles| p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
-    let speed =
-        |p: &FluidParticles| p.velocity.iter().map(|v| v.length()).sum::<f32>() / p.len() as f32;
-    let (ca, cb) = (centroid(&a), centroid(&b));
-    assert!(ca.distance(cb) < 1e-5, "centroids {ca} and {cb}");
-    assert!(
-        (top(&a) - top(&b)).abs() < 1e-4,
-        "tops {} and {}",
-        top(&a),
-        top(&b)
+    let differing = (0..a.len())
+        .filter(|&i| {
+            a.position[i].to_array().map(f32::to_bits) != b.position[i].to_array().map(f32::to_bits)
+                || a.velocity[i].to_array().map(f32::to_bits)
+                    != b.velocity[i].to_array().map(f32::to_bits)
+        })
+        .count();
+    println!(
+        "one thread against {global_threads}: {differing} of {} particles differ",
+        a.len()
     );
-    let (sa, sb) = (speed(&a), speed(&b));
-    assert!(
-        (sa - sb).abs() < 1e-4 * sa.max(1e-3),
-        "mean speeds {sa} and {sb}"
-    );
+    assert_eq!(differing, 0);
 }
 
 /// A static boundary despawned at run time takes its samples with it; one whose
