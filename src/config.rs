@@ -281,3 +281,30 @@ impl SphConfig {
         Ok(())
     }
 }
+
+/// [`SphConfig::validate`] of the configuration as it is now: the plugin validates the
+/// configuration once each time it changes (in [`crate::SphFrameSystems::Setup`], and again
+/// before the substeps if it changed in between) and its systems read this instead.
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct ConfigCheck {
+    /// Why the configuration is invalid; `None` when it is valid.
+    pub error: Option<SphError>,
+}
+
+impl ConfigCheck {
+    /// Whether the configuration is valid.
+    pub fn is_ok(&self) -> bool {
+        self.error.is_none()
+    }
+}
+
+/// Validates the configuration into [`ConfigCheck`]; runs when it changed.
+pub(crate) fn check_config(
+    config: bevy::prelude::Res<SphConfig>,
+    mut check: bevy::prelude::ResMut<ConfigCheck>,
+) {
+    let error = config.validate().err();
+    if check.error != error {
+        check.error = error;
+    }
+}

@@ -63,7 +63,7 @@ pub mod systems;
 pub mod viscosity;
 
 pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, SphBoundary, StaticBoundary};
-pub use config::{Domain, SphConfig, ViscositySolver};
+pub use config::{ConfigCheck, Domain, SphConfig, ViscositySolver};
 pub use coupling::FluidForces;
 pub use diagnostics::{FluidError, FluidEscaped, FluidSpawned, SphDiagnostics, StepStats};
 pub use error::SphError;

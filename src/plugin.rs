@@ -11,7 +11,7 @@ use bevy::prelude::*;
 use bevy_rapier3d::plugin::PhysicsSet;
 
 use crate::boundary::BoundarySamples;
-use crate::config::SphConfig;
+use crate::config::{ConfigCheck, SphConfig, check_config};
 use crate::coupling::bodies::{
     carve_fluid_from_bodies, coupling_pass, place_bodies, push_loads_to_rapier, read_body_states,
     sync_collider_boundaries,
@@ -69,6 +69,7 @@ impl Plugin for SphPlugin {
         #[cfg(feature = "asset")]
         crate::scene::asset::build(app);
         app.init_resource::<SphConfig>()
+            .init_resource::<ConfigCheck>()
             .init_resource::<FluidParticles>()
             .init_resource::<BoundarySamples>()
             .init_resource::<SphDiagnostics>()
@@ -162,6 +163,7 @@ impl Plugin for SphPlugin {
             self.schedule,
             (
                 (
+                    check_config.run_if(resource_changed::<SphConfig>),
                     run_emitters,
                     spawn_fluid_blocks,
                     sample_static_boundaries,

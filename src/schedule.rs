@@ -13,7 +13,7 @@ use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
 use crate::boundary::BoundarySamples;
-use crate::config::SphConfig;
+use crate::config::{ConfigCheck, SphConfig};
 use crate::diagnostics::SphDiagnostics;
 use crate::error::SphError;
 use crate::fluid::FluidParticles;
@@ -114,10 +114,15 @@ impl SphThreadPool {
 /// non-`Send` resources.
 pub fn advance_fluid(world: &mut World) {
     let frame = world.resource::<Time>().delta_secs();
-    let config = world.resource::<SphConfig>().clone();
-    if let Err(e) = config.validate() {
+    // Validated once per change: in Setup, and here if it changed since.
+    if world.resource_ref::<SphConfig>().is_changed() {
+        let error = world.resource::<SphConfig>().validate().err();
+        world.resource_mut::<ConfigCheck>().error = error;
+    }
+    if let Some(e) = world.resource::<ConfigCheck>().error.clone() {
         return report_error(world, e);
     }
+    let config = world.resource::<SphConfig>().clone();
     if world.resource::<FluidParticles>().is_empty() {
         // Nothing to step, but the scene's clock runs on (emitters and motions follow it).
         world.resource_mut::<SphDiagnostics>().simulated_seconds +=

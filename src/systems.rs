@@ -10,7 +10,7 @@ use crate::boundary::artificial_viscosity::boundary_artificial_viscosity;
 use crate::boundary::contact::{CONTACT_CFL, CONTACT_GAP, limit_wall_approach};
 use crate::boundary::friction::{WallContact, wall_friction};
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
-use crate::config::SphConfig;
+use crate::config::{ConfigCheck, SphConfig};
 use crate::density::{FluidView, StartRates, StepView, density_and_factor};
 use crate::diagnostics::{SphDiagnostics, StepStats, debug_assert_finite};
 use crate::fluid::relax::PendingRelaxation;
@@ -44,12 +44,13 @@ pub fn spawn_fluid_blocks(
         (Without<FluidBlockSpawned>, Without<FluidBlockError>),
     >,
     config: Res<SphConfig>,
+    check: Res<ConfigCheck>,
     mut particles: ResMut<FluidParticles>,
     mut diag: ResMut<SphDiagnostics>,
     mut relax: ResMut<PendingRelaxation>,
     mut spawned: MessageWriter<crate::diagnostics::FluidSpawned>,
 ) {
-    if blocks.is_empty() || config.validate().is_err() {
+    if blocks.is_empty() || !check.is_ok() {
         return;
     }
     for (entity, block, placement) in &blocks {
@@ -85,6 +86,7 @@ pub fn sample_static_boundaries(
     new: Query<(Entity, &StaticBoundary, Option<&Transform>), Without<BoundarySampled>>,
     mut removed: RemovedComponents<StaticBoundary>,
     config: Res<SphConfig>,
+    check: Res<ConfigCheck>,
     mut samples: ResMut<BoundarySamples>,
     mut diag: ResMut<SphDiagnostics>,
 ) {
@@ -96,7 +98,7 @@ pub fn sample_static_boundaries(
             e.remove::<BoundarySampled>();
         }
     }
-    if new.is_empty() || config.validate().is_err() {
+    if new.is_empty() || !check.is_ok() {
         return;
     }
     for (entity, boundary, placement) in &new {

@@ -293,6 +293,22 @@ fn invalid_input_in_an_app_is_reported_not_panicking() {
             ..
         })
     ));
+    assert!(
+        !app.world()
+            .resource::<bevy_viscous_sph::ConfigCheck>()
+            .is_ok()
+    );
+    // Fixed at run time: validated again (once), and the fluid starts.
+    app.world_mut().resource_mut::<SphConfig>().spacing = 0.05;
+    for _ in 0..3 {
+        app.update();
+    }
+    assert!(
+        app.world()
+            .resource::<bevy_viscous_sph::ConfigCheck>()
+            .is_ok()
+    );
+    assert!(diagnostics(&app).steps > 0, "the fixed scene steps");
 
     let mut app = small_scene(FluidMaterial::newtonian(1000.0, f32::NAN), 0.0);
     for _ in 0..3 {

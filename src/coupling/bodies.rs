@@ -47,6 +47,7 @@ fn kind_of(body: Option<&RigidBody>) -> BodyKind {
 pub fn sync_collider_boundaries(
     mut commands: Commands,
     config: Res<SphConfig>,
+    check: Res<crate::config::ConfigCheck>,
     changed: Query<
         (
             Entity,
@@ -68,7 +69,7 @@ pub fn sync_collider_boundaries(
             samples.remove_body(i);
         }
     }
-    if changed.is_empty() || config.validate().is_err() {
+    if changed.is_empty() || !check.is_ok() {
         return;
     }
     let kernel = CubicSpline::new(config.support_radius());

@@ -165,6 +165,7 @@ pub fn relax_overlaps(
 pub fn relax_new_fluid(
     mut pending: ResMut<PendingRelaxation>,
     config: Res<SphConfig>,
+    check: Res<crate::config::ConfigCheck>,
     mut particles: ResMut<FluidParticles>,
     boundary: Res<BoundarySamples>,
     mut state: ResMut<SolverState>,
@@ -173,7 +174,7 @@ pub fn relax_new_fluid(
         return;
     }
     pending.0 = false;
-    if config.validate().is_err() {
+    if !check.is_ok() {
         return;
     }
     let r = relax_overlaps(&mut particles, &boundary, &mut state, &config);
