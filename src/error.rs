@@ -14,8 +14,38 @@ pub enum SphError {
         /// What the field must satisfy.
         requirement: &'static str,
     },
-    /// A scene-level problem (no particles, block outside the domain, …).
-    InvalidScene(String),
+    /// A fluid block cannot be spawned (outside the domain, no particle, not finite, …).
+    FluidBlock(String),
+    /// A fluid emitter is invalid.
+    FluidEmitter(String),
+    /// A boundary cannot be placed or sampled.
+    Boundary(String),
+    /// An input would take more than the crate allows: `amount` of `what` (lattice cells,
+    /// samples, …) against `limit`, for `input`.
+    TooLarge {
+        /// What would be allocated.
+        what: &'static str,
+        /// How many the input asks for.
+        amount: f64,
+        /// The limit.
+        limit: f64,
+        /// The input, described.
+        input: String,
+    },
+    /// The fluid's own thread pool of `threads` threads cannot be built.
+    ThreadPool {
+        /// Threads asked for ([`crate::SphConfig::threads`]).
+        threads: usize,
+        /// Why not.
+        reason: String,
+    },
+    /// More materials than a particle's material index holds.
+    TooManyMaterials {
+        /// Most materials.
+        limit: usize,
+    },
+    /// A scene (file or asset) cannot be applied.
+    Scene(String),
 }
 
 impl SphError {
@@ -36,7 +66,25 @@ impl fmt::Display for SphError {
                 value,
                 requirement,
             } => write!(f, "invalid `{field}` = {value}: {requirement}"),
-            SphError::InvalidScene(msg) => write!(f, "invalid scene: {msg}"),
+            SphError::FluidBlock(m)
+            | SphError::FluidEmitter(m)
+            | SphError::Boundary(m)
+            | SphError::Scene(m) => write!(f, "{m}"),
+            SphError::TooLarge {
+                what,
+                amount,
+                limit,
+                input,
+            } => write!(
+                f,
+                "{input} would take {amount:.1e} {what}, more than the limit of {limit:.0e}: shrink it or coarsen the spacing"
+            ),
+            SphError::ThreadPool { threads, reason } => {
+                write!(f, "`threads` = {threads}: no thread pool: {reason}")
+            }
+            SphError::TooManyMaterials { limit } => {
+                write!(f, "more than {limit} materials in one fluid")
+            }
         }
     }
 }

@@ -102,7 +102,10 @@ impl SphThreadPool {
             .num_threads(n)
             .thread_name(|i| format!("sph-{i}"))
             .build()
-            .map_err(|e| SphError::InvalidScene(format!("`threads` = {n}: no thread pool: {e}")))?;
+            .map_err(|e| SphError::ThreadPool {
+                threads: n,
+                reason: e.to_string(),
+            })?;
         Ok(Some(self.pool.insert(std::sync::Arc::new(pool)).clone()))
     }
 }

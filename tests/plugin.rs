@@ -137,7 +137,7 @@ fn frame_budget_limits_the_substeps_per_frame() {
 fn invalid_parameters_return_errors_naming_the_field() {
     let field = |e: SphError| match e {
         SphError::InvalidParameter { field, .. } => field.to_string(),
-        SphError::InvalidScene(m) => m,
+        other => other.to_string(),
     };
     let bad_materials = [
         (FluidMaterial::newtonian(1000.0, -1.0), "material.nu0"),

@@ -106,12 +106,12 @@ impl StaticBoundary {
     pub fn placed(&self, placement: &Transform) -> Result<Self, SphError> {
         let t = placement.translation;
         if !t.is_finite() {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::Boundary(format!(
                 "static boundary: its Transform's translation must be finite, got {t}"
             )));
         }
         if placement.rotation.angle_between(Quat::IDENTITY) > 1e-6 {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::Boundary(format!(
                 "static boundary: a Tank or Cuboid is axis-aligned; its Transform may translate it but not rotate it (rotation {}); use a collider with SphBoundary for a rotated solid",
                 placement.rotation
             )));
@@ -161,7 +161,7 @@ impl StaticBoundary {
             crate::error::positive("boundary.temperature", t)?;
         }
         if !self.surface_velocity.is_finite() {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::Boundary(format!(
                 "boundary.surface_velocity must be finite, got {}",
                 self.surface_velocity
             )));
@@ -182,7 +182,7 @@ impl StaticBoundary {
             BoundaryShape::Cuboid { min, max } => (min, max, true),
         };
         if !(min.is_finite() && max.is_finite() && max.cmpgt(min).all()) {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::Boundary(format!(
                 "boundary box [{min}, {max}] must be finite with max > min"
             )));
         }
@@ -192,13 +192,16 @@ impl StaticBoundary {
             .max(bevy::math::DVec3::ONE)
             .element_product();
         if !(cells <= MAX_LATTICE_CELLS) {
-            return Err(SphError::InvalidScene(format!(
-                "boundary box [{min}, {max}] spans {cells:.1e} lattice cells at spacing {dx} m, more than the limit of {MAX_LATTICE_CELLS:.0e} (MAX_LATTICE_CELLS): shrink the box or coarsen the spacing"
-            )));
+            return Err(SphError::TooLarge {
+                what: "lattice cells (MAX_LATTICE_CELLS)",
+                amount: cells,
+                limit: MAX_LATTICE_CELLS,
+                input: format!("boundary box [{min}, {max}] at spacing {dx} m"),
+            });
         }
         let n = ((max - min) / dx).round().as_ivec3();
         if inside && n.min_element() < 1 {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::Boundary(format!(
                 "boundary box [{min}, {max}] is thinner than one spacing ({dx} m) and cannot be sampled"
             )));
         }
@@ -222,7 +225,7 @@ impl StaticBoundary {
             }
         }
         if out.is_empty() {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::Boundary(format!(
                 "boundary box [{min}, {max}] gives no sample (all its faces are periodic?)"
             )));
         }

@@ -92,7 +92,7 @@ pub fn sync_collider_boundaries(
             Err(e) => {
                 warn!("bevy_viscous_sph: the collider of {entity} cannot be sampled: {e}");
                 if matches!(e, crate::boundary::collider::SampleError::TooLarge(_)) {
-                    diag.error = Some(crate::SphError::InvalidScene(format!(
+                    diag.error = Some(crate::SphError::Boundary(format!(
                         "the collider of {entity} cannot be sampled: {e}"
                     )));
                 }

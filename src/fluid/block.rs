@@ -118,27 +118,27 @@ impl FluidBlock {
     ) -> Result<usize, SphError> {
         let (t, r) = (placement.translation, placement.rotation);
         if !(t.is_finite() && r.is_finite() && r.is_normalized()) {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::FluidBlock(format!(
                 "fluid block: its Transform must be finite with a unit rotation, got {t}, {r}"
             )));
         }
         let place = |p: Vec3| t + r * p;
         if !(self.min.is_finite() && self.max.is_finite() && self.velocity.is_finite()) {
-            return Err(SphError::InvalidScene(
+            return Err(SphError::FluidBlock(
                 "fluid block: min, max and velocity must be finite".into(),
             ));
         }
         crate::error::positive("fluid block temperature", self.temperature)?;
         if let Some((c, r)) = self.sphere {
             if !c.is_finite() {
-                return Err(SphError::InvalidScene(
+                return Err(SphError::FluidBlock(
                     "fluid block: the sphere's centre must be finite".into(),
                 ));
             }
             crate::error::positive("fluid block sphere radius", r)?;
         }
         if !self.max.cmpgt(self.min).all() {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::FluidBlock(format!(
                 "fluid block: max {} must exceed min {} on every axis",
                 self.max, self.min
             )));
@@ -152,7 +152,7 @@ impl FluidBlock {
             ))
         });
         if !corners.clone().all(|c| d.contains(c)) {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::FluidBlock(format!(
                 "fluid block [{}, {}] (placed by its Transform: {}) lies outside the domain [{}, {}]",
                 self.min,
                 self.max,
@@ -166,7 +166,7 @@ impl FluidBlock {
         }
         let count = self.lattice(config.spacing).count();
         if count == 0 {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::FluidBlock(format!(
                 "fluid block [{}, {}] holds no particle at spacing {} m",
                 self.min, self.max, config.spacing
             )));

@@ -48,18 +48,18 @@ impl FluidEmitter {
     pub fn axis(&self) -> Result<usize, SphError> {
         let v = self.velocity;
         if !v.is_finite() || !self.min.is_finite() || !self.max.is_finite() {
-            return Err(SphError::InvalidScene(
+            return Err(SphError::FluidEmitter(
                 "fluid emitter: min, max and velocity must be finite".into(),
             ));
         }
         let nonzero: Vec<usize> = (0..3).filter(|&a| v[a] != 0.0).collect();
         if nonzero.len() != 1 {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::FluidEmitter(format!(
                 "fluid emitter: velocity {v} must be non-zero along exactly one axis"
             )));
         }
         if !(self.stop > self.start) {
-            return Err(SphError::InvalidScene(format!(
+            return Err(SphError::FluidEmitter(format!(
                 "fluid emitter: stop {} must be after start {}",
                 self.stop, self.start
             )));

@@ -112,7 +112,9 @@ impl FluidParticles {
             return Ok(i as u16);
         }
         if self.materials.len() >= u16::MAX as usize {
-            return Err(SphError::InvalidScene("too many materials".into()));
+            return Err(SphError::TooManyMaterials {
+                limit: u16::MAX as usize,
+            });
         }
         self.materials.push(material);
         Ok((self.materials.len() - 1) as u16)

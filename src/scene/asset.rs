@@ -213,7 +213,7 @@ fn apply_scene(world: &mut World, entity: Entity) {
 }
 
 fn report(world: &mut World, e: SceneError) {
-    let e = SphError::InvalidScene(e.to_string());
+    let e = SphError::Scene(e.to_string());
     warn!("bevy_viscous_sph: {e}");
     world.resource_mut::<SphDiagnostics>().error = Some(e);
 }

@@ -69,7 +69,7 @@ impl SceneFluid {
                 e.axis()?;
                 Ok(e)
             }
-            SceneFluid::Block { .. } => Err(SphError::InvalidScene("not an emitter".into())),
+            SceneFluid::Block { .. } => Err(SphError::FluidEmitter("not an emitter".into())),
         }
     }
 }
