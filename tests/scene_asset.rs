@@ -8,27 +8,21 @@ use std::time::Duration;
 
 use bevy::asset::{AssetPlugin, AssetServer, Assets, Handle};
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
-use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode};
 use bevy_viscous_sph::prelude::*;
 use bevy_viscous_sph::scene::SceneFluid;
 use bevy_viscous_sph::scene::asset::{SceneAsset, SceneSpawned, SphScene};
-use common::FRAME;
+use common::build_app_with_rapier;
 
 /// Coarse spacing for the test (the file's is 0.18 m).
 const SPACING: f32 = 0.36;
 
+/// The tests' app with an `AssetPlugin` added after the fluid plugin, finished as `App::run`
+/// would: the plugin's `finish` registers the scene assets.
 fn app() -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, AssetPlugin::default()))
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .insert_resource(TimestepMode::Fixed {
-            dt: FRAME as f32,
-            substeps: 1,
-        })
-        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-        .add_plugins(SphPlugin::default());
+    let mut app = build_app_with_rapier(SphConfig::default());
+    app.add_plugins(AssetPlugin::default());
+    app.finish();
+    app.cleanup();
     app
 }
 

@@ -331,17 +331,25 @@ fn kinematic_motions_follow_their_prescription() {
 
 /// An emitter 0.2 × 0.2 m at Δ = 0.05 m (16 particles a layer) pouring at 1 m/s without
 /// gravity for 0.5 s lays a layer every 0.05 s: 10 layers (±1), 160 particles (±16).
-#[test]
-fn emitter_pours_at_its_rate() {
-    let text = r#"Scene(
+/// A stream poured down for 0.5 s into a 1 × 2 × 1 m box without gravity (160 particles at
+/// Δ = 0.05 m); `extra` adds fields to the scene.
+fn pour(extra: &str) -> String {
+    format!(
+        r#"Scene(
         duration: 0.6,
         gravity: (0.0, 0.0, 0.0),
         domain: (min: (0.0, 0.0, 0.0), max: (1.0, 2.0, 1.0)),
         fluids: [Emitter(min: (0.4, 1.5, 0.4), max: (0.6, 1.6, 0.6),
                          material: Newtonian(density: 1000.0, nu: 1e-3),
                          velocity: (0.0, -1.0, 0.0), start: 0.0, stop: 0.5)],
-    )"#;
-    let scene = SceneFile::parse(text).unwrap();
+        {extra}
+    )"#
+    )
+}
+
+#[test]
+fn emitter_pours_at_its_rate() {
+    let scene = SceneFile::parse(&pour("")).unwrap();
     let mut app = scene_app(&scene, Some(0.05));
     run_until(&mut app, 0.6);
     assert_clean(&app);
@@ -473,17 +481,11 @@ fn a_sampled_bowl_holds_deep_honey_at_the_default_sampling() {
 fn scene_sinks_drain_and_export_writes_frames() {
     let dir = std::env::temp_dir().join(format!("sph_scene_io_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let text = r#"Scene(
-        duration: 0.6,
-        gravity: (0.0, 0.0, 0.0),
-        domain: (min: (0.0, 0.0, 0.0), max: (1.0, 2.0, 1.0)),
-        fluids: [Emitter(min: (0.4, 1.5, 0.4), max: (0.6, 1.6, 0.6),
-                         material: Newtonian(density: 1000.0, nu: 1e-3),
-                         velocity: (0.0, -1.0, 0.0), start: 0.0, stop: 0.5)],
-        sinks: [(min: (0.3, 0.8, 0.3), max: (0.7, 1.2, 0.7))],
-        export: (dir: "frames", interval: 0.1, format: Ply),
-    )"#;
-    let scene = SceneFile::parse(text).unwrap();
+    let text = pour(
+        r#"sinks: [(min: (0.3, 0.8, 0.3), max: (0.7, 1.2, 0.7))],
+        export: (dir: "frames", interval: 0.1, format: Ply),"#,
+    );
+    let scene = SceneFile::parse(&text).unwrap();
     let mut app = build_app_with_rapier(scene.config(Some(0.05)));
     scene
         .apply(&mut app, &dir, Some(0.05))
