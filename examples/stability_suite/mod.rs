@@ -218,92 +218,117 @@ fn column(material: FluidMaterial, tweak: impl FnOnce(&mut SphConfig), seconds: 
     Setup::new(app, seconds, solids)
 }
 
-/// Keys and descriptions of every case, in table order.
-pub fn case_list() -> Vec<(&'static str, &'static str)> {
-    vec![
-        ("nu_1e-6", "column, Newtonian ν = 1e-6 m²/s (water)"),
-        ("nu_1e-2", "column, Newtonian ν = 1e-2 m²/s"),
-        ("nu_1", "column, Newtonian ν = 1 m²/s"),
-        ("nu_1e3", "column, Newtonian ν = 1e3 m²/s"),
-        ("n_0.2", "column, Cross ν0 = 1, ν∞ = 1e-3, I = 1 s, n = 0.2"),
-        ("n_1.5", "column, Cross ν0 = 1, ν∞ = 1e-3, I = 1 s, n = 1.5"),
-        (
-            "I_0",
-            "column, Cross ν0 = 1, ν∞ = 1e-3, I = 0 (Newtonian ν0)",
-        ),
-        ("I_1e3", "column, Cross ν0 = 1, ν∞ = 1e-3, I = 1e3 s, n = 1"),
-        (
-            "nu_inf_eq_nu0",
-            "column, Cross ν∞ = ν0 = 0.5, I = 1 s, n = 1",
-        ),
-        ("nu_inf_0", "column, Cross ν0 = 1, ν∞ = 0, I = 1 s, n = 0.5"),
-        ("cfl_0.4", "column, water, CFL λ = 0.4"),
-        ("cfl_1", "column, water, CFL λ = 1"),
-        ("cfl_2", "column, water, CFL λ = 2"),
-        (
-            "wall_impact_20",
-            "0.3 m block of water hits a wall at 20 m/s",
-        ),
-        (
-            "body_drop_10",
-            "ball (ρ = 800) enters a water pool at 10 m/s",
-        ),
-        (
-            "spin",
-            "blob (ν = 1 m²/s) spinning rigidly at 0.5 rad/s, no gravity",
-        ),
-        ("overlap", "two blocks overlapping by half their width"),
-        (
-            "coincident",
-            "the same block spawned twice in a corner (coincident particles)",
-        ),
-        ("single", "a single particle"),
-        ("empty", "no particle"),
-        ("frame_spike", "1 s frame spike and a zero-length frame"),
-        (
-            "spoon",
-            "thin kinematic blade at 1.5 m/s through honey (exp. 4)",
-        ),
-    ]
+/// One case of the suite: its key, what it is, and how its app is built.
+pub struct Case {
+    /// Short name (the `--only` filter, the table's first column).
+    pub key: &'static str,
+    /// What the case is.
+    pub description: &'static str,
+    /// Builds the case's app.
+    pub build: fn() -> Setup,
 }
 
-/// Builds the case `key`.
-pub fn build(key: &str) -> Setup {
-    let water = FluidMaterial::water();
-    let cross = |nu0, nu_inf, i, n| FluidMaterial::cross(1000.0, nu0, nu_inf, i, n);
-    match key {
-        "nu_1e-6" => column(water, |_| {}, 1.0),
-        "nu_1e-2" => column(FluidMaterial::newtonian(1000.0, 1e-2), |_| {}, 1.0),
-        "nu_1" => column(FluidMaterial::newtonian(1000.0, 1.0), |_| {}, 1.0),
-        "nu_1e3" => column(FluidMaterial::newtonian(1000.0, 1e3), |_| {}, 1.0),
-        "n_0.2" => column(cross(1.0, 1e-3, 1.0, 0.2), |_| {}, 1.0),
-        "n_1.5" => column(cross(1.0, 1e-3, 1.0, 1.5), |_| {}, 1.0),
-        "I_0" => column(cross(1.0, 1e-3, 0.0, 1.0), |_| {}, 1.0),
-        "I_1e3" => column(cross(1.0, 1e-3, 1e3, 1.0), |_| {}, 1.0),
-        "nu_inf_eq_nu0" => column(cross(0.5, 0.5, 1.0, 1.0), |_| {}, 1.0),
-        "nu_inf_0" => column(cross(1.0, 0.0, 1.0, 0.5), |_| {}, 1.0),
-        // max_dt raised to the frame, so that the CFL condition is what limits the step.
-        "cfl_0.4" => column(water, |c| (c.cfl, c.max_dt) = (0.4, FRAME as f32), 1.0),
-        "cfl_1" => column(water, |c| (c.cfl, c.max_dt) = (1.0, FRAME as f32), 1.0),
-        "cfl_2" => column(water, |c| (c.cfl, c.max_dt) = (2.0, FRAME as f32), 1.0),
-        "wall_impact_20" => {
+fn water() -> FluidMaterial {
+    FluidMaterial::water()
+}
+
+fn cross(nu0: f32, nu_inf: f32, i: f32, n: f32) -> FluidMaterial {
+    FluidMaterial::cross(1000.0, nu0, nu_inf, i, n)
+}
+
+/// Every case, in table order: the one list of keys, descriptions and builders.
+pub const CASES: &[Case] = &[
+    Case {
+        key: "nu_1e-6",
+        description: "column, Newtonian ν = 1e-6 m²/s (water)",
+        build: || column(water(), |_| {}, 1.0),
+    },
+    Case {
+        key: "nu_1e-2",
+        description: "column, Newtonian ν = 1e-2 m²/s",
+        build: || column(FluidMaterial::newtonian(1000.0, 1e-2), |_| {}, 1.0),
+    },
+    Case {
+        key: "nu_1",
+        description: "column, Newtonian ν = 1 m²/s",
+        build: || column(FluidMaterial::newtonian(1000.0, 1.0), |_| {}, 1.0),
+    },
+    Case {
+        key: "nu_1e3",
+        description: "column, Newtonian ν = 1e3 m²/s",
+        build: || column(FluidMaterial::newtonian(1000.0, 1e3), |_| {}, 1.0),
+    },
+    Case {
+        key: "n_0.2",
+        description: "column, Cross ν0 = 1, ν∞ = 1e-3, I = 1 s, n = 0.2",
+        build: || column(cross(1.0, 1e-3, 1.0, 0.2), |_| {}, 1.0),
+    },
+    Case {
+        key: "n_1.5",
+        description: "column, Cross ν0 = 1, ν∞ = 1e-3, I = 1 s, n = 1.5",
+        build: || column(cross(1.0, 1e-3, 1.0, 1.5), |_| {}, 1.0),
+    },
+    Case {
+        key: "I_0",
+        description: "column, Cross ν0 = 1, ν∞ = 1e-3, I = 0 (Newtonian ν0)",
+        build: || column(cross(1.0, 1e-3, 0.0, 1.0), |_| {}, 1.0),
+    },
+    Case {
+        key: "I_1e3",
+        description: "column, Cross ν0 = 1, ν∞ = 1e-3, I = 1e3 s, n = 1",
+        build: || column(cross(1.0, 1e-3, 1e3, 1.0), |_| {}, 1.0),
+    },
+    Case {
+        key: "nu_inf_eq_nu0",
+        description: "column, Cross ν∞ = ν0 = 0.5, I = 1 s, n = 1",
+        build: || column(cross(0.5, 0.5, 1.0, 1.0), |_| {}, 1.0),
+    },
+    Case {
+        key: "nu_inf_0",
+        description: "column, Cross ν0 = 1, ν∞ = 0, I = 1 s, n = 0.5",
+        build: || column(cross(1.0, 0.0, 1.0, 0.5), |_| {}, 1.0),
+    },
+    // max_dt raised to the frame, so that the CFL condition is what limits the step.
+    Case {
+        key: "cfl_0.4",
+        description: "column, water, CFL λ = 0.4",
+        build: || column(water(), |c| (c.cfl, c.max_dt) = (0.4, FRAME as f32), 1.0),
+    },
+    Case {
+        key: "cfl_1",
+        description: "column, water, CFL λ = 1",
+        build: || column(water(), |c| (c.cfl, c.max_dt) = (1.0, FRAME as f32), 1.0),
+    },
+    Case {
+        key: "cfl_2",
+        description: "column, water, CFL λ = 2",
+        build: || column(water(), |c| (c.cfl, c.max_dt) = (2.0, FRAME as f32), 1.0),
+    },
+    Case {
+        key: "wall_impact_20",
+        description: "0.3 m block of water hits a wall at 20 m/s",
+        build: || {
             let size = Vec3::new(2.0, 1.0, 1.0);
             let (app, solids) = tank_with_block(
                 base_config(0.05, size),
                 size,
                 (Vec3::new(0.6, 0.0, 0.35), Vec3::new(0.9, 0.3, 0.65)),
-                water,
+                water(),
                 Vec3::new(20.0, 0.0, 0.0),
             );
             Setup::new(app, 0.5, solids)
-        }
-        "body_drop_10" => {
+        },
+    },
+    Case {
+        key: "body_drop_10",
+        description: "ball (ρ = 800) enters a water pool at 10 m/s",
+        build: || {
             let size = Vec3::ONE;
             let (mut app, mut solids) = tank_with_block(
                 base_config(0.05, size),
                 size,
                 (Vec3::ZERO, Vec3::new(1.0, 0.5, 1.0)),
-                water,
+                water(),
                 Vec3::ZERO,
             );
             let radius = 0.12;
@@ -327,8 +352,12 @@ pub fn build(key: &str) -> Setup {
                 bodies: vec![ball],
                 ..Setup::new(app, 1.0, solids)
             }
-        }
-        "spin" => {
+        },
+    },
+    Case {
+        key: "spin",
+        description: "blob (ν = 1 m²/s) spinning rigidly at 0.5 rad/s, no gravity",
+        build: || {
             let size = Vec3::splat(2.0);
             let mut config = base_config(0.05, size);
             config.gravity = Vec3::ZERO;
@@ -364,45 +393,42 @@ pub fn build(key: &str) -> Setup {
                 check: Check::Spin { omega },
                 ..Setup::new(app, 1.0, vec![])
             }
-        }
-        "overlap" | "coincident" => {
-            let size = Vec3::ONE;
-            let shift = if key == "overlap" { 0.2 } else { 0.0 };
-            // Both in the tank's corner. Overlap: the second block shifted by half its width
-            // plus a quarter spacing (off the first lattice). Coincident: the same block
-            // spawned twice.
-            let off = if key == "overlap" {
-                Vec3::new(shift + 0.0125, 0.0125, 0.0125)
-            } else {
-                Vec3::ZERO
-            };
-            let lo = Vec3::ZERO;
-            let hi = lo + Vec3::splat(0.4);
-            let (mut app, solids) =
-                tank_with_block(base_config(0.05, size), size, (lo, hi), water, Vec3::ZERO);
-            app.world_mut()
-                .spawn(FluidBlock::new(lo + off, hi + off, water));
-            Setup {
-                energy: Energy::Source,
-                check: Check::Compression { max: 0.1 },
-                ..Setup::new(app, 1.0, solids)
-            }
-        }
-        "single" => {
+        },
+    },
+    Case {
+        key: "overlap",
+        description: "two blocks overlapping by half their width",
+        // The second block shifted by half its width plus a quarter spacing (off the first
+        // lattice).
+        build: || two_blocks(Vec3::new(0.2125, 0.0125, 0.0125)),
+    },
+    Case {
+        key: "coincident",
+        description: "the same block spawned twice in a corner (coincident particles)",
+        build: || two_blocks(Vec3::ZERO),
+    },
+    Case {
+        key: "single",
+        description: "a single particle",
+        build: || {
             let size = Vec3::ONE;
             let (app, solids) = tank_with_block(
                 base_config(0.05, size),
                 size,
                 (Vec3::new(0.5, 0.5, 0.5), Vec3::new(0.55, 0.55, 0.55)),
-                water,
+                water(),
                 Vec3::ZERO,
             );
             Setup {
                 check: Check::Single,
                 ..Setup::new(app, 1.0, solids)
             }
-        }
-        "empty" => {
+        },
+    },
+    Case {
+        key: "empty",
+        description: "no particle",
+        build: || {
             let size = Vec3::ONE;
             let mut app = fixed_app(base_config(0.05, size));
             app.world_mut()
@@ -411,8 +437,12 @@ pub fn build(key: &str) -> Setup {
                 check: Check::Empty,
                 ..Setup::new(app, 0.5, vec![])
             }
-        }
-        "frame_spike" => {
+        },
+    },
+    Case {
+        key: "frame_spike",
+        description: "1 s frame spike and a zero-length frame",
+        build: || {
             let size = Vec3::ONE;
             let mut app = App::new();
             app.add_plugins((MinimalPlugins, TransformPlugin))
@@ -427,8 +457,11 @@ pub fn build(key: &str) -> Setup {
                 .set_max_delta(Duration::from_secs(5));
             app.world_mut()
                 .spawn(StaticBoundary::tank(Vec3::ZERO, size));
-            app.world_mut()
-                .spawn(FluidBlock::new(Vec3::ZERO, Vec3::new(0.4, 0.6, 0.4), water));
+            app.world_mut().spawn(FluidBlock::new(
+                Vec3::ZERO,
+                Vec3::new(0.4, 0.6, 0.4),
+                water(),
+            ));
             let mut frames = vec![1.0 / 60.0; 10];
             frames.push(1.0);
             frames.push(0.0);
@@ -445,8 +478,12 @@ pub fn build(key: &str) -> Setup {
                     }],
                 )
             }
-        }
-        "spoon" => {
+        },
+    },
+    Case {
+        key: "spoon",
+        description: "thin kinematic blade at 1.5 m/s through honey (exp. 4)",
+        build: || {
             let size = Vec3::new(0.8, 0.5, 0.8);
             let honey = cross(2.0, 0.2, 1.0, 0.5);
             let (mut app, mut solids) = tank_with_block(
@@ -486,8 +523,38 @@ pub fn build(key: &str) -> Setup {
                 energy: Energy::Source,
                 ..Setup::new(app, 1.0, solids)
             }
-        }
-        other => panic!("unknown stability case {other}"),
+        },
+    },
+];
+
+/// Keys and descriptions of every case, in table order.
+pub fn case_list() -> Vec<(&'static str, &'static str)> {
+    CASES.iter().map(|c| (c.key, c.description)).collect()
+}
+
+/// Builds the case `key`.
+pub fn build(key: &str) -> Setup {
+    let case = CASES
+        .iter()
+        .find(|c| c.key == key)
+        .unwrap_or_else(|| panic!("unknown stability case {key}"));
+    (case.build)()
+}
+
+/// Two 0.4 m blocks of water in the tank's corner, the second one shifted by `offset`
+/// (zero: the same block spawned twice, coincident particles).
+fn two_blocks(offset: Vec3) -> Setup {
+    let size = Vec3::ONE;
+    let lo = Vec3::ZERO;
+    let hi = lo + Vec3::splat(0.4);
+    let (mut app, solids) =
+        tank_with_block(base_config(0.05, size), size, (lo, hi), water(), Vec3::ZERO);
+    app.world_mut()
+        .spawn(FluidBlock::new(lo + offset, hi + offset, water()));
+    Setup {
+        energy: Energy::Source,
+        check: Check::Compression { max: 0.1 },
+        ..Setup::new(app, 1.0, solids)
     }
 }
 
