@@ -60,6 +60,7 @@ pub mod schedule;
 pub mod snapshot;
 pub mod solver_state;
 pub mod systems;
+pub mod testing;
 pub mod viscosity;
 
 pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, SphBoundary, StaticBoundary};

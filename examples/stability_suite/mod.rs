@@ -23,7 +23,7 @@ use bevy_rapier3d::prelude::*;
 use bevy_viscous_sph::prelude::*;
 
 /// Frame of the suite's apps (s).
-pub const FRAME: f64 = 1.0 / 40.0;
+pub const FRAME: f64 = bevy_viscous_sph::testing::FRAME;
 const G: f32 = 9.81;
 /// Allowed energy gain, as a fraction of KE₀ + M·g·H.
 pub const ENERGY_TOLERANCE: f64 = 0.05;
@@ -147,20 +147,10 @@ fn base_config(spacing: f32, size: Vec3) -> SphConfig {
     }
 }
 
-/// An app with the fluid plugin and rapier in `FixedUpdate`, fixed frames of [`FRAME`].
+/// An app with the fluid plugin and rapier in `FixedUpdate`, fixed frames of [`FRAME`]
+/// ([`bevy_viscous_sph::testing::headless_app_with_rapier`]).
 pub fn fixed_app(config: SphConfig) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin))
-        .insert_resource(config)
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .insert_resource(TimestepMode::Fixed {
-            dt: FRAME as f32,
-            substeps: 1,
-        })
-        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-        .add_plugins(SphPlugin::default());
-    app
+    bevy_viscous_sph::testing::headless_app_with_rapier(config)
 }
 
 /// Tank `0..size` (lattice walls and rapier contact walls) with a fluid block.

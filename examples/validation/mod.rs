@@ -6,16 +6,15 @@
 
 pub mod report;
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::*;
 use bevy_viscous_sph::prelude::*;
 use bevy_viscous_sph::reference;
 
 /// Frame of the validation apps (s).
-pub const FRAME: f64 = 1.0 / 40.0;
+pub const FRAME: f64 = bevy_viscous_sph::testing::FRAME;
 
 /// One run of a case at one resolution.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -49,18 +48,7 @@ pub enum Mode {
 }
 
 fn app_with(config: SphConfig) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin))
-        .insert_resource(config)
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .insert_resource(TimestepMode::Fixed {
-            dt: FRAME as f32,
-            substeps: 1,
-        })
-        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-        .add_plugins(SphPlugin::default());
-    app
+    bevy_viscous_sph::testing::headless_app_with_rapier(config)
 }
 
 /// An app with a lattice tank `0..tank` holding a block `0..block` of `material`.

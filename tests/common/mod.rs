@@ -2,53 +2,19 @@
 //! fluid plugin in FixedUpdate, and exact fixed steps per `app.update()`.
 #![allow(dead_code)]
 
-use std::time::Duration;
-
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
-use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode};
 use bevy_viscous_sph::prelude::*;
 
-/// Fixed step of the test apps (s). The fluid substeps inside it as its time step needs.
-pub const FRAME: f64 = 1.0 / 40.0;
+#[allow(unused_imports)]
+pub use bevy_viscous_sph::testing::{
+    FRAME, headless_app as build_app, headless_app_with_rapier as build_app_with_rapier,
+};
 
-pub fn build_app(config: SphConfig) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin))
-        .insert_resource(config)
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .add_plugins(SphPlugin::default());
-    app
-}
-
-/// Like [`build_app`], with rapier stepping in the fixed schedule at the same step as the fluid.
-pub fn build_app_with_rapier(config: SphConfig) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin))
-        .insert_resource(config)
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .insert_resource(TimestepMode::Fixed {
-            dt: FRAME as f32,
-            substeps: 1,
-        })
-        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-        .add_plugins(SphPlugin::default());
-    app
-}
-
-/// Updates until the fluid has simulated at least `seconds` in total.
+/// Updates until the fluid has simulated at least `seconds` in total
+/// ([`bevy_viscous_sph::testing::run_until`]); panics if it stops advancing.
 pub fn run_until(app: &mut App, seconds: f64) {
-    let mut guard = 0;
-    while app.world().resource::<SphDiagnostics>().simulated_seconds < seconds - 1e-9 {
-        app.update();
-        guard += 1;
-        assert!(
-            guard < 1_000_000,
-            "the fluid does not advance: {:?}",
-            app.world().resource::<SphDiagnostics>().error
-        );
+    if let Err(e) = bevy_viscous_sph::testing::run_until(app, seconds) {
+        panic!("the fluid does not advance: {e}");
     }
 }
 
