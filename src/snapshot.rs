@@ -317,15 +317,19 @@ impl FluidSnapshot {
                 world: spacing,
             });
         }
-        for name in ["FluidParticles", "SolverState", "SphDiagnostics"] {
-            let present = match name {
-                "FluidParticles" => world.contains_resource::<FluidParticles>(),
-                "SolverState" => world.contains_resource::<SolverState>(),
-                _ => world.contains_resource::<SphDiagnostics>(),
-            };
-            if !present {
-                return Err(SnapshotError::MissingResource(name));
-            }
+        let present = [
+            (
+                "FluidParticles",
+                world.contains_resource::<FluidParticles>(),
+            ),
+            ("SolverState", world.contains_resource::<SolverState>()),
+            (
+                "SphDiagnostics",
+                world.contains_resource::<SphDiagnostics>(),
+            ),
+        ];
+        if let Some((name, _)) = present.iter().find(|(_, here)| !here) {
+            return Err(SnapshotError::MissingResource(name));
         }
         {
             let mut p = world.resource_mut::<FluidParticles>();

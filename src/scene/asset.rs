@@ -169,21 +169,25 @@ fn apply_scene(world: &mut World, entity: Entity) {
     let Some(scene) = world.get::<SphScene>(entity).cloned() else {
         return;
     };
-    let Some(asset) = world
-        .resource::<Assets<SceneAsset>>()
-        .get(scene.handle.id())
-        .cloned()
-    else {
-        return;
-    };
+    // The assets are taken out of the world while the scene spawns (no copy of its meshes).
+    world.resource_scope(|world, assets: Mut<Assets<SceneAsset>>| {
+        if let Some(asset) = assets.get(scene.handle.id()) {
+            apply_asset(world, entity, &scene, asset);
+        }
+    });
+}
+
+/// [`apply_scene`] with the scene's asset.
+fn apply_asset(world: &mut World, entity: Entity, scene: &SphScene, asset: &SceneAsset) {
     // Check before anything is removed: a bad edit keeps the running scene.
     if let Err(e) = asset.scene.config(scene.spacing).validate() {
         return report(world, SceneError::at("solver", e.to_string()));
     }
     let previous = world
-        .get::<SceneSpawned>(entity)
-        .cloned()
+        .get_mut::<SceneSpawned>(entity)
+        .map(|mut s| std::mem::take(&mut *s))
         .unwrap_or_default();
+    let applied = previous.applied;
     for e in previous.entities {
         if let Ok(e) = world.get_entity_mut(e) {
             e.despawn();
@@ -204,11 +208,17 @@ fn apply_scene(world: &mut World, entity: Entity) {
         Ok(entities) => {
             world.entity_mut(entity).insert(SceneSpawned {
                 entities,
-                applied: previous.applied + 1,
+                applied: applied + 1,
             });
             info!("bevy_viscous_sph: scene {} applied", asset.dir.display());
         }
-        Err(e) => report(world, e),
+        Err(e) => {
+            world.entity_mut(entity).insert(SceneSpawned {
+                entities: Vec::new(),
+                applied,
+            });
+            report(world, e)
+        }
     }
 }
 
