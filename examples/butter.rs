@@ -22,13 +22,8 @@ fn main() {
     let (mut app, flags, _) =
         common::scene_example("butter", |_| (Vec3::new(CENTRE.x, 6.0, CENTRE.y), 9.0));
     if !flags.headless {
-        common::window::with_surface(
-            &mut app,
-            common::surface::ColourBy::Temperature {
-                cold: 278.0,
-                hot: 335.0,
-            },
-        );
+        // Butter's own look (pale yellow); `C` shows the temperature among other colours.
+        common::window::with_surface(&mut app, bevy_viscous_sph::render::ColourBy::Material);
         app.init_resource::<common::window::HudExtra>();
         // Interactive: the fluid takes at most 12 ms of a frame (at least one substep) and
         // runs slower than real time when that is not enough (no dynamic body to keep in step).

@@ -19,7 +19,7 @@ fn main() {
     let (mut app, flags, _) =
         common::scene_example("debris_flow", |_| (Vec3::new(18.0, 2.0, 8.0), 30.0));
     if !flags.headless {
-        common::window::with_surface(&mut app, common::surface::ColourBy::Speed);
+        common::window::with_surface(&mut app, bevy_viscous_sph::render::ColourBy::Material);
         app.init_resource::<common::window::HudExtra>()
             .add_systems(PostStartup, look_down_the_street);
     }

@@ -16,7 +16,7 @@ use common::ReportExtras;
 fn main() {
     let (mut app, flags, _) = common::scene_example("honey", |_| (Vec3::new(6.0, 3.5, 6.0), 14.0));
     if !flags.headless {
-        common::window::with_surface(&mut app, common::surface::ColourBy::Speed);
+        common::window::with_surface(&mut app, bevy_viscous_sph::render::ColourBy::Material);
         app.init_resource::<common::window::HudExtra>()
             .add_systems(Update, spoon_keys);
     }

@@ -19,6 +19,9 @@
 //! | eq. 30 (positions), time step | [`integration`] |
 //! | exp. 5 (melting; no model in the paper): heat conduction, ν(T) | [`heat`], [`fluid::ThermalModel`] |
 //!
+//! Drawing (feature `render`): `render::SphRenderPlugin` shows the fluid as particles in one
+//! draw or as a reconstructed surface, in each material's look or a colour map, with gizmos.
+//!
 //! ## Use
 //! ```no_run
 //! use bevy::prelude::*;
@@ -55,6 +58,8 @@ pub mod plugin;
 pub mod pressure;
 pub mod probes;
 pub mod reference;
+#[cfg(feature = "render")]
+pub mod render;
 pub mod scene;
 pub mod schedule;
 pub mod snapshot;
@@ -82,6 +87,8 @@ pub use snapshot::{FluidSnapshot, SnapshotError};
 
 /// Everything a game needs to add fluid.
 pub mod prelude {
+    #[cfg(feature = "render")]
+    pub use crate::render::{ColourBy, FluidRender, RenderStyle, SphGizmos, SphRenderPlugin};
     pub use crate::{
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, ExportAttributes,
         ExportFormat, FluidBlock, FluidBlockError, FluidEmitter, FluidError, FluidEscaped,

@@ -144,7 +144,8 @@ fn windowed_example_without_a_display_runs_headless() {
 }
 
 /// `butter` in a real window (xvfb + lavapipe) for 0.2 s: the screenshot exists, has the
-/// window's size and is not blank (many distinct colours, not one flat fill).
+/// window's size and is not blank (many distinct colours, not one flat fill), and the fluid is
+/// there in butter's look: `SphRenderPlugin`'s surface in pale yellow covers a share of it.
 #[test]
 fn butter_window_screenshot_is_not_blank() {
     let shot = std::env::temp_dir().join("bevy_viscous_sph_test_butter.png");
@@ -186,12 +187,30 @@ fn butter_window_screenshot_is_not_blank() {
     );
     let channels = info.line_size / info.width as usize;
     let mut colours = std::collections::HashSet::new();
+    let (mut pixels, mut butter) = (0usize, 0usize);
     for px in buf[..info.buffer_size()].chunks(channels) {
         colours.insert((px[0] >> 3, px[1] >> 3, px[2] >> 3));
+        let [r, g, b] = [px[0], px[1], px[2]].map(f32::from);
+        pixels += 1;
+        // Pale yellow, lit or in shade: red bright, green close to it, blue well below both
+        // (the floor and the plate are grey, a moving body brick red, the sky dark).
+        if r > 90.0 && g > 0.7 * r && b < 0.75 * g {
+            butter += 1;
+        }
     }
     assert!(
         colours.len() > 50,
         "screenshot nearly flat: {} colours",
         colours.len()
+    );
+    let share = butter as f64 / pixels as f64;
+    println!(
+        "butter-coloured pixels: {:.2} % of the screenshot",
+        share * 100.0
+    );
+    assert!(
+        share > 0.005,
+        "the fluid in butter's look covers {:.3} % of the screenshot",
+        share * 100.0
     );
 }

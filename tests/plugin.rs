@@ -736,3 +736,20 @@ fn a_sink_removes_and_counts_the_fluid_that_enters_it() {
     let (_, _, turned, _, _, _) = run(true);
     assert_eq!(turned.particles, count.particles);
 }
+
+/// `SphRenderPlugin` in an app without Bevy's renderer (a headless server that kept the
+/// feature on): it says why in the log and draws nothing, and the fluid steps as without it.
+#[test]
+fn the_render_plugin_without_a_renderer_leaves_the_fluid_alone() {
+    let mut app = small_scene(FluidMaterial::water(), 0.0);
+    app.add_plugins(bevy_viscous_sph::render::SphRenderPlugin);
+    run_until(&mut app, 0.1);
+    assert!(diagnostics(&app).steps > 0);
+    assert!(
+        app.world()
+            .get_resource::<bevy_viscous_sph::render::FluidRender>()
+            .is_none(),
+        "nothing to draw with: no render settings"
+    );
+    assert_clean(&app);
+}

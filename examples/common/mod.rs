@@ -11,9 +11,6 @@ use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode, Velo
 use bevy_viscous_sph::prelude::*;
 use bevy_viscous_sph::probes::ProbeSeries;
 
-pub mod matte;
-pub mod surface;
-
 /// Example-specific results for the report's `extra` field, kept up to date by the example.
 #[derive(Resource, Clone, Debug, Default)]
 pub struct ReportExtras(pub serde_json::Value);
@@ -441,19 +438,17 @@ pub fn run_headless(mut app: App, example: &str, flags: &Flags) {
 }
 
 pub mod window {
-    //! Windowed viewer: particles as small spheres coloured by speed, orbit camera
-    //! (drag with the left mouse button, scroll to zoom), optional screenshot then exit.
+    //! Windowed viewer: the fluid drawn by the crate's `SphRenderPlugin`, an orbit camera
+    //! (drag with the left mouse button, scroll to zoom), keys `V` (surface / particles), `C`
+    //! (colour: material look, speed, viscosity, temperature, density) and `G` (gizmos), an
+    //! optional screenshot, then exit.
 
-    use super::matte::{Matte, MattePlugin};
     use super::*;
     use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
     use bevy::render::view::screenshot::{Screenshot, save_to_disk};
-
-    #[derive(Resource)]
-    struct Palette(Vec<Handle<Matte>>, Handle<Mesh>);
-
-    #[derive(Component)]
-    struct ParticleView;
+    use bevy_viscous_sph::render::{
+        ColourBy, FluidRender, FluidShading, RenderStyle, SphGizmos, SphRenderPlugin, SurfaceTask,
+    };
 
     #[derive(Component)]
     pub struct Orbit {
@@ -546,26 +541,12 @@ pub mod window {
             reported: false,
         });
         add_rapier(&mut app);
-        app.add_plugins((MattePlugin, SphPlugin::default()))
+        app.add_plugins((SphPlugin::default(), SphRenderPlugin))
             .add_systems(
                 Startup,
                 move |mut commands: Commands,
                       mut meshes: ResMut<Assets<Mesh>>,
-                      mut mats: ResMut<Assets<Matte>>| {
-                    let palette = (0..8)
-                        .map(|k| {
-                            let t = k as f32 / 7.0;
-                            mats.add(
-                                Matte::new(Color::srgb(
-                                    0.1 + 0.9 * t,
-                                    0.35 + 0.4 * t,
-                                    0.9 - 0.6 * t,
-                                ))
-                                .glossy(0.25, 24.0),
-                            )
-                        })
-                        .collect();
-                    commands.insert_resource(Palette(palette, meshes.add(Sphere::new(0.5))));
+                      mut mats: ResMut<Assets<FluidShading>>| {
                     commands.spawn((
                         Camera3d::default(),
                         Msaa::Off,
@@ -592,7 +573,7 @@ pub mod window {
                     // Floor under the domain.
                     commands.spawn((
                         Mesh3d(meshes.add(Plane3d::default().mesh().size(1.0, 1.0))),
-                        MeshMaterial3d(mats.add(Matte::new(Color::srgb(0.25, 0.26, 0.28)))),
+                        MeshMaterial3d(mats.add(FluidShading::new(Color::srgb(0.25, 0.26, 0.28)))),
                         Transform::from_translation(Vec3::new(floor.x, floor_y, floor.z))
                             .with_scale(Vec3::new(floor_size.x, 1.0, floor_size.z)),
                     ));
@@ -601,24 +582,19 @@ pub mod window {
             .add_systems(Startup, (spawn_hud, fit_to_renderer))
             .add_systems(
                 Update,
-                (
-                    orbit_camera,
-                    sync_particles,
-                    finish,
-                    update_hud,
-                    toggle_view,
-                    draw_bodies,
-                ),
+                (orbit_camera, finish, update_hud, view_keys, draw_bodies),
             );
         app
     }
 
     /// Draws the fluid as a reconstructed surface coloured by `colour` (`V` toggles between
     /// the surface and the particles).
-    pub fn with_surface(app: &mut App, colour: surface::ColourBy) {
-        app.insert_resource(colour)
-            .add_systems(Startup, surface::setup_surface)
-            .add_systems(Update, surface::update_surface);
+    pub fn with_surface(app: &mut App, colour: ColourBy) {
+        app.insert_resource(FluidRender {
+            style: RenderStyle::Surface,
+            colour,
+            ..default()
+        });
     }
 
     /// Marker: this boundary body has its mesh.
@@ -631,7 +607,7 @@ pub mod window {
     fn draw_bodies(
         mut commands: Commands,
         mut meshes: ResMut<Assets<Mesh>>,
-        mut mats: ResMut<Assets<Matte>>,
+        mut mats: ResMut<Assets<FluidShading>>,
         statics: Query<(Entity, &StaticBoundary), Without<BodyDrawn>>,
         colliders: Query<
             (
@@ -646,8 +622,8 @@ pub mod window {
         use bevy::asset::RenderAssetUsages;
         use bevy::mesh::{Indices, PrimitiveTopology};
         use bevy_rapier3d::prelude::RigidBody;
-        let stone = |mats: &mut Assets<Matte>, moving: bool| {
-            mats.add(Matte::new(if moving {
+        let stone = |mats: &mut Assets<FluidShading>, moving: bool| {
+            mats.add(FluidShading::new(if moving {
                 Color::srgb(0.62, 0.22, 0.16)
             } else {
                 Color::srgb(0.55, 0.55, 0.58)
@@ -758,7 +734,8 @@ pub mod window {
     fn update_hud(
         diag: Res<SphDiagnostics>,
         particles: Res<FluidParticles>,
-        surface: Option<Res<surface::SurfaceView>>,
+        render: Res<FluidRender>,
+        surface: Res<SurfaceTask>,
         extra: Option<Res<HudExtra>>,
         mut last: Local<(f64, u64, f32, Option<Instant>)>,
         mut shown: Local<Option<Instant>>,
@@ -796,8 +773,8 @@ pub mod window {
             last.2,
             diag.last.avg_density_error * 100.0
         );
-        if let Some(sv) = surface.filter(|s| s.enabled) {
-            line += &format!("   surface {:.0} ms", sv.last_ms);
+        if render.style == RenderStyle::Surface {
+            line += &format!("   surface {:.0} ms", surface.last_ms);
         }
         if let Some(e) = extra.filter(|e| !e.0.is_empty()) {
             line += "\n";
@@ -810,12 +787,53 @@ pub mod window {
         }
     }
 
-    /// `V`: surface or particles.
-    fn toggle_view(keys: Res<ButtonInput<KeyCode>>, surface: Option<ResMut<surface::SurfaceView>>) {
-        if let Some(mut s) = surface {
-            if keys.just_pressed(KeyCode::KeyV) {
-                s.enabled = !s.enabled;
-            }
+    /// `V`: surface or particles; `C`: the next colour (material look, speed, viscosity,
+    /// temperature, density); `G`: the gizmos (domain, boundary samples, loads) on or off.
+    fn view_keys(
+        keys: Res<ButtonInput<KeyCode>>,
+        mut render: ResMut<FluidRender>,
+        mut gizmos: ResMut<SphGizmos>,
+        particles: Res<FluidParticles>,
+    ) {
+        if keys.just_pressed(KeyCode::KeyV) {
+            render.style = match render.style {
+                RenderStyle::Surface => RenderStyle::Particles,
+                _ => RenderStyle::Surface,
+            };
+        }
+        if keys.just_pressed(KeyCode::KeyC) {
+            let (lo, hi) = particles
+                .viscosity
+                .iter()
+                .filter(|v| **v > 0.0)
+                .fold((f32::MAX, 0.0f32), |(a, b), &v| (a.min(v), b.max(v)));
+            let (tlo, thi) = particles
+                .temperature
+                .iter()
+                .fold((f32::MAX, f32::MIN), |(a, b), &t| (a.min(t), b.max(t)));
+            render.colour = match render.colour {
+                ColourBy::Material => ColourBy::Speed { max: None },
+                ColourBy::Speed { .. } => ColourBy::Viscosity {
+                    low: lo.max(1e-12).log10(),
+                    high: hi.max(lo * 10.0).max(1e-12).log10(),
+                },
+                ColourBy::Viscosity { .. } => ColourBy::Temperature {
+                    cold: tlo.min(thi - 1.0),
+                    hot: thi.max(tlo + 1.0),
+                },
+                ColourBy::Temperature { .. } => ColourBy::Density {
+                    low: 0.95,
+                    high: 1.05,
+                },
+                ColourBy::Density { .. } => ColourBy::Material,
+            };
+            info!("colour: {:?}", render.colour);
+        }
+        if keys.just_pressed(KeyCode::KeyG) {
+            let on = !gizmos.any();
+            gizmos.domain = on;
+            gizmos.boundary_samples = on;
+            gizmos.body_loads = on;
         }
     }
 
@@ -840,50 +858,6 @@ pub mod window {
         }
     }
 
-    fn sync_particles(
-        mut commands: Commands,
-        particles: Res<FluidParticles>,
-        config: Res<SphConfig>,
-        palette: Option<Res<Palette>>,
-        surface: Option<Res<surface::SurfaceView>>,
-        mut views: Query<(&mut Transform, &mut MeshMaterial3d<Matte>), With<ParticleView>>,
-    ) {
-        let Some(palette) = palette else { return };
-        if surface.as_ref().is_some_and(|s| s.enabled) {
-            for (mut t, _) in &mut views {
-                t.scale = Vec3::ZERO;
-            }
-            return;
-        }
-        let n = particles.len();
-        let have = views.iter().count();
-        let scale = Vec3::splat(config.spacing);
-        for i in have..n {
-            commands.spawn((
-                ParticleView,
-                Mesh3d(palette.1.clone()),
-                MeshMaterial3d(palette.0[0].clone()),
-                Transform::from_translation(particles.position[i]).with_scale(scale),
-            ));
-        }
-        let vmax = particles
-            .velocity
-            .iter()
-            .map(|v| v.length())
-            .fold(0.5f32, f32::max);
-        for (i, (mut t, mut m)) in views.iter_mut().enumerate() {
-            if i >= n {
-                t.scale = Vec3::ZERO;
-                continue;
-            }
-            t.translation = particles.position[i];
-            let k = ((particles.velocity[i].length() / vmax) * 7.0).round() as usize;
-            if m.0 != palette.0[k.min(7)] {
-                m.0 = palette.0[k.min(7)].clone();
-            }
-        }
-    }
-
     /// At the end of `--seconds`: writes the report and pauses the simulation; then, once the
     /// view is drawn (at least [`SETTLE_FRAMES`] frames rendered, so that the renderer's
     /// pipelines have compiled, and the fluid surface built if it is shown), takes the
@@ -898,7 +872,8 @@ pub mod window {
         config: Res<SphConfig>,
         bodies: BodyQuery,
         extras: Option<Res<ReportExtras>>,
-        surface: Option<Res<surface::SurfaceView>>,
+        render: Res<FluidRender>,
+        surface: Res<SurfaceTask>,
         mut time: ResMut<Time<Virtual>>,
         mut exit: MessageWriter<AppExit>,
     ) {
@@ -928,8 +903,8 @@ pub mod window {
             });
             write_report(&flags.report, &r);
         }
-        let drawn =
-            state.frames >= SETTLE_FRAMES && surface.is_none_or(|s| !s.enabled || s.triangles > 0);
+        let drawn = state.frames >= SETTLE_FRAMES
+            && (render.style != RenderStyle::Surface || surface.triangles > 0);
         if state.shot_frame.is_none() {
             if !drawn && state.frames_after < 1200 {
                 state.frames_after += 1;

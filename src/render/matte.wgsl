@@ -1,7 +1,8 @@
-// Matte shading for the windowed examples (see matte.rs): base colour times vertex colour,
-// lit by one fixed sun (Lambert) and a sky-to-ground ambient, with an optional Blinn-Phong
-// highlight. No textures, no light loops, no in-shader tonemapping: under a software
-// renderer Bevy's StandardMaterial cost several times more per pixel.
+// FluidShading (see matte.rs): base colour times vertex colour, lit by one fixed sun (Lambert)
+// and a sky-to-ground ambient, with a Blinn-Phong highlight whose strength is scaled by the
+// vertex colour's alpha (a vertex's gloss: the fluid's look carries it per particle). No
+// textures, no light loops, no in-shader tonemapping: under a software renderer Bevy's
+// StandardMaterial cost several times more per pixel.
 #import bevy_pbr::forward_io::VertexOutput
 #import bevy_pbr::mesh_view_bindings::view
 
@@ -12,8 +13,10 @@
 @fragment
 fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
     var base = colour;
+    var shine = gloss.x;
 #ifdef VERTEX_COLORS
-    base = base * in.color;
+    base = vec4<f32>(base.rgb * in.color.rgb, 1.0);
+    shine = shine * in.color.a;
 #endif
     let to_eye = normalize(view.world_position - in.world_position.xyz);
     var n = normalize(in.world_normal);
@@ -24,6 +27,6 @@ fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
     let sun = normalize(vec3<f32>(0.35, 0.85, 0.45));
     let ambient = mix(0.16, 0.36, 0.5 + 0.5 * n.y);
     let diffuse = 0.7 * max(dot(n, sun), 0.0);
-    let highlight = gloss.x * pow(max(dot(n, normalize(sun + to_eye)), 0.0), gloss.y);
+    let highlight = shine * pow(max(dot(n, normalize(sun + to_eye)), 0.0), gloss.y);
     return vec4<f32>(base.rgb * (ambient + diffuse) + vec3<f32>(highlight), 1.0);
 }
