@@ -203,12 +203,11 @@ impl SphConfig {
                 "every side must be at least two kernel supports (4 × spacing) long",
             ));
         }
-        let cell = self.support_radius() / crate::neighbours::CELLS_PER_SUPPORT as f32;
-        let cells = ((size + 2.0 * self.support_radius()) / cell).ceil() + 1.0;
-        if cells.x as f64 * cells.y as f64 * cells.z as f64 > 5.0e7 {
+        let cells = crate::neighbours::Grid::cell_count(d, self.support_radius());
+        if cells > 5.0e7 {
             return Err(SphError::param(
                 "domain",
-                (cells.x * cells.y * cells.z) as f64,
+                cells,
                 "too many grid cells for this spacing (at most 5e7): shrink the domain or coarsen the spacing",
             ));
         }

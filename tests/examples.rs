@@ -214,3 +214,43 @@ fn butter_window_screenshot_is_not_blank() {
         share * 100.0
     );
 }
+
+/// Lean by default: the library's normal dependencies with its default features, and with
+/// none, hold no renderer or window crate (winit, wgpu); with `render` they hold wgpu and
+/// splashsurf_lib but still no winit (the app brings its window). Read from `cargo tree`.
+#[test]
+fn default_features_pull_no_renderer_or_window() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let tree = |args: &[&str]| {
+        let out = Command::new(&cargo)
+            .args(["tree", "-e", "normal", "--prefix", "none", "--offline"])
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("cargo tree runs");
+        assert!(
+            out.status.success(),
+            "cargo tree {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        let has = |name: &str| text.lines().any(|l| l.split(' ').next() == Some(name));
+        (
+            has("winit"),
+            has("wgpu"),
+            has("splashsurf_lib"),
+            has("bevy_rapier3d"),
+        )
+    };
+    assert_eq!(tree(&[]), (false, false, false, true), "default features");
+    assert_eq!(
+        tree(&["--no-default-features"]),
+        (false, false, false, true),
+        "no default features"
+    );
+    assert_eq!(
+        tree(&["--features", "render"]),
+        (false, true, true, true),
+        "render"
+    );
+}

@@ -513,14 +513,22 @@ pub mod window {
         let floor_y = config.domain.min.y - config.spacing;
         let floor_size = config.domain.size();
         let mut app = App::new();
-        app.add_plugins(DefaultPlugins.set(WindowPlugin {
-            primary_window: Some(Window {
-                title: format!("bevy_viscous_sph: {example}"),
-                resolution: flags.window.unwrap_or(DEFAULT_WINDOW).into(),
-                ..default()
-            }),
-            ..default()
-        }))
+        app.add_plugins(
+            DefaultPlugins
+                .set(WindowPlugin {
+                    primary_window: Some(Window {
+                        title: format!("bevy_viscous_sph: {example}"),
+                        resolution: flags.window.unwrap_or(DEFAULT_WINDOW).into(),
+                        ..default()
+                    }),
+                    ..default()
+                })
+                // splashsurf_lib logs every reconstruction at info level.
+                .set(bevy::log::LogPlugin {
+                    filter: format!("{},splashsurf_lib=warn", bevy::log::DEFAULT_FILTER),
+                    ..default()
+                }),
+        )
         .insert_resource(config)
         .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
         // At most one fixed step (fluid and rapier) per drawn frame: a frame slower than

@@ -23,7 +23,8 @@
 //! radial normals, all in one mesh rebuilt each frame (one draw call, no entity per
 //! particle). The surface is splashsurf_lib's marching cubes on a background task
 //! ([`surface`]), smoothed. Both use [`FluidShading`], a cheap lit material whose highlight is
-//! the look's gloss.
+//! the look's gloss. splashsurf_lib logs every reconstruction at info level; a `LogPlugin`
+//! filter with `splashsurf_lib=warn` quiets it.
 
 mod gizmos;
 mod matte;
@@ -106,9 +107,9 @@ impl MaterialLook {
         colour: [0.25, 0.55, 0.95],
         gloss: 0.9,
     };
-    /// Honey: amber, glossy.
+    /// Honey: golden amber, glossy.
     pub const HONEY: Self = Self {
-        colour: [0.86, 0.52, 0.08],
+        colour: [0.93, 0.66, 0.16],
         gloss: 1.0,
     };
     /// Butter: pale yellow, a soft sheen.
@@ -129,7 +130,8 @@ impl MaterialLook {
 
     /// The look of a material: the presets' own ([`FluidMaterial::water`], `honey`, `butter`,
     /// `mud`: the same parameters, e.g. from a scene file, give the same look); otherwise
-    /// water's for a thin Newtonian fluid (ν0 < 1e-3 m²/s), mud's for a dense viscous one
+    /// water's for a thin fluid (ν0 < 1e-3 m²/s, or ≤ 1e-2 m²/s for a Newtonian one without
+    /// a thermal model), mud's for a dense viscous one
     /// (ρ0 ≥ 1600 kg/m³), honey's for a shear-thinning one of honey's density or lighter with
     /// no thermal model, butter's for one with a thermal model, [`Self::VISCOUS`] else.
     pub fn of(m: &FluidMaterial) -> Self {
@@ -139,7 +141,10 @@ impl MaterialLook {
             Self::BUTTER
         } else if *m == FluidMaterial::mud() {
             Self::MUD
-        } else if *m == FluidMaterial::water() || m.rheology.nu0 < 1e-3 {
+        } else if *m == FluidMaterial::water()
+            || m.rheology.nu0 < 1e-3
+            || (!m.rheology.is_shear_dependent() && m.thermal.is_none() && m.rheology.nu0 <= 1e-2)
+        {
             Self::WATER
         } else if m.rest_density >= 1600.0 {
             Self::MUD
@@ -292,7 +297,7 @@ fn spawn_fluid_meshes(
     mut meshes: ResMut<Assets<Mesh>>,
     mut shading: ResMut<Assets<FluidShading>>,
 ) {
-    let material = shading.add(FluidShading::new(Color::WHITE).glossy(0.45, 40.0));
+    let material = shading.add(FluidShading::new(Color::WHITE).glossy(0.6, 30.0));
     for surface in [false, true] {
         let mut e = commands.spawn((
             Name::new(if surface {
@@ -357,7 +362,6 @@ fn update_surface(
     mut task: ResMut<SurfaceTask>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut view: Query<(&Mesh3d, &mut Visibility), With<FluidSurfaceMesh>>,
-    mut colours: Local<Vec<[f32; 4]>>,
 ) {
     let Ok((handle, mut visibility)) = view.single_mut() else {
         return;
@@ -416,9 +420,10 @@ fn update_surface(
     }
     task.started_wall = Some(std::time::Instant::now());
     task.started_at = Some(t);
+    // The task owns its copies (the fluid steps on while it runs).
+    let mut colours = Vec::new();
     particle_colours(&particles, &render, &mut colours);
     let positions = particles.position.clone();
-    let colours = colours.clone();
     let (dx, rho0, settings) = (config.spacing, particles.rest_density(), render.surface);
     task.task = Some(
         AsyncComputeTaskPool::get()

@@ -111,11 +111,10 @@ pub fn write_particle_mesh(positions: &[Vec3], colours: &[[f32; 4]], radius: f32
     }
     if let Some(VertexAttributeValues::Float32x3(normals)) =
         mesh.attribute_mut(Mesh::ATTRIBUTE_NORMAL)
+        && normals.len() != nv
     {
-        if normals.len() != nv {
-            normals.clear();
-            normals.extend((0..n).flat_map(|_| DIRECTIONS));
-        }
+        normals.clear();
+        normals.extend((0..n).flat_map(|_| DIRECTIONS));
     }
     if let Some(VertexAttributeValues::Float32x4(c)) = mesh.attribute_mut(Mesh::ATTRIBUTE_COLOR) {
         c.resize(nv, [0.0; 4]);
@@ -156,6 +155,35 @@ mod tests {
         p.push(Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0), honey);
         p.push(Vec3::new(1.0, 0.0, 0.0), Vec3::ZERO, water);
         p
+    }
+
+    /// The presets bring their own looks, also when spelt out as in the scene files; other
+    /// fluids get the look of the preset they resemble.
+    #[test]
+    fn each_preset_has_its_look() {
+        assert_eq!(
+            MaterialLook::of(&FluidMaterial::water()),
+            MaterialLook::WATER
+        );
+        assert_eq!(
+            MaterialLook::of(&FluidMaterial::honey()),
+            MaterialLook::HONEY
+        );
+        assert_eq!(
+            MaterialLook::of(&FluidMaterial::butter()),
+            MaterialLook::BUTTER
+        );
+        assert_eq!(MaterialLook::of(&FluidMaterial::mud()), MaterialLook::MUD);
+        // honey.ron's `Cross(density: 1420.0, nu0: 2.0, nu_inf: 0.2, i: 1.0, n: 0.5)`.
+        let scene_honey = FluidMaterial::cross(1420.0, 2.0, 0.2, 1.0, 0.5);
+        assert_eq!(MaterialLook::of(&scene_honey), MaterialLook::HONEY);
+        // The floating example's slightly viscous water, a dense slurry, a light syrup.
+        let thick_water = FluidMaterial::newtonian(1000.0, 1e-3);
+        assert_eq!(MaterialLook::of(&thick_water), MaterialLook::WATER);
+        let slurry = FluidMaterial::cross(2000.0, 5.0, 0.5, 1.0, 0.5);
+        assert_eq!(MaterialLook::of(&slurry), MaterialLook::MUD);
+        let syrup = FluidMaterial::newtonian(1300.0, 1.0);
+        assert_eq!(MaterialLook::of(&syrup), MaterialLook::VISCOUS);
     }
 
     #[test]
