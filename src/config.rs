@@ -85,7 +85,7 @@ pub struct SphConfig {
     /// Implicit viscosity: most conjugate-gradient iterations per step; default 200.
     pub max_viscosity_iterations: u32,
     /// Implicit viscosity: add the two-level (coarse) preconditioner to stiff solves
-    /// ([`crate::viscosity::CoarseCorrection`]); off, Jacobi alone.
+    /// ([`crate::non_pressure::viscosity::CoarseCorrection`]); off, Jacobi alone.
     pub viscosity_coarse_correction: bool,
     /// Largest and smallest time step (s).
     pub max_dt: f32,

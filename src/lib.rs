@@ -9,15 +9,34 @@
 //! | paper | here |
 //! |---|---|
 //! | cubic B-spline, h = 2Δ (Table 1) | [`kernel::CubicSpline`] |
-//! | eq. 2–4, 10–11 (Cross viscosity) | [`viscosity`], [`fluid::CrossModel`] |
-//! | eq. 12 (free surface, no tension) | [`pressure`] (κ ≥ 0) |
+//! | eq. 2–4, 10–11 (Cross viscosity) | [`non_pressure::viscosity`], [`fluid::CrossModel`] |
+//! | eq. 12 (free surface, no tension) | [`dfsph`] (κ ≥ 0) |
 //! | eq. 13–16 (boundary Ψ, density) | [`boundary::sampling`], [`density`] |
 //! | eq. 17–21 (pairwise fluid–solid forces, body force and torque) | [`coupling`], [`coupling::loads`] |
 //! | eq. 22 (Coulomb friction) | [`boundary::friction`] |
 //! | ref. 22 (Poisson-disk sampling of colliders) | [`boundary::poisson`], [`boundary::collider`] |
-//! | eq. 23–33 (DFSPH) | [`pressure`] |
+//! | eq. 23–33 (DFSPH) | [`dfsph`] |
 //! | eq. 30 (positions), time step | [`integration`] |
-//! | exp. 5 (melting; no model in the paper): heat conduction, ν(T) | [`heat`], [`fluid::ThermalModel`] |
+//! | exp. 5 (melting; no model in the paper): heat conduction, ν(T) | [`non_pressure::heat`], [`fluid::ThermalModel`] |
+//!
+//! ## Layout
+//! A folder per stage of the step, in the order the substep runs them; each has a thin
+//! `systems.rs` that gathers the views, calls the pure functions and records the figures.
+//!
+//! | stage ([`SphSystems`]) | module | what it holds |
+//! |---|---|---|
+//! | frame: new blocks, static solids | [`fluid`], [`boundary`] | particles (struct of arrays), materials, blocks, emitters, sinks; boundary samples, sampling, friction, artificial viscosity, adhesion, contact |
+//! | `NeighbourSearch` | [`neighbours`] | the grid and z-order, the SIMD candidate gather, CSR lists and their parallel maps, periodic images |
+//! | `Density` | [`density`] | eq. 16, the α factors, the step's geometry and the views every pass takes |
+//! | `DivergenceSolve`, `Pressure` | [`dfsph`] | both DFSPH solvers and the solver state kept between steps |
+//! | `Heat`, `Viscosity` | [`non_pressure`] | heat conduction, the shear rate and ν, explicit and implicit viscosity |
+//! | `Friction` | [`boundary`] | Coulomb friction (eq. 22) |
+//! | `Integration` | [`integration`] | positions, escapes, statistics |
+//! | `Coupling` | [`coupling`] | loads on bodies (eq. 20–21), the added-mass predictor, kinematic bodies |
+//!
+//! Around them: [`plugin`] and [`schedule`] (the plugin, its sets and time step), [`config`],
+//! [`diagnostics`], [`error`], [`scene`], [`probes`], [`export`], [`snapshot`], [`reference`]
+//! (analytic solutions), [`kernel`], [`testing`].
 //!
 //! Drawing (feature `render`): `render::SphRenderPlugin` shows the fluid as particles in one
 //! draw or as a reconstructed surface, in each material's look or a colour map, with gizmos.
@@ -45,17 +64,17 @@ pub mod boundary;
 pub mod config;
 pub mod coupling;
 pub mod density;
+pub mod dfsph;
 pub mod diagnostics;
 pub mod error;
 pub mod export;
 pub mod fluid;
-pub mod heat;
 pub mod integration;
 pub mod kernel;
 pub mod kinematic;
 pub mod neighbours;
+pub mod non_pressure;
 pub mod plugin;
-pub mod pressure;
 pub mod probes;
 pub mod reference;
 #[cfg(feature = "render")]
@@ -63,10 +82,7 @@ pub mod render;
 pub mod scene;
 pub mod schedule;
 pub mod snapshot;
-pub mod solver_state;
-pub mod systems;
 pub mod testing;
-pub mod viscosity;
 
 pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, SphBoundary, StaticBoundary};
 pub use config::{ConfigCheck, Domain, SphConfig, ViscositySolver};

@@ -11,23 +11,31 @@ use bevy::prelude::*;
 use bevy_rapier3d::plugin::PhysicsSet;
 
 use crate::boundary::BoundarySamples;
+use crate::boundary::systems::{
+    artificial_viscosity_pass, friction_pass, sample_static_boundaries,
+};
 use crate::config::{ConfigCheck, SphConfig, check_config};
 use crate::coupling::bodies::{
     carve_fluid_from_bodies, coupling_pass, place_bodies, push_loads_to_rapier, read_body_states,
     sync_collider_boundaries,
 };
+use crate::density::systems::density_pass;
+use crate::dfsph::state::SolverState;
+use crate::dfsph::systems::{divergence_pass, pressure_pass};
 use crate::diagnostics::SphDiagnostics;
 use crate::diagnostics::{FluidError, FluidEscaped, FluidSpawned, send_diagnostic_messages};
 use crate::fluid::FluidParticles;
 use crate::fluid::emitter::run_emitters;
 use crate::fluid::relax::{PendingRelaxation, relax_new_fluid};
+use crate::fluid::systems::spawn_fluid_blocks;
+use crate::integration::systems::integration_pass;
 use crate::kinematic::drive_kinematic_bodies;
+use crate::neighbours::systems::neighbour_search;
+use crate::non_pressure::systems::{heat_pass, strain_rate_pass, viscosity_pass};
 use crate::probes::record_probes;
 use crate::schedule::{
     SphFrameSystems, SphSubstep, SphSystems, SphThreadPool, SphTimeStep, advance_fluid,
 };
-use crate::solver_state::SolverState;
-use crate::systems::*;
 
 /// The fluid plugin. `SphPlugin::default()` runs in `FixedUpdate`; use
 /// [`SphPlugin::in_schedule`] for another schedule (e.g. `Update` for variable frames).
@@ -104,6 +112,8 @@ impl Plugin for SphPlugin {
             (
                 SphSystems::NeighbourSearch,
                 SphSystems::Density,
+                SphSystems::DivergenceSolve,
+                SphSystems::Heat,
                 SphSystems::Viscosity,
                 SphSystems::Pressure,
                 SphSystems::Friction,
@@ -122,8 +132,11 @@ impl Plugin for SphPlugin {
                     .chain()
                     .in_set(SphSystems::NeighbourSearch),
                 density_pass.in_set(SphSystems::Density),
+                divergence_pass.in_set(SphSystems::DivergenceSolve),
+                heat_pass
+                    .run_if(|p: Res<FluidParticles>| p.any_thermal())
+                    .in_set(SphSystems::Heat),
                 (
-                    heat_pass.run_if(|p: Res<FluidParticles>| p.any_thermal()),
                     strain_rate_pass
                         .run_if(|p: Res<FluidParticles>| p.any_viscous() || p.any_thermal()),
                     viscosity_pass,

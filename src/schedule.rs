@@ -14,11 +14,11 @@ use bevy::prelude::*;
 
 use crate::boundary::BoundarySamples;
 use crate::config::{ConfigCheck, SphConfig};
+use crate::dfsph::state::SolverState;
 use crate::diagnostics::SphDiagnostics;
 use crate::error::SphError;
 use crate::fluid::FluidParticles;
 use crate::integration::{max_viscosity, stable_time_step};
-use crate::solver_state::SolverState;
 
 /// The schedule of one fluid substep, run as many times per frame as the time step needs.
 #[derive(ScheduleLabel, Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -29,11 +29,16 @@ pub struct SphSubstep;
 pub enum SphSystems {
     /// Grid, z-order re-sort (every `sort_interval` steps) and CSR neighbour lists.
     NeighbourSearch,
-    /// Density with boundary Ψ (eq. 16), DFSPH factors, then the divergence-free solve.
+    /// Density with boundary Ψ (eq. 16) and the DFSPH factors α.
     Density,
-    /// Heat conduction (only with a [`crate::ThermalModel`] material), strain rate and Cross
-    /// viscosity (eq. 10, 3, 4; skipped when no material is shear-dependent or thermal) and the
-    /// predicted velocity v* with gravity and viscosity (eq. 25, 11).
+    /// The divergence-free solve (Bender & Koschier 2017); skipped when
+    /// `SphConfig::divergence_solver` is off.
+    DivergenceSolve,
+    /// Heat conduction; skipped unless a material has a [`crate::ThermalModel`].
+    Heat,
+    /// Strain rate and Cross viscosity (eq. 10, 3, 4; skipped when no material is viscous or
+    /// thermal), the predicted velocity v* with gravity and viscosity (eq. 25, 11), and the
+    /// artificial-viscosity friction of boundaries (eq. 18) where a body has δ > 0.
     Viscosity,
     /// The DFSPH density solve (eq. 28–33).
     Pressure,

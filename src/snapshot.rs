@@ -23,11 +23,11 @@ use bevy::prelude::World;
 use serde::{Deserialize, Serialize};
 
 use crate::config::SphConfig;
+use crate::dfsph::state::SolverState;
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::FluidMaterial;
 use crate::fluid::FluidParticles;
 use crate::fluid::relax::PendingRelaxation;
-use crate::solver_state::SolverState;
 
 /// Version of the snapshot layout; [`FluidSnapshot::restore`] refuses any other.
 pub const SNAPSHOT_FORMAT: u32 = 1;

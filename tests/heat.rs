@@ -1,4 +1,4 @@
-//! Heat conduction (`bevy_viscous_sph::heat`) and the temperature-dependent viscosity of
+//! Heat conduction (`bevy_viscous_sph::non_pressure::heat`) and the temperature-dependent viscosity of
 //! [`ThermalModel`]: a slab between two heated plates against the series solution, heat
 //! conserved in an insulated tank, ν = f(T)·ν_Cross, and bad thermal parameters refused.
 

@@ -19,7 +19,9 @@ pub mod friction;
 pub mod poisson;
 pub mod samples;
 pub mod sampling;
+pub(crate) mod systems;
 
 pub use collider::SphBoundary;
 pub use samples::{BodyKind, BodyMotion, BoundaryBody, BoundarySamples};
 pub use sampling::{BoundarySampling, BoundaryShape, StaticBoundary};
+pub use systems::BoundarySampled;

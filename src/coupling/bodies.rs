@@ -14,11 +14,11 @@ use crate::boundary::collider::{POISSON_RADIUS, sample_shape};
 use crate::boundary::sampling::local_volumes;
 use crate::boundary::{BodyKind, BoundarySamples, SphBoundary};
 use crate::config::SphConfig;
+use crate::dfsph::state::SolverState;
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::FluidParticles;
 use crate::kernel::CubicSpline;
 use crate::schedule::SphTimeStep;
-use crate::solver_state::SolverState;
 
 /// What a collider's samples were made from: its shape (pointer of rapier's shared shape)
 /// and scale. A `Changed<Collider>` with the same key (rapier re-writing an equal scale) does

@@ -7,6 +7,7 @@ mod material;
 pub(crate) mod particles;
 pub mod relax;
 mod sink;
+pub(crate) mod systems;
 
 pub use block::{FluidBlock, FluidBlockError, FluidBlockSpawned};
 pub use emitter::{EmitterState, FluidEmitter};

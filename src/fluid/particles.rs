@@ -38,7 +38,7 @@ pub struct FluidParticles {
     /// Divergence-solver stiffness κᵛᵢ (m²/s²), kept for the warm start.
     pub(crate) kappa_v: Vec<f32>,
     /// Grip on Coulomb-friction walls (1: held by static friction, 0: sliding), see
-    /// [`crate::viscosity::WallGrip`].
+    /// [`crate::non_pressure::viscosity::WallGrip`].
     pub(crate) wall_grip: Vec<f32>,
     /// Scratch: predicted density ratio ρ*/ρ0 or density rate.
     pub(crate) scratch: Vec<f32>,

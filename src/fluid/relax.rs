@@ -7,9 +7,9 @@ use crate::boundary::BoundarySamples;
 use crate::boundary::contact::limit_wall_approach;
 use crate::config::SphConfig;
 use crate::density::{StepView, density_and_factor};
+use crate::dfsph::state::SolverState;
+use crate::dfsph::{SolverBuffers, SolverInput, Start, solve_density};
 use crate::fluid::FluidParticles;
-use crate::pressure::{SolverBuffers, SolverInput, Start, solve_density};
-use crate::solver_state::SolverState;
 
 /// Set when particles were added; [`relax_new_fluid`] then checks for overlaps once.
 #[derive(Resource, Default, Debug)]

@@ -26,6 +26,7 @@ mod grid;
 mod lists;
 mod ordered;
 mod periodic;
+pub(crate) mod systems;
 #[cfg(test)]
 mod tests;
 

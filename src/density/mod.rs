@@ -6,6 +6,8 @@ use crate::boundary::BoundarySamples;
 use crate::kernel::CubicSpline;
 use crate::neighbours::{NeighbourLists, Neighbours, Periodic};
 
+pub(crate) mod systems;
+
 /// Geometry shared by every pass of one step: kernel, periodic images, rest volume.
 #[derive(Clone, Copy, Debug)]
 pub struct StepGeometry {

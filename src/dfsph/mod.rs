@@ -18,6 +18,10 @@
 //! start errors (the divergence solve's last rates plus gravity) instead of a sweep.
 
 mod solvers;
+pub mod state;
+pub(crate) mod systems;
+
+pub use state::SolverState;
 
 pub use solvers::{
     SolverBuffers, SolverInput, SolverResult, Start, solve_density, solve_divergence,

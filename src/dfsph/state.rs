@@ -10,7 +10,7 @@ use crate::diagnostics::StepStats;
 use crate::fluid::particles::PermuteScratch;
 use crate::kernel::CubicSpline;
 use crate::neighbours::{Grid, NeighbourLists, Periodic};
-use crate::viscosity::ImplicitScratch;
+use crate::non_pressure::viscosity::ImplicitScratch;
 
 /// Solver working state. Everything here is reused from step to step, so a steady-state step
 /// allocates nothing.

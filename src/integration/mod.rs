@@ -6,6 +6,8 @@ use crate::config::{SphConfig, ViscositySolver};
 use crate::fluid::FluidParticles;
 use crate::neighbours::Periodic;
 
+pub(crate) mod systems;
+
 /// [`ViscositySolver::Auto`] solves viscosity implicitly when the CFL step is more than this
 /// many times the explicit limit. Below it the explicit substeps cost about as much as the
 /// conjugate-gradient iterations (an implicit step costs about two explicit ones), and the

@@ -11,7 +11,7 @@
 use crate::boundary::BoundarySamples;
 use crate::density::{FluidView, StepView};
 use crate::fluid::FluidMaterial;
-use crate::viscosity::{fluid_coefficient, wall_coefficient};
+use crate::non_pressure::viscosity::{fluid_coefficient, wall_coefficient};
 
 /// η² = `ETA2_FACTOR`·h² keeps 1/(r² + η²) finite for close pairs (Cleary & Monaghan).
 pub const ETA2_FACTOR: f32 = 0.01;
@@ -53,7 +53,7 @@ pub fn diffusivities(material: &[u16], materials: &[FluidMaterial], out: &mut Ve
 /// and the second sum over boundary samples whose body has a temperature
 /// (`sample_temperature[k]` finite; NaN: insulated), T_k extrapolated through the wall as
 /// the viscous term does with the wall velocity (Morris et al. 1997:
-/// Tᵢ − T_k → β(Tᵢ − T_k), β = [`crate::viscosity::mirror_factor`]), so the wall's temperature holds at its
+/// Tᵢ − T_k → β(Tᵢ − T_k), β = [`crate::non_pressure::viscosity::mirror_factor`]), so the wall's temperature holds at its
 /// surface (without it the layer beside a hot plate lagged by 10 % of the difference). The fluid pair weight is symmetric, so
 /// the fluid's heat Σ mT changes only through heated solids. Reads `t`, writes `t_new` (K).
 ///

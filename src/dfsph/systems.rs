@@ -1,0 +1,179 @@
+//! The DFSPH solves: [`crate::SphSystems::DivergenceSolve`] and
+//! [`crate::SphSystems::Pressure`] (the density solve and the pressures).
+
+use std::time::Instant;
+
+use bevy::prelude::*;
+use rayon::prelude::*;
+
+use crate::boundary::BoundarySamples;
+use crate::boundary::adhesion::boundary_adhesion;
+use crate::config::SphConfig;
+use crate::density::{FluidView, StepView};
+use crate::dfsph::state::SolverState;
+use crate::dfsph::{SolverBuffers, SolverInput, Start, solve_density, solve_divergence};
+use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
+use crate::fluid::FluidParticles;
+use crate::schedule::SphTimeStep;
+
+/// [`crate::SphSystems::Pressure`]: the density solve; pressures pᵢ = (κᵢ + κᵛᵢ)ρᵢ²/ρ0.
+pub fn pressure_pass(
+    config: Res<SphConfig>,
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let t0 = Instant::now();
+    let st = &mut *state;
+    let geo = st.geometry();
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    let input = SolverInput {
+        lists: &st.lists,
+        geo: &geo,
+        dt: time_step.dt,
+        x: &p.position,
+        density: &p.density,
+        rest_density: rho0,
+        factor: &p.factor,
+        xb: &boundary.position,
+        vb: &boundary.velocity,
+        volb: &boundary.volume,
+        tolerance: config.density_tolerance,
+        max_tolerance: config.max_error_factor * config.density_tolerance,
+        min_iterations: config.min_pressure_iterations,
+        max_iterations: config.max_pressure_iterations,
+        max_correction: config.max_density_correction,
+    };
+    // The warm start's "compressed now" estimate: the start error at the velocities of the
+    // divergence solve (or of the step's start) plus gravity, without the viscous change.
+    let dt = time_step.dt;
+    st.density_gate
+        .par_iter_mut()
+        .zip(st.start_rate.par_iter())
+        .for_each(|(g, &r)| *g += dt * r);
+    let r = solve_density(
+        &input,
+        Start::WarmWhere(&st.density_gate),
+        &mut p.velocity,
+        SolverBuffers {
+            kappa: &mut p.kappa,
+            delta: &mut p.scratch,
+            errors: &mut st.solve_errors,
+            v_tmp: &mut st.v_tmp,
+        },
+    );
+    // Eq. 17 and its reaction (eq. 19): the two solves changed vᵢ by
+    // −dt(κᵢ + κᵛᵢ)Σ_k V_k∇W_ik through the samples (both with this step's positions), so
+    // sample k carries mᵢ(κᵢ + κᵛᵢ)V_k∇W_ik.
+    {
+        let (kappa, kappa_v, x) = (&p.kappa, &p.kappa_v, &p.position);
+        let mass = rho0 * geo.fluid_volume;
+        let b = &*boundary;
+        st.loads.add_pairs(&st.lists, b, |i, nb, sink| {
+            let k = mass * (kappa[i] + kappa_v[i]);
+            if k != 0.0 {
+                for (&s, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+                    let s = s as usize;
+                    let d = geo.periodic.delta(x[i], b.position[s]);
+                    sink.add(s, d * (k * b.volume[s] * g));
+                }
+            }
+        });
+    }
+    if boundary.any_adhesion() {
+        st.v_tmp.resize(p.len(), Vec3::ZERO);
+        boundary_adhesion(
+            StepView {
+                lists: &st.lists,
+                geo: &geo,
+                dt: time_step.dt,
+                rest_density: rho0,
+            },
+            FluidView {
+                x: &p.position,
+                v: &p.velocity,
+                density: &p.density,
+            },
+            &p.factor,
+            &boundary,
+            &mut st.v_tmp,
+            &mut st.loads,
+        );
+        std::mem::swap(&mut p.velocity, &mut st.v_tmp);
+        diag.passes.adhesion += 1;
+    }
+    // Both solvers apply Δv = −dt Σ V(κᵢ + κⱼ)∇W in one step: the pressure is their sum.
+    p.pressure
+        .par_iter_mut()
+        .zip(p.kappa.par_iter().zip(p.kappa_v.par_iter()))
+        .zip(p.density.par_iter())
+        .for_each(|((pr, (k, kv)), rho)| *pr = (k + kv) * rho * rho / rho0);
+    debug_assert_finite("pressure", "velocity", &p.velocity);
+    debug_assert_finite("pressure", "pressure", &p.pressure);
+    st.pending.pressure_iterations = r.iterations;
+    st.pending.avg_density_error = r.avg_error;
+    st.pending.max_density_error = r.max_error;
+    diag.passes.pressure_solve += 1;
+    diag.seconds.pressure_solve += t0.elapsed().as_secs_f64();
+}
+
+/// [`crate::SphSystems::DivergenceSolve`]: the divergence-free solve (Bender & Koschier 2017)
+/// from the start rates of the density pass; skipped when `SphConfig::divergence_solver` is
+/// off.
+pub fn divergence_pass(
+    config: Res<SphConfig>,
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    if !config.divergence_solver {
+        return;
+    }
+    let t0 = Instant::now();
+    let st = &mut *state;
+    let geo = st.geometry();
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    let input = SolverInput {
+        lists: &st.lists,
+        geo: &geo,
+        dt: time_step.dt,
+        x: &p.position,
+        density: &p.density,
+        rest_density: rho0,
+        factor: &p.factor,
+        xb: &boundary.position,
+        vb: &boundary.velocity,
+        volb: &boundary.volume,
+        tolerance: config.divergence_tolerance,
+        max_tolerance: config.max_error_factor * config.divergence_tolerance,
+        min_iterations: 1,
+        max_iterations: config.max_divergence_iterations,
+        max_correction: config.max_density_correction,
+    };
+    // No warm start: the density pass gave the start errors, so one iteration (the
+    // usual count) costs two sweeps instead of five. Measured in the dam break: 1.01
+    // iterations instead of 1.00 and 3.83 density iterations instead of 3.77, the
+    // divergence solve 40 % cheaper. After it `start_rate` holds the rates at the
+    // solved velocities, for the density solve's warm start.
+    let r = solve_divergence(
+        &input,
+        Start::ColdGiven,
+        &mut p.velocity,
+        SolverBuffers {
+            kappa: &mut p.kappa_v,
+            delta: &mut p.scratch,
+            errors: &mut st.start_rate,
+            v_tmp: &mut st.v_tmp,
+        },
+    );
+    st.pending.divergence_iterations = r.iterations;
+    debug_assert_finite("divergence solve", "velocity", &p.velocity);
+    diag.seconds.divergence_solve += t0.elapsed().as_secs_f64();
+    diag.passes.divergence_solve += 1;
+}

@@ -1,0 +1,205 @@
+//! [`crate::SphSystems::Heat`] (heat conduction) and [`crate::SphSystems::Viscosity`] (the
+//! shear rate and ν, the viscous step).
+
+use std::time::Instant;
+
+use bevy::prelude::*;
+
+use crate::boundary::BoundarySamples;
+use crate::config::SphConfig;
+use crate::density::{FluidView, StepView};
+use crate::dfsph::state::SolverState;
+use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
+use crate::fluid::FluidParticles;
+use crate::non_pressure::heat::{conduct_heat, diffusivities, heat_substeps};
+use crate::non_pressure::viscosity::{
+    ImplicitSolve, Rheology, ViscousState, WallGrip, friction_wall_drag, implicit_viscosity,
+    strain_rate, viscous_acceleration, viscous_wall_loads,
+};
+use crate::schedule::SphTimeStep;
+
+/// [`crate::SphSystems::Heat`]: heat conduction over the step
+/// ([`crate::non_pressure::heat`]), sub-cycled at its own stability limit. Runs when a material has a
+/// [`crate::ThermalModel`].
+pub fn heat_pass(
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let t0 = Instant::now();
+    let geo = state.geometry();
+    let st = &mut *state;
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    diffusivities(&p.material, &p.materials, &mut st.heat_diffusivity);
+    let a_max = st.heat_diffusivity.iter().copied().fold(0.0f32, f32::max);
+    st.sample_temperature.clear();
+    st.sample_temperature.extend(
+        boundary
+            .body
+            .iter()
+            .map(|&b| boundary.bodies[b as usize].temperature.unwrap_or(f32::NAN)),
+    );
+    let n = heat_substeps(time_step.dt, geo.kernel.support(), a_max);
+    let dt = time_step.dt / n as f32;
+    st.heat_tmp.resize(p.len(), 0.0);
+    for _ in 0..n {
+        conduct_heat(
+            StepView {
+                lists: &st.lists,
+                geo: &geo,
+                dt,
+                rest_density: rho0,
+            },
+            FluidView {
+                x: &p.position,
+                v: &p.velocity,
+                density: &p.density,
+            },
+            &st.heat_diffusivity,
+            &p.temperature,
+            &boundary,
+            &st.sample_temperature,
+            &mut st.heat_tmp,
+        );
+        std::mem::swap(&mut p.temperature, &mut st.heat_tmp);
+    }
+    debug_assert_finite("heat", "temperature", &p.temperature);
+    diag.passes.heat += 1;
+    diag.passes.heat_substeps += n as u64;
+    diag.seconds.heat += t0.elapsed().as_secs_f64();
+}
+
+/// [`crate::SphSystems::Viscosity`], first half: shear rate and ν (eq. 10, 3, 4).
+pub fn strain_rate_pass(
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let t0 = Instant::now();
+    let geo = state.geometry();
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    let st = &mut *state;
+    st.velocity_gradient.resize(p.len(), Mat3::ZERO);
+    strain_rate(
+        StepView {
+            lists: &st.lists,
+            geo: &geo,
+            dt: 0.0, // not read
+            rest_density: rho0,
+        },
+        FluidView {
+            x: &p.position,
+            v: &p.velocity,
+            density: &p.density,
+        },
+        Rheology {
+            material: &p.material,
+            materials: &p.materials,
+            temperature: &p.temperature,
+        },
+        &boundary,
+        &mut p.shear_rate,
+        &mut p.viscosity,
+        &mut st.velocity_gradient,
+    );
+    debug_assert_finite("strain rate", "viscosity", &p.viscosity);
+    diag.passes.strain_rate += 1;
+    diag.seconds.viscosity += t0.elapsed().as_secs_f64();
+}
+
+/// [`crate::SphSystems::Viscosity`], second half: v* = v + dt(g + viscous acceleration),
+/// explicit or implicit as [`SphTimeStep::implicit_viscosity`] says.
+pub fn viscosity_pass(
+    config: Res<SphConfig>,
+    time_step: Res<SphTimeStep>,
+    mut particles: ResMut<FluidParticles>,
+    boundary: Res<BoundarySamples>,
+    mut state: ResMut<SolverState>,
+    mut diag: ResMut<SphDiagnostics>,
+) {
+    let t0 = Instant::now();
+    let geo = state.geometry();
+    let p = &mut *particles;
+    let rho0 = p.rest_density();
+    let st = &mut *state;
+    let grip = WallGrip {
+        grip: if boundary.any_friction() {
+            &p.wall_grip
+        } else {
+            &[]
+        },
+        samples: &boundary,
+    };
+    // Inviscid fluids skip the strain-rate pass; their pair coefficients are zero.
+    st.velocity_gradient.resize(p.len(), Mat3::ZERO);
+    let state = ViscousState {
+        position: &p.position,
+        velocity: &p.velocity,
+        density: &p.density,
+        viscosity: &p.viscosity,
+        gradient: &st.velocity_gradient,
+    };
+    let step = StepView {
+        lists: &st.lists,
+        geo: &geo,
+        dt: time_step.dt,
+        rest_density: rho0,
+    };
+    if time_step.implicit_viscosity {
+        let r = implicit_viscosity(
+            step,
+            state,
+            &boundary,
+            grip,
+            ImplicitSolve {
+                gravity: config.gravity,
+                tolerance: config.viscosity_tolerance,
+                max_iterations: config.max_viscosity_iterations,
+                coarse_correction: config.viscosity_coarse_correction,
+            },
+            &mut st.implicit,
+            &mut p.viscous_change,
+            &mut p.accel,
+        );
+        st.pending.viscosity_iterations = r.iterations;
+        st.pending.viscosity_residual = r.residual;
+        st.pending.viscosity_unconverged = !r.converged;
+        st.pending.viscosity_warm_started = r.warm_started;
+        st.pending.viscosity_coarse = r.coarse;
+        diag.passes.implicit_viscosity += 1;
+    } else {
+        viscous_acceleration(step, config.gravity, state, &boundary, grip, &mut p.accel);
+    }
+    // The wall term used the old velocities (explicit) or the solved ones (implicit).
+    let v_wall = if time_step.implicit_viscosity {
+        &p.accel
+    } else {
+        &p.velocity
+    };
+    if boundary.any_friction() {
+        st.friction_wall_drag.resize(p.len(), Vec3::ZERO);
+        let state = ViscousState {
+            velocity: v_wall,
+            ..state
+        };
+        friction_wall_drag(step, state, &boundary, grip, &mut st.friction_wall_drag);
+    }
+    if st.loads.active {
+        // The reaction of the viscous wall term on the samples, with the velocities the
+        // wall term used.
+        let state = ViscousState {
+            velocity: v_wall,
+            ..state
+        };
+        viscous_wall_loads(&mut st.loads, step, state, &boundary, grip);
+    }
+    std::mem::swap(&mut p.velocity, &mut p.accel);
+    debug_assert_finite("viscosity", "velocity", &p.velocity);
+    diag.passes.viscosity += 1;
+    diag.seconds.viscosity += t0.elapsed().as_secs_f64();
+}
