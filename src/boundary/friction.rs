@@ -2,6 +2,10 @@
 
 use bevy::math::Vec3;
 
+use crate::boundary::BoundarySamples;
+use crate::coupling::BodyLoads;
+use crate::density::StepView;
+
 /// What a particle sees of the Coulomb-friction walls (samples of bodies with μ > 0) in its
 /// support: the kernel-weighted wall normal (unit, into the fluid), wall velocity (m/s) and
 /// μ, and the wall's normal velocity change on it in the step (m/s; negative: no contact).
@@ -137,4 +141,146 @@ mod tests {
         assert_eq!(grip(0.4), (Vec3::ZERO, 1.0));
         assert_eq!(grip(4.0), (Vec3::new(0.5, 0.0, 0.0), 0.25));
     }
+}
+
+/// What pushed each particle against the walls in the step: the stiffnesses of both solves
+/// (κᵢ, κᵛᵢ; their push through a sample k is −dt(κᵢ + κᵛᵢ)V_k∇W_ik, eq. 17) and the viscous
+/// wall drag of the viscosity pass (m/s).
+pub struct WallPush<'a> {
+    /// κᵢ of the density solve (m²/s²).
+    pub kappa: &'a [f32],
+    /// κᵛᵢ of the divergence solve (m²/s²).
+    pub kappa_v: &'a [f32],
+    /// The viscous wall drag's velocity change (m/s).
+    pub drag: &'a [Vec3],
+}
+
+/// Each particle's [`WallContact`] with the friction walls (samples with μ > 0) in its support,
+/// into `out` (resized; no allocation once it has the capacity): kernel-weighted normal, wall
+/// velocity and μ, and the wall's normal velocity change in the step, the pressure push of
+/// both solves plus the normal part of the viscous wall drag (which carries much of the load
+/// under a held, very viscous sheet: counting the pressure alone gave half the normal load
+/// and a sheet that crept at 30 mm/s with μ > tan θ).
+pub fn wall_contacts(
+    step: StepView<'_>,
+    x: &[Vec3],
+    push: &WallPush<'_>,
+    boundary: &BoundarySamples,
+    out: &mut Vec<WallContact>,
+) {
+    let (geo, dt) = (step.geo, step.dt);
+    out.resize(x.len(), WallContact::default());
+    step.lists.par_map(out, |i, nb| {
+        let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
+        let mut through = Vec3::ZERO;
+        for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
+            let b = b as usize;
+            let m = boundary.friction_of(b);
+            if m > 0.0 {
+                n += boundary.normal[b] * w;
+                vw += boundary.velocity[b] * w;
+                mu += m * w;
+                wsum += w;
+                through +=
+                    geo.periodic.delta(x[i], boundary.position[b]) * (boundary.volume[b] * g);
+            }
+        }
+        if wsum <= 0.0 || n.length_squared() < 1e-12 {
+            return WallContact::default();
+        }
+        let n = n.normalize();
+        let normal_change = (through * (-dt * (push.kappa[i] + push.kappa_v[i]))).dot(n)
+            + push.drag[i].dot(n).max(0.0);
+        WallContact {
+            normal: n,
+            velocity: vw / wsum,
+            mu: mu / wsum,
+            push: normal_change.max(0.0),
+        }
+    });
+}
+
+/// The velocities and grips the friction pass starts from.
+pub struct FrictionState<'a> {
+    /// Velocities after the pressure solve (m/s).
+    pub v: &'a [Vec3],
+    /// The viscous wall drag's velocity change (m/s).
+    pub drag: &'a [Vec3],
+    /// Each particle's grip s ∈ [0, 1] (the share of the no-slip wall term it felt).
+    pub grip: &'a [f32],
+}
+
+/// Eq. 22 on every particle in contact ([`wall_friction`]), into `v_out` and `grip_out`
+/// (resized): the bound is μ times the wall's normal velocity change kernel-averaged over the
+/// contact layer, so that it follows the wall's normal stress rather than particle-to-particle
+/// noise in the pressure (seen as a quarter of a wall layer below 30 % of the mean pressure).
+pub fn bounded_friction(
+    step: StepView<'_>,
+    contact: &[WallContact],
+    state: FrictionState<'_>,
+    v_out: &mut Vec<Vec3>,
+    grip_out: &mut Vec<f32>,
+) {
+    let FrictionState { v, drag, grip } = state;
+    let w0 = step.geo.kernel.w_zero();
+    v_out.resize(v.len(), Vec3::ZERO);
+    grip_out.resize(v.len(), 1.0);
+    step.lists.par_map2(v_out, grip_out, |i, nb| {
+        let c = contact[i];
+        if c.push < 0.0 {
+            return (v[i], 1.0);
+        }
+        let (mut push, mut weight) = (c.push * w0, w0);
+        for (&j, &w) in nb.fluid.iter().zip(nb.fluid_w) {
+            let pj = contact[j as usize].push;
+            if pj >= 0.0 {
+                push += pj * w;
+                weight += w;
+            }
+        }
+        let (u, grip) = wall_friction(
+            v[i] - c.velocity,
+            c.normal,
+            c.mu,
+            push / weight,
+            drag[i],
+            grip[i],
+        );
+        (c.velocity + u, grip)
+    });
+}
+
+/// Reaction of the friction impulse mᵢ(v_new − v_old) on the friction samples (μ > 0), shared
+/// by the same kernel weights that averaged their normals, into `loads` (eq. 19's friction
+/// part). No-op when no body reports its load.
+pub fn friction_reaction(
+    step: StepView<'_>,
+    boundary: &BoundarySamples,
+    v_old: &[Vec3],
+    v_new: &[Vec3],
+    loads: &mut BodyLoads,
+) {
+    if !loads.active {
+        return;
+    }
+    let mass = step.rest_density * step.geo.fluid_volume / step.dt;
+    let b = boundary;
+    loads.add_pairs(step.lists, b, |i, nb, sink| {
+        let dv = v_new[i] - v_old[i];
+        if dv == Vec3::ZERO {
+            return;
+        }
+        // The kernel weights W_ik stored in the lists, of friction samples only.
+        let weight = |s: usize, w: f32| {
+            if b.friction_of(s) > 0.0 { w } else { 0.0 }
+        };
+        let pairs = || nb.boundary.iter().zip(nb.boundary_w);
+        let wsum: f32 = pairs().map(|(&s, &w)| weight(s as usize, w)).sum();
+        if wsum > 0.0 {
+            for (&s, &w) in pairs() {
+                let s = s as usize;
+                sink.add(s, dv * (-mass * weight(s, w) / wsum));
+            }
+        }
+    });
 }

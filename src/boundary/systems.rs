@@ -6,7 +6,9 @@ use std::time::Instant;
 use bevy::prelude::*;
 
 use crate::boundary::artificial_viscosity::boundary_artificial_viscosity;
-use crate::boundary::friction::{WallContact, wall_friction};
+use crate::boundary::friction::{
+    FrictionState, WallPush, bounded_friction, friction_reaction, wall_contacts,
+};
 use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
 use crate::config::{ConfigCheck, SphConfig};
 use crate::density::{FluidView, StepView};
@@ -128,97 +130,38 @@ pub fn friction_pass(
     let p = &mut *particles;
     let v = &p.velocity;
     let dt = time_step.dt;
-    let (x, kappa, kappa_v) = (&p.position, &p.kappa, &p.kappa_v);
-    // The wall's normal velocity change on each particle in contact (−1: none): the pressure
-    // push of both solves plus the normal part of the viscous wall drag (which carries much
-    // of the load under a held, very viscous sheet: counting the pressure alone gave half the
-    // normal load and a sheet that crept at 30 mm/s with μ > tan θ). Then its kernel average
-    // over the contact layer, so that the bound follows the wall's normal stress rather than
-    // particle-to-particle noise in the pressure (seen as a quarter of a wall layer below 30 %
-    // of the mean pressure).
+    let step = StepView {
+        lists: &st.lists,
+        geo: &geo,
+        dt,
+        rest_density: p.rest_density(),
+    };
     st.friction_wall_drag.resize(v.len(), Vec3::ZERO);
-    let drag = &st.friction_wall_drag;
-    st.friction_contact.resize(v.len(), WallContact::default());
-    st.lists.par_map(&mut st.friction_contact, |i, nb| {
-        let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
-        let mut push = Vec3::ZERO;
-        for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
-            let b = b as usize;
-            let m = boundary.friction_of(b);
-            if m > 0.0 {
-                n += boundary.normal[b] * w;
-                vw += boundary.velocity[b] * w;
-                mu += m * w;
-                wsum += w;
-                push += geo.periodic.delta(x[i], boundary.position[b]) * (boundary.volume[b] * g);
-            }
-        }
-        if wsum <= 0.0 || n.length_squared() < 1e-12 {
-            return WallContact::default();
-        }
-        // The pressure push of both solves and the normal part of the viscous wall drag.
-        let n = n.normalize();
-        let push = (push * (-dt * (kappa[i] + kappa_v[i]))).dot(n) + drag[i].dot(n).max(0.0);
-        WallContact {
-            normal: n,
-            velocity: vw / wsum,
-            mu: mu / wsum,
-            push: push.max(0.0),
-        }
-    });
-    let contact = &st.friction_contact;
-    let w0 = geo.kernel.w_zero();
-    st.v_tmp.resize(v.len(), Vec3::ZERO);
-    let grip_old = &p.wall_grip;
-    st.grip_tmp.resize(v.len(), 1.0);
-    st.lists.par_map2(&mut st.v_tmp, &mut st.grip_tmp, |i, nb| {
-        let c = contact[i];
-        if c.push < 0.0 {
-            return (v[i], 1.0);
-        }
-        let (mut push, mut weight) = (c.push * w0, w0);
-        for (&j, &w) in nb.fluid.iter().zip(nb.fluid_w) {
-            let pj = contact[j as usize].push;
-            if pj >= 0.0 {
-                push += pj * w;
-                weight += w;
-            }
-        }
-        let (u, grip) = wall_friction(
-            v[i] - c.velocity,
-            c.normal,
-            c.mu,
-            push / weight,
-            drag[i],
-            grip_old[i],
-        );
-        (c.velocity + u, grip)
-    });
+    let push = WallPush {
+        kappa: &p.kappa,
+        kappa_v: &p.kappa_v,
+        drag: &st.friction_wall_drag,
+    };
+    wall_contacts(
+        step,
+        &p.position,
+        &push,
+        &boundary,
+        &mut st.friction_contact,
+    );
+    bounded_friction(
+        step,
+        &st.friction_contact,
+        FrictionState {
+            v,
+            drag: &st.friction_wall_drag,
+            grip: &p.wall_grip,
+        },
+        &mut st.v_tmp,
+        &mut st.grip_tmp,
+    );
     std::mem::swap(&mut p.wall_grip, &mut st.grip_tmp);
-    if st.loads.active {
-        // Reaction of the friction impulse mᵢΔvᵢ, shared among the friction samples by the
-        // same kernel weights that averaged their normals.
-        let mass = p.rest_density() * geo.fluid_volume / time_step.dt;
-        let (b, v_new) = (&*boundary, &st.v_tmp);
-        st.loads.add_pairs(&st.lists, b, |i, nb, sink| {
-            let dv = v_new[i] - v[i];
-            if dv == Vec3::ZERO {
-                return;
-            }
-            // The kernel weights W_ik stored in the lists, of friction samples only.
-            let weight = |s: usize, w: f32| {
-                if b.friction_of(s) > 0.0 { w } else { 0.0 }
-            };
-            let pairs = || nb.boundary.iter().zip(nb.boundary_w);
-            let wsum: f32 = pairs().map(|(&s, &w)| weight(s as usize, w)).sum();
-            if wsum > 0.0 {
-                for (&s, &w) in pairs() {
-                    let s = s as usize;
-                    sink.add(s, dv * (-mass * weight(s, w) / wsum));
-                }
-            }
-        });
-    }
+    friction_reaction(step, &boundary, v, &st.v_tmp, &mut st.loads);
     std::mem::swap(&mut p.velocity, &mut st.v_tmp);
     debug_assert_finite("friction", "velocity", &p.velocity);
     diag.passes.friction += 1;

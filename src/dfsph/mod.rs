@@ -17,10 +17,12 @@
 //! ([`crate::density::StartRates`]), and the density solve warm, from an estimate of its
 //! start errors (the divergence solve's last rates plus gravity) instead of a sweep.
 
+mod readout;
 mod solvers;
 pub mod state;
 pub(crate) mod systems;
 
+pub use readout::{pressure_reaction, pressures};
 pub use state::SolverState;
 
 pub use solvers::{

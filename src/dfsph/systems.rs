@@ -11,7 +11,10 @@ use crate::boundary::adhesion::boundary_adhesion;
 use crate::config::SphConfig;
 use crate::density::{FluidView, StepView};
 use crate::dfsph::state::SolverState;
-use crate::dfsph::{SolverBuffers, SolverInput, Start, solve_density, solve_divergence};
+use crate::dfsph::{
+    SolverBuffers, SolverInput, Start, pressure_reaction, pressures, solve_density,
+    solve_divergence,
+};
 use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
 use crate::fluid::FluidParticles;
 use crate::schedule::SphTimeStep;
@@ -65,24 +68,19 @@ pub fn pressure_pass(
             v_tmp: &mut st.v_tmp,
         },
     );
-    // Eq. 17 and its reaction (eq. 19): the two solves changed vᵢ by
-    // −dt(κᵢ + κᵛᵢ)Σ_k V_k∇W_ik through the samples (both with this step's positions), so
-    // sample k carries mᵢ(κᵢ + κᵛᵢ)V_k∇W_ik.
-    {
-        let (kappa, kappa_v, x) = (&p.kappa, &p.kappa_v, &p.position);
-        let mass = rho0 * geo.fluid_volume;
-        let b = &*boundary;
-        st.loads.add_pairs(&st.lists, b, |i, nb, sink| {
-            let k = mass * (kappa[i] + kappa_v[i]);
-            if k != 0.0 {
-                for (&s, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-                    let s = s as usize;
-                    let d = geo.periodic.delta(x[i], b.position[s]);
-                    sink.add(s, d * (k * b.volume[s] * g));
-                }
-            }
-        });
-    }
+    let step = StepView {
+        lists: &st.lists,
+        geo: &geo,
+        dt: time_step.dt,
+        rest_density: rho0,
+    };
+    pressure_reaction(
+        step,
+        &p.position,
+        (&p.kappa, &p.kappa_v),
+        &boundary,
+        &mut st.loads,
+    );
     if boundary.any_adhesion() {
         st.v_tmp.resize(p.len(), Vec3::ZERO);
         boundary_adhesion(
@@ -105,12 +103,7 @@ pub fn pressure_pass(
         std::mem::swap(&mut p.velocity, &mut st.v_tmp);
         diag.passes.adhesion += 1;
     }
-    // Both solvers apply Δv = −dt Σ V(κᵢ + κⱼ)∇W in one step: the pressure is their sum.
-    p.pressure
-        .par_iter_mut()
-        .zip(p.kappa.par_iter().zip(p.kappa_v.par_iter()))
-        .zip(p.density.par_iter())
-        .for_each(|((pr, (k, kv)), rho)| *pr = (k + kv) * rho * rho / rho0);
+    pressures(&p.kappa, &p.kappa_v, &p.density, rho0, &mut p.pressure);
     debug_assert_finite("pressure", "velocity", &p.velocity);
     debug_assert_finite("pressure", "pressure", &p.pressure);
     st.pending.pressure_iterations = r.iterations;

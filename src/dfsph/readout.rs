@@ -1,0 +1,49 @@
+//! What the solves leave behind: the pressure of each particle and the solves' push on the
+//! boundary samples (the reaction the bodies receive).
+
+use bevy::math::Vec3;
+use rayon::prelude::*;
+
+use crate::boundary::BoundarySamples;
+use crate::coupling::BodyLoads;
+use crate::density::StepView;
+
+/// Eq. 17's reaction (eq. 19) of both solves: they changed vᵢ by −dt(κᵢ + κᵛᵢ)Σ_k V_k∇W_ik
+/// through the samples (with this step's positions `x`), so sample k carries
+/// mᵢ(κᵢ + κᵛᵢ)V_k∇W_ik, added to `loads`. `kappa` is (κ, κᵛ) per particle (m²/s²).
+pub fn pressure_reaction(
+    step: StepView<'_>,
+    x: &[Vec3],
+    kappa: (&[f32], &[f32]),
+    boundary: &BoundarySamples,
+    loads: &mut BodyLoads,
+) {
+    let (kappa, kappa_v) = kappa;
+    let mass = step.particle_mass();
+    let geo = step.geo;
+    loads.add_pairs(step.lists, boundary, |i, nb, sink| {
+        let k = mass * (kappa[i] + kappa_v[i]);
+        if k != 0.0 {
+            for (&s, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+                let s = s as usize;
+                let d = geo.periodic.delta(x[i], boundary.position[s]);
+                sink.add(s, d * (k * boundary.volume[s] * g));
+            }
+        }
+    });
+}
+
+/// Pressures pᵢ = (κᵢ + κᵛᵢ)ρᵢ²/ρ0 (Pa) into `out`: both solvers apply
+/// Δv = −dt Σ V(κᵢ + κⱼ)∇W in one step, so the pressure is their sum.
+pub fn pressures(
+    kappa: &[f32],
+    kappa_v: &[f32],
+    density: &[f32],
+    rest_density: f32,
+    out: &mut [f32],
+) {
+    out.par_iter_mut()
+        .zip(kappa.par_iter().zip(kappa_v.par_iter()))
+        .zip(density.par_iter())
+        .for_each(|((pr, (k, kv)), rho)| *pr = (k + kv) * rho * rho / rest_density);
+}
