@@ -107,42 +107,6 @@ pub fn wall_friction(u: Vec3, n: Vec3, mu: f32, dv_n: f32, drag: Vec3, grip: f32
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn tangential_change_is_bounded_by_mu_times_the_normal_one() {
-        let n = Vec3::Y;
-        let slide = |u: Vec3, mu: f32, dv_n: f32| wall_friction(u, n, mu, dv_n, Vec3::ZERO, 1.0);
-        // A push of 1 m/s, μ = 1: a slip of 0.5 m/s stops (static friction).
-        assert_eq!(slide(Vec3::new(0.5, 0.0, 0.0), 1.0, 1.0), (Vec3::ZERO, 1.0));
-        // A slip of 4 m/s loses μΔvₙ = 1 m/s.
-        let (u, _) = slide(Vec3::new(4.0, 0.2, 0.0), 1.0, 1.0);
-        assert!((u.x - 3.0).abs() < 1e-6 && (u.y - 0.2).abs() < 1e-6);
-        // μ = 0.5, a push of 1 m/s and an approach of 1 m/s left: bound 1 m/s.
-        let (u, _) = slide(Vec3::new(0.0, -1.0, 3.0), 0.5, 1.0);
-        assert!((u.z - 2.0).abs() < 1e-6 && (u.y + 1.0).abs() < 1e-6);
-        // No push, leaving the wall: untouched.
-        let u = Vec3::new(4.0, 1.0, 0.0);
-        assert_eq!(slide(u, 1.0, 0.0).0, u);
-        // A viscous drag of 0.4 m/s against a bound of 1 m/s: the rest, 0.6 m/s, stops a slip
-        // of 0.5 m/s; a drag of 4 m/s is over the bound: no change, the grip drops to ¼.
-        let grip = |drag: f32| {
-            wall_friction(
-                Vec3::new(0.5, 0.0, 0.0),
-                n,
-                1.0,
-                1.0,
-                Vec3::new(-drag, 0.0, 0.0),
-                1.0,
-            )
-        };
-        assert_eq!(grip(0.4), (Vec3::ZERO, 1.0));
-        assert_eq!(grip(4.0), (Vec3::new(0.5, 0.0, 0.0), 0.25));
-    }
-}
-
 /// What pushed each particle against the walls in the step: the stiffnesses of both solves
 /// (κᵢ, κᵛᵢ; their push through a sample k is −dt(κᵢ + κᵛᵢ)V_k∇W_ik, eq. 17) and the viscous
 /// wall drag of the viscosity pass (m/s).
@@ -283,4 +247,40 @@ pub fn friction_reaction(
             }
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tangential_change_is_bounded_by_mu_times_the_normal_one() {
+        let n = Vec3::Y;
+        let slide = |u: Vec3, mu: f32, dv_n: f32| wall_friction(u, n, mu, dv_n, Vec3::ZERO, 1.0);
+        // A push of 1 m/s, μ = 1: a slip of 0.5 m/s stops (static friction).
+        assert_eq!(slide(Vec3::new(0.5, 0.0, 0.0), 1.0, 1.0), (Vec3::ZERO, 1.0));
+        // A slip of 4 m/s loses μΔvₙ = 1 m/s.
+        let (u, _) = slide(Vec3::new(4.0, 0.2, 0.0), 1.0, 1.0);
+        assert!((u.x - 3.0).abs() < 1e-6 && (u.y - 0.2).abs() < 1e-6);
+        // μ = 0.5, a push of 1 m/s and an approach of 1 m/s left: bound 1 m/s.
+        let (u, _) = slide(Vec3::new(0.0, -1.0, 3.0), 0.5, 1.0);
+        assert!((u.z - 2.0).abs() < 1e-6 && (u.y + 1.0).abs() < 1e-6);
+        // No push, leaving the wall: untouched.
+        let u = Vec3::new(4.0, 1.0, 0.0);
+        assert_eq!(slide(u, 1.0, 0.0).0, u);
+        // A viscous drag of 0.4 m/s against a bound of 1 m/s: the rest, 0.6 m/s, stops a slip
+        // of 0.5 m/s; a drag of 4 m/s is over the bound: no change, the grip drops to ¼.
+        let grip = |drag: f32| {
+            wall_friction(
+                Vec3::new(0.5, 0.0, 0.0),
+                n,
+                1.0,
+                1.0,
+                Vec3::new(-drag, 0.0, 0.0),
+                1.0,
+            )
+        };
+        assert_eq!(grip(0.4), (Vec3::ZERO, 1.0));
+        assert_eq!(grip(4.0), (Vec3::new(0.5, 0.0, 0.0), 0.25));
+    }
 }

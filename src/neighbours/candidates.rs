@@ -15,6 +15,8 @@ pub struct Row<'a> {
     pub z: &'a [f32],
 }
 
+/// Gathers the entries of `grid` within √`h2` of `xi` (except `skip`) into the candidates
+/// `(cand, cand_r2)` (indices, squared distances) and returns their number; `rows` from
 /// [`Grid::stencil_rows`], or `None` to walk cell by cell.
 #[inline(always)]
 pub(super) fn gather(

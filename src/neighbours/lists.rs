@@ -38,9 +38,6 @@ pub struct Neighbours<'a> {
     pub boundary_g: &'a [f32],
 }
 
-/// Gathers the entries of `grid` within √`h2` of `xi` (except `skip`) into the candidates
-/// `(cand, cand_r2)` (indices, squared distances) and returns their number; `rows` from
-
 /// One f32 per fluid neighbour pair, laid out like the [`NeighbourLists`] that filled it.
 #[derive(Clone, Debug, Default)]
 pub struct PairValues {
