@@ -1,6 +1,7 @@
 //! Headless harness for tests, benchmarks and tools: an app that steps in exact fixed frames
 //! without a window, with or without rapier, and a runner that steps it to a simulated time.
-//! The crate's own tests, validation and stability suites use it.
+//! The crate's own tests, validation and stability suites use it, and [`pressure_slope`] for
+//! hydrostatic checks.
 
 use std::time::Duration;
 
@@ -69,4 +70,33 @@ pub fn run_until(app: &mut App, seconds: f64) -> Result<(), SphError> {
         }
         app.update();
     }
+}
+
+/// Least-squares slope dp/dy (Pa/m) of `FluidParticles::pressure` over the particles strictly
+/// inside the box `min..max` (m), for hydrostatic checks (ρ0·g at rest), and how many
+/// particles that is; the slope is NaN with fewer than three.
+pub fn pressure_slope(
+    p: &crate::fluid::FluidParticles,
+    min: bevy::math::Vec3,
+    max: bevy::math::Vec3,
+) -> (f64, usize) {
+    let (mut n, mut sy, mut sp, mut syy, mut syp) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+    for (x, &pr) in p.position.iter().zip(&p.pressure) {
+        let inside =
+            x.x > min.x && x.x < max.x && x.z > min.z && x.z < max.z && x.y > min.y && x.y < max.y;
+        if inside {
+            let (y, q) = (x.y as f64, pr as f64);
+            n += 1.0;
+            sy += y;
+            sp += q;
+            syy += y * y;
+            syp += y * q;
+        }
+    }
+    let slope = if n >= 3.0 {
+        (n * syp - sy * sp) / (n * syy - sy * sy)
+    } else {
+        f64::NAN
+    };
+    (slope, n as usize)
 }

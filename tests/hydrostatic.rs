@@ -29,22 +29,15 @@ fn column_app() -> App {
     app
 }
 
+/// The interior pressure slope: particles at least `h` from the walls and the surface.
 fn pressure_slope(p: &FluidParticles, h: f32) -> f64 {
-    let (mut n, mut sy, mut sp, mut syy, mut syp) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
-    for (x, &pr) in p.position.iter().zip(&p.pressure) {
-        let interior =
-            x.x > h && x.x < 0.5 - h && x.z > h && x.z < 0.5 - h && x.y > h && x.y < H - h;
-        if interior {
-            let (y, q) = (x.y as f64, pr as f64);
-            n += 1.0;
-            sy += y;
-            sp += q;
-            syy += y * y;
-            syp += y * q;
-        }
-    }
-    assert!(n > 20.0);
-    (n * syp - sy * sp) / (n * syy - sy * sy)
+    let (slope, inside) = bevy_viscous_sph::testing::pressure_slope(
+        p,
+        Vec3::splat(h),
+        Vec3::new(0.5 - h, H - h, 0.5 - h),
+    );
+    assert!(inside > 20, "{inside} particles inside the column");
+    slope
 }
 
 fn mean_height(p: &FluidParticles) -> f64 {

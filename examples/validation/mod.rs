@@ -166,27 +166,9 @@ pub fn hydrostatic(mode: Mode, log: &dyn Fn(&str)) -> Case {
 
 /// Least-squares slope dp/dy over the particles at least `h` from the walls and the surface.
 fn pressure_slope(p: &FluidParticles, h: f32, tank: Vec3, depth: f32) -> f64 {
-    let (mut n, mut sy, mut sp, mut syy, mut syp) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
-    for (x, &pr) in p.position.iter().zip(&p.pressure) {
-        let inside = x.x > h
-            && x.x < tank.x - h
-            && x.z > h
-            && x.z < tank.z - h
-            && x.y > h
-            && x.y < depth - h;
-        if inside {
-            let (y, q) = (x.y as f64, pr as f64);
-            n += 1.0;
-            sy += y;
-            sp += q;
-            syy += y * y;
-            syp += y * q;
-        }
-    }
-    if n < 3.0 {
-        return f64::NAN;
-    }
-    (n * syp - sy * sp) / (n * syy - sy * sy)
+    let min = Vec3::splat(h);
+    bevy_viscous_sph::testing::pressure_slope(p, min, Vec3::new(tank.x - h, depth - h, tank.z - h))
+        .0
 }
 
 /// Channel L = 1 mm (periodic x and z, plates normal to y), `across` particles between the

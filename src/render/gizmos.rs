@@ -43,51 +43,189 @@ impl SphGizmos {
     }
 }
 
-pub(super) fn draw_gizmos(
-    mut gizmos: Gizmos,
-    settings: Res<SphGizmos>,
-    config: Res<SphConfig>,
-    samples: Res<BoundarySamples>,
-    loads: Query<(&GlobalTransform, &FluidForces)>,
+/// One debug shape of [`debug_shapes`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DebugShape {
+    /// An axis-aligned box: centre and size (m).
+    Box {
+        /// Centre (m).
+        centre: Vec3,
+        /// Size (m).
+        size: Vec3,
+    },
+    /// A line from `a` to `b` (m).
+    Line {
+        /// Start (m).
+        a: Vec3,
+        /// End (m).
+        b: Vec3,
+        /// Whether it belongs to a moving body.
+        moving: bool,
+    },
+    /// An arrow from `a` to `b` (m).
+    Arrow {
+        /// Tail (m).
+        a: Vec3,
+        /// Tip (m).
+        b: Vec3,
+    },
+}
+
+/// The shapes the gizmos draw, into `out` (cleared first): the domain's box; every k-th
+/// boundary sample as a line of half a spacing along its normal, k chosen so that at most
+/// `max_samples` are drawn; an arrow per load at `origins` (the bodies' positions, m) along
+/// its force (N) times the load scale. Non-finite and zero loads are skipped.
+pub fn debug_shapes(
+    settings: &SphGizmos,
+    config: &SphConfig,
+    samples: &BoundarySamples,
+    loads: &[(Vec3, Vec3)],
+    out: &mut Vec<DebugShape>,
 ) {
+    out.clear();
     let d = &config.domain;
     if settings.domain {
-        gizmos.cube(
-            Transform::from_translation(0.5 * (d.min + d.max)).with_scale(d.size()),
-            Color::WHITE,
-        );
+        out.push(DebugShape::Box {
+            centre: 0.5 * (d.min + d.max),
+            size: d.size(),
+        });
     }
     if settings.boundary_samples && !samples.is_empty() {
         let stride = samples.len().div_ceil(settings.max_samples.max(1));
         let len = 0.5 * config.spacing;
         for k in (0..samples.len()).step_by(stride) {
-            let moving = samples.velocity[k] != Vec3::ZERO;
-            let colour = if moving {
-                Color::srgb(1.0, 0.55, 0.1)
-            } else {
-                Color::srgb(0.6, 0.6, 0.6)
-            };
             let x = samples.position[k];
-            gizmos.line(x, x + samples.normal[k] * len, colour);
+            out.push(DebugShape::Line {
+                a: x,
+                b: x + samples.normal[k] * len,
+                moving: samples.velocity[k] != Vec3::ZERO,
+            });
         }
     }
     if settings.body_loads {
+        let finite = || {
+            loads
+                .iter()
+                .filter(|(x, f)| x.is_finite() && f.is_finite() && *f != Vec3::ZERO)
+        };
         let scale = if settings.load_scale > 0.0 {
             settings.load_scale
         } else {
-            let largest = loads
-                .iter()
-                .map(|(_, f)| f.force.length())
-                .filter(|f| f.is_finite())
-                .fold(0.0f32, f32::max);
+            let largest = finite().map(|(_, f)| f.length()).fold(0.0f32, f32::max);
             0.1 * d.size().length() / largest.max(1e-9)
         };
-        for (t, f) in &loads {
-            if !f.force.is_finite() || f.force == Vec3::ZERO {
-                continue;
+        out.extend(finite().map(|&(x, f)| DebugShape::Arrow {
+            a: x,
+            b: x + f * scale,
+        }));
+    }
+}
+
+pub(super) fn draw_gizmos(
+    mut gizmos: Gizmos,
+    settings: Res<SphGizmos>,
+    config: Res<SphConfig>,
+    samples: Res<BoundarySamples>,
+    bodies: Query<(&GlobalTransform, &FluidForces)>,
+    mut loads: Local<Vec<(Vec3, Vec3)>>,
+    mut shapes: Local<Vec<DebugShape>>,
+) {
+    loads.clear();
+    loads.extend(bodies.iter().map(|(t, f)| (t.translation(), f.force)));
+    debug_shapes(&settings, &config, &samples, &loads, &mut shapes);
+    for shape in shapes.iter() {
+        match *shape {
+            DebugShape::Box { centre, size } => gizmos.cube(
+                Transform::from_translation(centre).with_scale(size),
+                Color::WHITE,
+            ),
+            DebugShape::Line { a, b, moving } => gizmos.line(
+                a,
+                b,
+                if moving {
+                    Color::srgb(1.0, 0.55, 0.1)
+                } else {
+                    Color::srgb(0.6, 0.6, 0.6)
+                },
+            ),
+            DebugShape::Arrow { a, b } => {
+                gizmos.arrow(a, b, Color::srgb(0.9, 0.1, 0.1));
             }
-            let x = t.translation();
-            gizmos.arrow(x, x + f.force * scale, Color::srgb(0.9, 0.1, 0.1));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Domain;
+
+    #[test]
+    fn gizmos_show_the_domain_a_share_of_the_samples_and_scaled_loads() {
+        let config = SphConfig {
+            spacing: 0.1,
+            domain: Domain::new(Vec3::ZERO, Vec3::new(3.0, 4.0, 12.0)),
+            ..default()
+        };
+        let mut samples = BoundarySamples::default();
+        for k in 0..1000 {
+            samples.position.push(Vec3::new(k as f32 * 0.01, 0.0, 0.0));
+            samples.normal.push(Vec3::Y);
+            samples
+                .velocity
+                .push(if k % 2 == 0 { Vec3::ZERO } else { Vec3::X });
+            samples.volume.push(1e-3);
+        }
+        let settings = SphGizmos {
+            domain: true,
+            boundary_samples: true,
+            max_samples: 300,
+            body_loads: true,
+            load_scale: 0.0,
+        };
+        let loads = [
+            (Vec3::ONE, Vec3::new(0.0, 200.0, 0.0)),
+            (Vec3::ZERO, Vec3::new(50.0, 0.0, 0.0)),
+            (Vec3::ZERO, Vec3::NAN),
+            (Vec3::ZERO, Vec3::ZERO),
+        ];
+        let mut out = Vec::new();
+        debug_shapes(&settings, &config, &samples, &loads, &mut out);
+        let boxes: Vec<_> = out
+            .iter()
+            .filter(|s| matches!(s, DebugShape::Box { .. }))
+            .collect();
+        assert_eq!(
+            boxes,
+            [&DebugShape::Box {
+                centre: Vec3::new(1.5, 2.0, 6.0),
+                size: Vec3::new(3.0, 4.0, 12.0)
+            }]
+        );
+        let lines = out
+            .iter()
+            .filter(|s| matches!(s, DebugShape::Line { .. }))
+            .count();
+        // Every 4th of 1000 samples: 250, at most 300.
+        assert_eq!(lines, 250);
+        assert!(out.contains(&DebugShape::Line {
+            a: Vec3::ZERO,
+            b: Vec3::new(0.0, 0.05, 0.0),
+            moving: false
+        }));
+        let arrows: Vec<_> = out
+            .iter()
+            .filter_map(|s| match s {
+                DebugShape::Arrow { a, b } => Some((*a, *b)),
+                _ => None,
+            })
+            .collect();
+        // The largest load is a tenth of the domain's diagonal (13 m) long; the rest in scale.
+        assert_eq!(arrows.len(), 2, "{arrows:?}");
+        assert!(((arrows[0].1 - arrows[0].0).length() - 1.3).abs() < 1e-5);
+        assert!(((arrows[1].1 - arrows[1].0).length() - 0.325).abs() < 1e-5);
+        // Off: nothing.
+        debug_shapes(&SphGizmos::default(), &config, &samples, &loads, &mut out);
+        assert!(out.is_empty());
     }
 }

@@ -41,7 +41,7 @@ use crate::config::SphConfig;
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::{FluidMaterial, FluidParticles};
 
-pub use gizmos::SphGizmos;
+pub use gizmos::{DebugShape, SphGizmos, debug_shapes};
 pub use matte::{FluidShading, FluidShadingPlugin};
 pub use particles::{particle_colours, write_particle_mesh};
 pub use surface::{SurfaceMesh, SurfaceSettings};
