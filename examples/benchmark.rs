@@ -13,9 +13,7 @@
 
 mod common;
 
-#[path = "dam_break.rs"]
-#[allow(dead_code)]
-mod dam_break;
+use common::dam_break;
 
 use std::time::Instant;
 

@@ -43,11 +43,11 @@ fn main() {
     });
     let table = stability::table(&outcomes);
     println!("{table}");
-    if let Some(path) = out {
-        if let Err(e) = std::fs::write(&path, &table) {
-            eprintln!("cannot write {path}: {e}");
-            std::process::exit(1);
-        }
+    if let Some(path) = out
+        && let Err(e) = std::fs::write(&path, &table)
+    {
+        eprintln!("cannot write {path}: {e}");
+        std::process::exit(1);
     }
     if outcomes.iter().any(|o| !o.passed()) {
         std::process::exit(1);

@@ -220,10 +220,10 @@ impl SphDiagnostics {
 /// step start and the integration remove non-finite particles, counted in `nan_count`).
 #[inline(always)]
 pub(crate) fn debug_assert_finite<T: Finite>(pass: &str, what: &str, values: &[T]) {
-    if cfg!(debug_assertions) {
-        if let Some(i) = values.iter().position(|x| !x.finite()) {
-            panic!("bevy_viscous_sph: the {pass} pass wrote a non-finite {what} at particle {i}");
-        }
+    if cfg!(debug_assertions)
+        && let Some(i) = values.iter().position(|x| !x.finite())
+    {
+        panic!("bevy_viscous_sph: the {pass} pass wrote a non-finite {what} at particle {i}");
     }
 }
 

@@ -92,7 +92,7 @@ impl KinematicMotion {
                 // Refused before it is stepped: the CFL step follows the body's speed.
                 for (k, w) in points.windows(2).enumerate() {
                     let speed = w[1].1.distance(w[0].1) / (w[1].0 - w[0].0);
-                    if !(speed <= MAX_KINEMATIC_SPEED) {
+                    if speed.is_nan() || speed > MAX_KINEMATIC_SPEED {
                         return Err(format!(
                             "motion Path: points {k} to {} take {speed:.3e} m/s, more than the limit of {MAX_KINEMATIC_SPEED} m/s (MAX_KINEMATIC_SPEED)",
                             k + 1

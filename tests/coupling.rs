@@ -726,10 +726,7 @@ fn a_body_in_air_falls_at_g_and_rests_with_its_weight() {
         (t.y - 0.6).abs() < 0.01,
         "the box is not resting on the floor: {t:?}"
     );
-    assert!(
-        contact[1].y > 0.0 || contact[1].y < 0.0,
-        "no contact force was read"
-    );
+    assert!(contact[1].y.abs() > 0.0, "no contact force was read");
     assert!(
         press_err < 0.005,
         "the box presses with {:?} against {:?}",

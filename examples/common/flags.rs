@@ -108,10 +108,10 @@ impl Flags {
         if !(f.seconds.is_finite() && f.seconds > 0.0) {
             return Err(format!("--seconds must be > 0, got {}", f.seconds));
         }
-        if let Some(s) = f.spacing {
-            if !(s.is_finite() && s > 0.0) {
-                return Err(format!("--spacing must be > 0, got {s}"));
-            }
+        if let Some(s) = f.spacing
+            && !(s.is_finite() && s > 0.0)
+        {
+            return Err(format!("--spacing must be > 0, got {s}"));
         }
         // winit panics without a display: say so once and run headless instead.
         if !f.headless

@@ -12,6 +12,7 @@ use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode, Velo
 use bevy_viscous_sph::prelude::*;
 use bevy_viscous_sph::probes::ProbeSeries;
 
+pub mod dam_break;
 mod flags;
 mod report;
 mod run;

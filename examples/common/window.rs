@@ -165,6 +165,18 @@ pub fn with_surface(app: &mut App, colour: ColourBy) {
     });
 }
 
+/// Boundary colliders without a mesh yet, with their rigid-body type.
+type NewColliders<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static bevy_rapier3d::prelude::Collider,
+        Option<&'static bevy_rapier3d::prelude::RigidBody>,
+    ),
+    (With<SphBoundary>, Without<BodyDrawn>),
+>;
+
 /// Marker: this boundary body has its mesh.
 #[derive(Component)]
 struct BodyDrawn;
@@ -177,14 +189,7 @@ fn draw_bodies(
     mut meshes: ResMut<Assets<Mesh>>,
     mut mats: ResMut<Assets<FluidShading>>,
     statics: Query<(Entity, &StaticBoundary), Without<BodyDrawn>>,
-    colliders: Query<
-        (
-            Entity,
-            &bevy_rapier3d::prelude::Collider,
-            Option<&bevy_rapier3d::prelude::RigidBody>,
-        ),
-        (With<SphBoundary>, Without<BodyDrawn>),
-    >,
+    colliders: NewColliders,
     config: Res<SphConfig>,
 ) {
     use bevy::asset::RenderAssetUsages;
@@ -302,8 +307,7 @@ fn spawn_hud(mut commands: Commands) {
 fn update_hud(
     diag: Res<SphDiagnostics>,
     particles: Res<FluidParticles>,
-    render: Res<FluidRender>,
-    surface: Res<SurfaceTask>,
+    (render, surface): (Res<FluidRender>, Res<SurfaceTask>),
     extra: Option<Res<HudExtra>>,
     mut last: Local<(f64, u64, f32, Option<Instant>)>,
     mut shown: Local<Option<Instant>>,
@@ -426,25 +430,37 @@ fn orbit_camera(
     }
 }
 
+/// What the report is made of.
+#[derive(bevy::ecs::system::SystemParam)]
+struct RunView<'w, 's> {
+    diag: Res<'w, SphDiagnostics>,
+    particles: Res<'w, FluidParticles>,
+    samples: Res<'w, BoundarySamples>,
+    config: Res<'w, SphConfig>,
+    bodies: BodyQuery<'w, 's>,
+    extras: Option<Res<'w, ReportExtras>>,
+}
+
 /// At the end of `--seconds`: writes the report and pauses the simulation; then, once the
 /// view is drawn (at least [`SETTLE_FRAMES`] frames rendered, so that the renderer's
 /// pipelines have compiled, and the fluid surface built if it is shown), takes the
 /// screenshot and exits when it is on disk.
 fn finish(
     mut commands: Commands,
-    flags: Res<Flags>,
-    mut state: ResMut<RunState>,
-    diag: Res<SphDiagnostics>,
-    particles: Res<FluidParticles>,
-    samples: Res<BoundarySamples>,
-    config: Res<SphConfig>,
-    bodies: BodyQuery,
-    extras: Option<Res<ReportExtras>>,
-    render: Res<FluidRender>,
-    surface: Res<SurfaceTask>,
+    (flags, mut state): (Res<Flags>, ResMut<RunState>),
+    run: RunView,
+    (render, surface): (Res<FluidRender>, Res<SurfaceTask>),
     mut time: ResMut<Time<Virtual>>,
     mut exit: MessageWriter<AppExit>,
 ) {
+    let RunView {
+        diag,
+        particles,
+        samples,
+        config,
+        bodies,
+        extras,
+    } = run;
     state.frames += 1;
     if state.frames == SETTLE_FRAMES {
         state.settled = Some(Instant::now());

@@ -710,7 +710,7 @@ pub fn run(key: &str, description: &str) -> Outcome {
         failures.push(format!("{inside_max} particles inside a solid"));
     }
     let speed_bound = 10.0 * (2.0 * G * s.height).sqrt();
-    if !(d.max_speed < speed_bound) {
+    if d.max_speed.partial_cmp(&speed_bound) != Some(std::cmp::Ordering::Less) {
         failures.push(format!(
             "max speed {:.2} m/s ≥ 10·√(2gH) = {speed_bound:.2}",
             d.max_speed
@@ -751,7 +751,8 @@ pub fn run(key: &str, description: &str) -> Outcome {
             let ratio = (l / i) / omega as f64;
             let kept = l / l0;
             for (what, r) in [("angular velocity L/I", ratio), ("angular momentum", kept)] {
-                if !((1.0 - r).abs() <= SPIN_TOLERANCE) {
+                let off = (1.0 - r).abs();
+                if off.is_nan() || off > SPIN_TOLERANCE {
                     failures.push(format!(
                         "{what} at {:.2} % of its start (tolerance {:.0} %)",
                         r * 100.0,
@@ -793,7 +794,7 @@ pub fn run(key: &str, description: &str) -> Outcome {
             format!("dropped {:.3} s", d.dropped_seconds)
         }
         Check::Empty => {
-            if d.steps != 0 || p.len() != 0 {
+            if d.steps != 0 || !p.is_empty() {
                 failures.push("steps ran without particles".into());
             }
             if d.simulated_seconds < s.seconds - 1e-6 {

@@ -102,10 +102,13 @@ pub fn run_all(mode: Mode, log: impl Fn(&str)) -> Vec<Case> {
     run_cases(mode, None, log)
 }
 
+/// Builds and runs one case, logging progress lines.
+type CaseBuilder = fn(Mode, &dyn Fn(&str)) -> Case;
+
 /// Runs the cases whose key (`hydrostatic`, `poiseuille`, `couette`, `power_law`, `cross`,
 /// `cross_implicit`, `dam_break`, `floating`) is `only`, or all.
 pub fn run_cases(mode: Mode, only: Option<&str>, log: impl Fn(&str)) -> Vec<Case> {
-    let cases: [(&str, fn(Mode, &dyn Fn(&str)) -> Case); 8] = [
+    let cases: [(&str, CaseBuilder); 8] = [
         ("hydrostatic", hydrostatic),
         ("poiseuille", poiseuille_newtonian),
         ("couette", couette),

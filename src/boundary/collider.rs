@@ -293,12 +293,12 @@ fn mesh_samples(
         }
     }
     let area = mesh.area();
-    if !(area > 0.0) {
+    if area.is_nan() || area <= 0.0 {
         return Err("the shape's surface has no area".into());
     }
     // Refused before anything is allocated: random packing takes about 0.7 samples per r².
     let expected = 0.7 * area as f64 / (radius as f64 * radius as f64);
-    if !(expected <= MAX_BOUNDARY_SAMPLES as f64) {
+    if expected.is_nan() || expected > MAX_BOUNDARY_SAMPLES as f64 {
         return Err(SampleError::TooLarge(format!(
             "its surface ({area:.3e} m²) would take about {expected:.1e} samples at a sample radius of {radius} m, more than the limit of {MAX_BOUNDARY_SAMPLES:.0e} (MAX_BOUNDARY_SAMPLES): shrink the shape or coarsen the spacing"
         )));

@@ -42,7 +42,7 @@ pub fn coulomb_friction(u: Vec3, n: Vec3, bound: f32) -> Vec3 {
     let un = u.dot(n);
     let ut = u - un * n;
     let t = ut.length();
-    if t <= 1e-12 || !(bound > 0.0) {
+    if t <= 1e-12 || bound.is_nan() || bound <= 0.0 {
         return u;
     }
     if t <= bound {

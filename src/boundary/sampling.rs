@@ -191,7 +191,7 @@ impl StaticBoundary {
         let cells = ((max - min).as_dvec3() / dx as f64 + 2.0 * layers as f64)
             .max(bevy::math::DVec3::ONE)
             .element_product();
-        if !(cells <= MAX_LATTICE_CELLS) {
+        if cells.is_nan() || cells > MAX_LATTICE_CELLS {
             return Err(SphError::TooLarge {
                 what: "lattice cells (MAX_LATTICE_CELLS)",
                 amount: cells,

@@ -58,7 +58,7 @@ impl FluidEmitter {
                 "fluid emitter: velocity {v} must be non-zero along exactly one axis"
             )));
         }
-        if !(self.stop > self.start) {
+        if self.stop.partial_cmp(&self.start) != Some(std::cmp::Ordering::Greater) {
             return Err(SphError::FluidEmitter(format!(
                 "fluid emitter: stop {} must be after start {}",
                 self.stop, self.start

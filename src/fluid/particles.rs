@@ -99,14 +99,14 @@ impl FluidParticles {
     /// Registers `material` (validated) and returns its index.
     pub fn add_material(&mut self, material: FluidMaterial) -> Result<u16, SphError> {
         material.validate()?;
-        if let Some(first) = self.materials.first() {
-            if first.rest_density != material.rest_density {
-                return Err(SphError::param(
-                    "material.rest_density",
-                    material.rest_density as f64,
-                    "all fluids must share one rest density (multiphase is not supported)",
-                ));
-            }
+        if let Some(first) = self.materials.first()
+            && first.rest_density != material.rest_density
+        {
+            return Err(SphError::param(
+                "material.rest_density",
+                material.rest_density as f64,
+                "all fluids must share one rest density (multiphase is not supported)",
+            ));
         }
         if let Some(i) = self.materials.iter().position(|m| *m == material) {
             return Ok(i as u16);

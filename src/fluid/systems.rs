@@ -7,15 +7,19 @@ use crate::diagnostics::SphDiagnostics;
 use crate::fluid::relax::PendingRelaxation;
 use crate::fluid::{FluidBlock, FluidBlockError, FluidBlockSpawned, FluidParticles};
 
+/// Fluid blocks not spawned yet (nor refused), with their placement.
+type NewBlocks<'w, 's> = Query<
+    'w,
+    's,
+    (Entity, &'static FluidBlock, Option<&'static Transform>),
+    (Without<FluidBlockSpawned>, Without<FluidBlockError>),
+>;
+
 /// Turns new [`FluidBlock`]s into particles; a bad block gets [`FluidBlockError`] and a log line.
 pub fn spawn_fluid_blocks(
     mut commands: Commands,
-    blocks: Query<
-        (Entity, &FluidBlock, Option<&Transform>),
-        (Without<FluidBlockSpawned>, Without<FluidBlockError>),
-    >,
-    config: Res<SphConfig>,
-    check: Res<ConfigCheck>,
+    blocks: NewBlocks,
+    (config, check): (Res<SphConfig>, Res<ConfigCheck>),
     mut particles: ResMut<FluidParticles>,
     mut diag: ResMut<SphDiagnostics>,
     mut relax: ResMut<PendingRelaxation>,

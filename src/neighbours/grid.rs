@@ -109,11 +109,11 @@ impl Grid {
     #[inline(always)]
     fn linear(&self, c: [i32; 3]) -> Option<u32> {
         let mut c = c;
-        for a in 0..3 {
+        for (a, ca) in c.iter_mut().enumerate() {
             let n = self.dims[a] as i32;
             if self.periodic[a] {
-                c[a] = c[a].rem_euclid(n);
-            } else if c[a] < 0 || c[a] >= n {
+                *ca = ca.rem_euclid(n);
+            } else if *ca < 0 || *ca >= n {
                 return None;
             }
         }
@@ -211,7 +211,7 @@ impl Grid {
         const SPAN: usize = (2 * R + 1) as usize;
         let c = self.coords(p);
         let n = [self.dims.x as i32, self.dims.y as i32, self.dims.z as i32];
-        if self.periodic[0] && !(n[0] >= 2 * R + 1 && c[0] >= R && c[0] <= n[0] - 1 - R) {
+        if self.periodic[0] && !(n[0] > 2 * R && c[0] >= R && c[0] <= n[0] - 1 - R) {
             return None;
         }
         if (self.periodic[1] && n[1] < 2 * R + 1) || (self.periodic[2] && n[2] < 2 * R + 1) {
@@ -314,8 +314,8 @@ impl Grid {
             let n = self.dims[a] as i32;
             let wraps_all = self.periodic[a] && n < 2 * R + 1;
             let span = if wraps_all { n as usize } else { SPAN };
-            for k in 0..span {
-                offs[a][k] = c[a] + if wraps_all { k as i32 } else { k as i32 - R };
+            for (k, o) in offs[a][..span].iter_mut().enumerate() {
+                *o = c[a] + if wraps_all { k as i32 } else { k as i32 - R };
             }
             count[a] = span;
         }

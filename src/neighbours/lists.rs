@@ -148,8 +148,7 @@ impl NeighbourLists {
                 chunk.fluid_offset.push(0);
                 chunk.boundary_offset.push(0);
                 let mut rows = [(0u32, 0u32); MAX_ROWS];
-                for i in start..end {
-                    let xi = fluid[i];
+                for (i, &xi) in (start..end).zip(&fluid[start..end]) {
                     let c = &mut *chunk;
                     let stencil = fluid_grid.stencil_rows(xi, &mut rows)
                         .map(|k| &rows[..k]);

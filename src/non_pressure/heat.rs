@@ -26,7 +26,7 @@ pub const MAX_HEAT_SUBSTEPS: u32 = 64;
 /// Number of heat sub-steps for a fluid step `dt` (s) at support `h` (m) and largest
 /// diffusivity `a_max` (m²/s); at least 1.
 pub fn heat_substeps(dt: f32, h: f32, a_max: f32) -> u32 {
-    if !(a_max > 0.0) {
+    if a_max.is_nan() || a_max <= 0.0 {
         return 1;
     }
     let limit = HEAT_DT_FACTOR * h * h / a_max;

@@ -13,8 +13,8 @@ use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
 use crate::fluid::FluidParticles;
 use crate::non_pressure::heat::{conduct_heat, diffusivities, heat_substeps};
 use crate::non_pressure::viscosity::{
-    ImplicitSolve, Rheology, ViscousState, WallGrip, friction_wall_drag, implicit_viscosity,
-    strain_rate, viscous_acceleration, viscous_wall_loads,
+    ImplicitOutput, ImplicitSolve, Rheology, ViscousState, WallGrip, friction_wall_drag,
+    implicit_viscosity, strain_rate, viscous_acceleration, viscous_wall_loads,
 };
 use crate::schedule::SphTimeStep;
 
@@ -163,8 +163,10 @@ pub fn viscosity_pass(
                 coarse_correction: config.viscosity_coarse_correction,
             },
             &mut st.implicit,
-            &mut p.viscous_change,
-            &mut p.accel,
+            ImplicitOutput {
+                change: &mut p.viscous_change,
+                v_new: &mut p.accel,
+            },
         );
         st.pending.viscosity_iterations = r.iterations;
         st.pending.viscosity_residual = r.residual;

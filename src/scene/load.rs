@@ -317,12 +317,11 @@ impl Check for SceneBody {
         if let SceneBodyType::Dynamic { density } = self.body {
             positive_value("density", density)?;
         }
-        if let Some(r) = self.rotation {
-            if !(r.angle.is_finite() && r.axis.iter().all(|c| c.is_finite()))
-                || bevy::math::Vec3::from(r.axis).length_squared() < 1e-12
-            {
-                return Err("rotation needs a finite, non-zero axis and a finite angle".into());
-            }
+        if let Some(r) = self.rotation
+            && (!(r.angle.is_finite() && r.axis.iter().all(|c| c.is_finite()))
+                || bevy::math::Vec3::from(r.axis).length_squared() < 1e-12)
+        {
+            return Err("rotation needs a finite, non-zero axis and a finite angle".into());
         }
         if let Some(m) = &self.motion {
             if self.body != SceneBodyType::Kinematic {

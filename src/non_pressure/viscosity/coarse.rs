@@ -149,7 +149,7 @@ fn cholesky(a: &mut [f64], m: usize) -> bool {
     for j in 0..m {
         let row_j = &mut a[j * m..][..m];
         let d = row_j[j] - row_j[..j].iter().map(|v| v * v).sum::<f64>();
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return false;
         }
         row_j[j] = d.sqrt();

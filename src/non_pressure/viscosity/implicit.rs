@@ -58,6 +58,15 @@ pub struct ImplicitResult {
     pub coarse: bool,
 }
 
+/// Where [`implicit_viscosity`] writes: the viscous velocity change per particle (m/s; read
+/// as the next solve's warm start, so it persists between steps) and the new velocities.
+pub struct ImplicitOutput<'a> {
+    /// Viscous velocity change (m/s), in and out.
+    pub change: &'a mut Vec<Vec3>,
+    /// New velocities (m/s).
+    pub v_new: &'a mut [Vec3],
+}
+
 /// Viscous velocity update solved implicitly (backward Euler):
 /// (I + dt·L) v′ = v + dt·g + dt·Σ_k c_ik v_k, written to `v_new`.
 ///
@@ -109,9 +118,12 @@ pub fn implicit_viscosity(
     grip: WallGrip<'_>,
     solve: ImplicitSolve,
     s: &mut ImplicitScratch,
-    warm: &mut Vec<Vec3>,
-    v_new: &mut [Vec3],
+    out: ImplicitOutput<'_>,
 ) -> ImplicitResult {
+    let ImplicitOutput {
+        change: warm,
+        v_new,
+    } = out;
     let StepView {
         lists,
         geo,
@@ -264,7 +276,7 @@ pub fn implicit_viscosity(
         let pq = product(lists, coefficients, dt, p, &s.diagonal, &mut s.q, |i, q| {
             (q, p[i].dot(q) as f64)
         });
-        if !(pq > 0.0) {
+        if pq.is_nan() || pq <= 0.0 {
             break;
         }
         let alpha = (rz / pq) as f32;

@@ -19,7 +19,8 @@ pub use acceleration::{
 };
 pub use coarse::CoarseCorrection;
 pub use implicit::{
-    COARSE_STIFFNESS, ImplicitResult, ImplicitScratch, ImplicitSolve, implicit_viscosity,
+    COARSE_STIFFNESS, ImplicitOutput, ImplicitResult, ImplicitScratch, ImplicitSolve,
+    implicit_viscosity,
 };
 pub use strain_rate::{Rheology, strain_rate};
 
