@@ -22,6 +22,8 @@ pub struct Flags {
     /// `--window WxH`: the window's size in logical pixels (default 1280×720, or 800×450 on
     /// a software renderer, see `window::fit_to_renderer`).
     pub window: Option<(u32, u32)>,
+    /// `--gizmos`: the render plugin's debug gizmos on from the start (`G` toggles them).
+    pub gizmos: bool,
     pub positional: Vec<String>,
 }
 
@@ -33,6 +35,7 @@ const HELP: &str = "flags (every example; `scene` also takes FILE and --export D
   --report PATH       write a JSON report
   --screenshot PATH   windowed: save a PNG at the end, then exit
   --window WxH        windowed: the window's size
+  --gizmos            windowed: debug gizmos on (domain, boundary samples, body loads)
   --export DIR        scene only: VTK particle frames every 1/20 s
   -h, --help          this text";
 
@@ -61,6 +64,7 @@ impl Flags {
             screenshot: None,
             export: None,
             window: None,
+            gizmos: false,
             positional: Vec::new(),
         };
         use lexopt::prelude::*;
@@ -89,6 +93,7 @@ impl Flags {
                 Long("report") => f.report = Some(parser.value().map_err(err)?.into()),
                 Long("screenshot") => f.screenshot = Some(parser.value().map_err(err)?.into()),
                 Long("export") => f.export = Some(parser.value().map_err(err)?.into()),
+                Long("gizmos") => f.gizmos = true,
                 Long("window") => {
                     let v: String = parser.value().map_err(err)?.string().map_err(err)?;
                     let size = v

@@ -110,6 +110,12 @@ pub fn windowed_app(
     });
     add_rapier(&mut app);
     app.add_plugins((SphPlugin::default(), SphRenderPlugin))
+        .insert_resource(SphGizmos {
+            domain: flags.gizmos,
+            boundary_samples: flags.gizmos,
+            body_loads: flags.gizmos,
+            ..default()
+        })
         .add_systems(
             Startup,
             move |mut commands: Commands,

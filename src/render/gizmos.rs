@@ -2,7 +2,7 @@
 
 use bevy::prelude::*;
 
-use crate::boundary::BoundarySamples;
+use crate::boundary::{BoundarySamples, StaticBoundary};
 use crate::config::SphConfig;
 use crate::coupling::FluidForces;
 
@@ -19,8 +19,9 @@ pub struct SphGizmos {
     /// The fluid's force on each body with [`FluidForces`], as an arrow from the body's
     /// origin (red).
     pub body_loads: bool,
-    /// Arrow length per newton (m/N); 0: the largest load is drawn as long as a tenth of the
-    /// domain's diagonal. Default 0.
+    /// Arrow length per newton (m/N); 0: the largest load on a moving body (or on any solid if
+    /// none moves) is drawn as long as a tenth of the domain's diagonal, and no arrow is longer
+    /// (a tank's load, the fluid's whole weight, would otherwise dwarf the bodies'). Default 0.
     pub load_scale: f32,
 }
 
@@ -42,6 +43,11 @@ impl SphGizmos {
         self.domain || self.boundary_samples || self.body_loads
     }
 }
+
+/// The gizmo group of the load arrows: drawn over everything (depth bias −1), since an arrow
+/// starts inside its body.
+#[derive(Default, Reflect, GizmoConfigGroup)]
+pub struct SphLoadGizmos;
 
 /// One debug shape of [`debug_shapes`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -73,13 +79,14 @@ pub enum DebugShape {
 
 /// The shapes the gizmos draw, into `out` (cleared first): the domain's box; every k-th
 /// boundary sample as a line of half a spacing along its normal, k chosen so that at most
-/// `max_samples` are drawn; an arrow per load at `origins` (the bodies' positions, m) along
-/// its force (N) times the load scale. Non-finite and zero loads are skipped.
+/// `max_samples` are drawn; an arrow per load (origin m, force N, whether the solid is static)
+/// along its force times the load scale ([`SphGizmos::load_scale`]). Non-finite and zero loads
+/// are skipped.
 pub fn debug_shapes(
     settings: &SphGizmos,
     config: &SphConfig,
     samples: &BoundarySamples,
-    loads: &[(Vec3, Vec3)],
+    loads: &[(Vec3, Vec3, bool)],
     out: &mut Vec<DebugShape>,
 ) {
     out.clear();
@@ -106,32 +113,47 @@ pub fn debug_shapes(
         let finite = || {
             loads
                 .iter()
-                .filter(|(x, f)| x.is_finite() && f.is_finite() && *f != Vec3::ZERO)
+                .filter(|(x, f, _)| x.is_finite() && f.is_finite() && *f != Vec3::ZERO)
         };
-        let scale = if settings.load_scale > 0.0 {
-            settings.load_scale
+        let longest = 0.1 * d.size().length();
+        let (scale, cap) = if settings.load_scale > 0.0 {
+            (settings.load_scale, f32::INFINITY)
         } else {
-            let largest = finite().map(|(_, f)| f.length()).fold(0.0f32, f32::max);
-            0.1 * d.size().length() / largest.max(1e-9)
+            let largest = |moving_only: bool| {
+                finite()
+                    .filter(|(_, _, fixed)| !(moving_only && *fixed))
+                    .map(|(_, f, _)| f.length())
+                    .fold(0.0f32, f32::max)
+            };
+            let top = match largest(true) {
+                0.0 => largest(false),
+                m => m,
+            };
+            (longest / top.max(1e-9), longest)
         };
-        out.extend(finite().map(|&(x, f)| DebugShape::Arrow {
+        out.extend(finite().map(|&(x, f, _)| DebugShape::Arrow {
             a: x,
-            b: x + f * scale,
+            b: x + (f * scale).clamp_length_max(cap),
         }));
     }
 }
 
 pub(super) fn draw_gizmos(
     mut gizmos: Gizmos,
+    mut arrows: Gizmos<SphLoadGizmos>,
     settings: Res<SphGizmos>,
     config: Res<SphConfig>,
     samples: Res<BoundarySamples>,
-    bodies: Query<(&GlobalTransform, &FluidForces)>,
-    mut loads: Local<Vec<(Vec3, Vec3)>>,
+    bodies: Query<(&GlobalTransform, &FluidForces, Has<StaticBoundary>)>,
+    mut loads: Local<Vec<(Vec3, Vec3, bool)>>,
     mut shapes: Local<Vec<DebugShape>>,
 ) {
     loads.clear();
-    loads.extend(bodies.iter().map(|(t, f)| (t.translation(), f.force)));
+    loads.extend(
+        bodies
+            .iter()
+            .map(|(t, f, fixed)| (t.translation(), f.force, fixed)),
+    );
     debug_shapes(&settings, &config, &samples, &loads, &mut shapes);
     for shape in shapes.iter() {
         match *shape {
@@ -149,7 +171,7 @@ pub(super) fn draw_gizmos(
                 },
             ),
             DebugShape::Arrow { a, b } => {
-                gizmos.arrow(a, b, Color::srgb(0.9, 0.1, 0.1));
+                arrows.arrow(a, b, Color::srgb(0.9, 0.1, 0.1));
             }
         }
     }
@@ -184,10 +206,12 @@ mod tests {
             load_scale: 0.0,
         };
         let loads = [
-            (Vec3::ONE, Vec3::new(0.0, 200.0, 0.0)),
-            (Vec3::ZERO, Vec3::new(50.0, 0.0, 0.0)),
-            (Vec3::ZERO, Vec3::NAN),
-            (Vec3::ZERO, Vec3::ZERO),
+            (Vec3::ONE, Vec3::new(0.0, 200.0, 0.0), false),
+            (Vec3::ZERO, Vec3::new(50.0, 0.0, 0.0), false),
+            (Vec3::ZERO, Vec3::NAN, false),
+            (Vec3::ZERO, Vec3::ZERO, false),
+            // A tank holding the fluid's weight: capped at the longest arrow, not the scale.
+            (Vec3::ZERO, Vec3::new(0.0, -1e5, 0.0), true),
         ];
         let mut out = Vec::new();
         debug_shapes(&settings, &config, &samples, &loads, &mut out);
@@ -220,10 +244,13 @@ mod tests {
                 _ => None,
             })
             .collect();
-        // The largest load is a tenth of the domain's diagonal (13 m) long; the rest in scale.
-        assert_eq!(arrows.len(), 2, "{arrows:?}");
-        assert!(((arrows[0].1 - arrows[0].0).length() - 1.3).abs() < 1e-5);
-        assert!(((arrows[1].1 - arrows[1].0).length() - 0.325).abs() < 1e-5);
+        // The largest load on a moving body is a tenth of the domain's diagonal (13 m) long;
+        // the rest in scale, the tank's capped at that length.
+        assert_eq!(arrows.len(), 3, "{arrows:?}");
+        let len = |k: usize| (arrows[k].1 - arrows[k].0).length();
+        assert!((len(0) - 1.3).abs() < 1e-5, "{}", len(0));
+        assert!((len(1) - 0.325).abs() < 1e-5, "{}", len(1));
+        assert!((len(2) - 1.3).abs() < 1e-4, "{}", len(2));
         // Off: nothing.
         debug_shapes(&SphGizmos::default(), &config, &samples, &loads, &mut out);
         assert!(out.is_empty());

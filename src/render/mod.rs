@@ -41,7 +41,7 @@ use crate::config::SphConfig;
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::{FluidMaterial, FluidParticles};
 
-pub use gizmos::{DebugShape, SphGizmos, debug_shapes};
+pub use gizmos::{DebugShape, SphGizmos, SphLoadGizmos, debug_shapes};
 pub use matte::{FluidShading, FluidShadingPlugin};
 pub use particles::{particle_colours, write_particle_mesh};
 pub use surface::{SurfaceMesh, SurfaceSettings};
@@ -244,6 +244,13 @@ impl Plugin for SphRenderPlugin {
             .init_resource::<FluidRender>()
             .init_resource::<SphGizmos>()
             .init_resource::<SurfaceTask>()
+            .insert_gizmo_config(
+                SphLoadGizmos,
+                GizmoConfig {
+                    depth_bias: -1.0,
+                    ..default()
+                },
+            )
             .add_systems(Startup, spawn_fluid_meshes)
             .add_systems(
                 PostUpdate,
