@@ -35,7 +35,7 @@
 //! | `Coupling` | [`coupling`] | loads on bodies (eq. 20–21), the added-mass predictor, kinematic bodies |
 //!
 //! Around them: [`plugin`] and [`schedule`] (the plugin, its sets and time step), [`config`],
-//! [`diagnostics`], [`error`], [`scene`], [`probes`], [`export`], [`snapshot`], [`reference`]
+//! [`diagnostics`], [`error`], [`scene`], [`probes`], [`export`], [`snapshot`], [`reference`](mod@reference)
 //! (analytic solutions), [`kernel`], [`testing`].
 //!
 //! Drawing (feature `render`): `render::SphRenderPlugin` shows the fluid as particles in one

@@ -139,8 +139,7 @@ pub fn debug_shapes(
 }
 
 pub(super) fn draw_gizmos(
-    mut gizmos: Gizmos,
-    mut arrows: Gizmos<SphLoadGizmos>,
+    (mut gizmos, mut arrows): (Gizmos, Gizmos<SphLoadGizmos>),
     settings: Res<SphGizmos>,
     config: Res<SphConfig>,
     samples: Res<BoundarySamples>,
