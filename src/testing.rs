@@ -22,28 +22,36 @@ pub const FRAME: f64 = 1.0 / 40.0;
 /// `MinimalPlugins`, `TransformPlugin`, `config`, and [`SphPlugin`] in `FixedUpdate`, with one
 /// fixed frame of [`FRAME`] per `app.update()`.
 pub fn headless_app(config: SphConfig) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin))
-        .insert_resource(config)
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .add_plugins(SphPlugin::default());
+    let mut app = fixed_frames(config, FRAME);
+    app.add_plugins(SphPlugin::default());
     app
 }
 
 /// [`headless_app`] with rapier stepping in `FixedUpdate` at the same frame (one substep).
 pub fn headless_app_with_rapier(config: SphConfig) -> App {
+    headless_app_with_rapier_at(config, FRAME)
+}
+
+/// [`headless_app_with_rapier`] with fixed frames of `frame` seconds (the examples use 1/60 s).
+pub fn headless_app_with_rapier_at(config: SphConfig, frame: f64) -> App {
+    let mut app = fixed_frames(config, frame);
+    app.insert_resource(TimestepMode::Fixed {
+        dt: frame as f32,
+        substeps: 1,
+    })
+    .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
+    .add_plugins(SphPlugin::default());
+    app
+}
+
+/// `MinimalPlugins`, `TransformPlugin` and `config`, one fixed frame of `frame` seconds per
+/// `app.update()`.
+fn fixed_frames(config: SphConfig, frame: f64) -> App {
     let mut app = App::new();
     app.add_plugins((MinimalPlugins, TransformPlugin))
         .insert_resource(config)
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .insert_resource(TimestepMode::Fixed {
-            dt: FRAME as f32,
-            substeps: 1,
-        })
-        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-        .add_plugins(SphPlugin::default());
+        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(frame)))
+        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
     app
 }
 

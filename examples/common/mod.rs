@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode, Velocity};
 use bevy_viscous_sph::prelude::*;
 use bevy_viscous_sph::probes::ProbeSeries;

@@ -55,16 +55,9 @@ pub fn run_example(app: App, example: &str, flags: &Flags) {
 /// Fixed step of the examples (s).
 pub const FRAME: f64 = 1.0 / 60.0;
 
-/// A headless app (MinimalPlugins) stepping the fluid by exact fixed frames.
+/// A headless app (MinimalPlugins) stepping the fluid and rapier by exact fixed frames.
 pub fn headless_app(config: SphConfig) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin))
-        .insert_resource(config)
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
-    add_rapier(&mut app);
-    app.add_plugins(SphPlugin::default());
-    app
+    bevy_viscous_sph::testing::headless_app_with_rapier_at(config, FRAME)
 }
 
 /// Runs a headless app until `flags.seconds` are simulated, printing progress with an ETA,
