@@ -227,7 +227,7 @@ pub fn friction_reaction(
     if !loads.active {
         return;
     }
-    let mass = step.rest_density * step.geo.fluid_volume / step.dt;
+    let mass = step.particle_mass() / step.dt;
     let b = boundary;
     loads.add_pairs(step.lists, b, |i, nb, sink| {
         let dv = v_new[i] - v_old[i];

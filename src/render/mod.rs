@@ -327,6 +327,15 @@ fn spawn_fluid_meshes(
     }
 }
 
+/// Inherited (drawn) when `shown`, else hidden.
+fn shown_if(shown: bool) -> Visibility {
+    if shown {
+        Visibility::Inherited
+    } else {
+        Visibility::Hidden
+    }
+}
+
 fn update_particle_mesh(
     render: Res<FluidRender>,
     particles: Res<FluidParticles>,
@@ -339,11 +348,7 @@ fn update_particle_mesh(
         return;
     };
     let shown = render.style == RenderStyle::Particles && !particles.is_empty();
-    visibility.set_if_neq(if shown {
-        Visibility::Inherited
-    } else {
-        Visibility::Hidden
-    });
+    visibility.set_if_neq(shown_if(shown));
     if !shown {
         return;
     }
@@ -374,11 +379,7 @@ fn update_surface(
         return;
     };
     let enabled = render.style == RenderStyle::Surface;
-    visibility.set_if_neq(if enabled && task.triangles > 0 {
-        Visibility::Inherited
-    } else {
-        Visibility::Hidden
-    });
+    visibility.set_if_neq(shown_if(enabled && task.triangles > 0));
     if let Some(t) = &task.task {
         if !t.is_finished() {
             return;
