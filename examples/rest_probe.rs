@@ -3,7 +3,8 @@
 //! measurement tool for the quiet-rest work (see `docs/quiet_rest.md`), headless, no window.
 //!
 //! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
-//! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]`
+//! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
+//! [--walls]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -17,7 +18,8 @@
 //!   horizontal speed;
 //! - `--tolerance F`: θ of both solvers (default 0.1 %), `--max-error-factor F` the largest
 //!   per-particle error over θ at convergence (default 100);
-//! - `--periodic`: periodic along x and z, so the tank is a floor (and a ceiling) only.
+//! - `--periodic`: periodic along x and z, so the tank is a floor (and a ceiling) only;
+//! - `--walls`: `SphConfig::wall_constraints` on (the tank's samples as density constraints).
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's largest drift, and the mean pressure of the interior
@@ -46,6 +48,7 @@ struct Options {
     max_error_factor: f32,
     periodic: bool,
     layers: bool,
+    walls: bool,
 }
 
 fn options() -> Options {
@@ -60,6 +63,7 @@ fn options() -> Options {
         max_error_factor: SphConfig::default().max_error_factor,
         periodic: false,
         layers: false,
+        walls: false,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -79,11 +83,12 @@ fn options() -> Options {
             "--width" => o.width = value(i) as f32,
             "--tolerance" => o.tolerance = value(i) as f32,
             "--max-error-factor" => o.max_error_factor = value(i) as f32,
-            flag @ ("--honey" | "--trace" | "--periodic" | "--layers") => {
+            flag @ ("--honey" | "--trace" | "--periodic" | "--layers" | "--walls") => {
                 let slot = match flag {
                     "--honey" => &mut o.honey,
                     "--trace" => &mut o.trace,
                     "--periodic" => &mut o.periodic,
+                    "--walls" => &mut o.walls,
                     _ => &mut o.layers,
                 };
                 *slot = true;
@@ -92,7 +97,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls]"
                 );
                 std::process::exit(0);
             }
@@ -155,6 +160,7 @@ fn main() {
         density_tolerance: o.tolerance,
         divergence_tolerance: o.tolerance,
         max_error_factor: o.max_error_factor,
+        wall_constraints: o.walls,
         ..default()
     };
     let mut app = App::new();
@@ -163,8 +169,13 @@ fn main() {
         .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
         .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
         .add_plugins(SphPlugin::default());
-    app.world_mut()
-        .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+    let tank_entity = app
+        .world_mut()
+        .spawn((
+            StaticBoundary::tank(Vec3::ZERO, tank),
+            FluidForces::default(),
+        ))
+        .id();
     app.world_mut().spawn(FluidBlock::new(
         Vec3::ZERO,
         Vec3::new(tank.x, DEPTH, tank.z),
@@ -174,6 +185,7 @@ fn main() {
     let (mut max_speed, mut max_median, mut drift) = (0.0f32, 0.0f32, 0.0f32);
     let mut surface0 = None;
     let (mut low, mut high, mut frames) = ((0.0, 0.0), (0.0, 0.0), 0);
+    let mut load = 0.0f64;
     let mut speeds = Vec::new();
     let started = std::time::Instant::now();
     loop {
@@ -236,6 +248,10 @@ fn main() {
                 slab_pressure(p, 0.7, dx, o.width, o.periodic),
             );
             low = (low.0 + l.0, low.1 + l.1);
+            load += app
+                .world()
+                .get::<FluidForces>(tank_entity)
+                .map_or(0.0, |f| f.force.y as f64);
             high = (high.0 + h.0, high.1 + h.1);
             frames += 1;
         }
@@ -247,6 +263,8 @@ fn main() {
     let p = app.world().resource::<FluidParticles>();
     let f = frames as f64;
     let (low, high) = ((low.0 / f, low.1 / f), (high.0 / f, high.1 / f));
+    let weight = p.len() as f64 * (dx as f64).powi(3) * p.rest_density() as f64 * 9.81;
+    let load = -load / f;
     println!(
         "{} particles, Δ = {dx} m, {} steps in {:.1} s wall, {:.2} density iterations per step",
         p.len(),
@@ -262,11 +280,12 @@ fn main() {
         drift / DEPTH * 100.0
     );
     println!(
-        "last second: p(0.3) = {:.0} Pa ({:+.2} % of ρ0·g·depth), p(0.7) = {:.0} Pa ({:+.2} %); escaped {}, non-finite {}",
+        "last second: p(0.3) = {:.0} Pa ({:+.2} % of ρ0·g·depth), p(0.7) = {:.0} Pa ({:+.2} %), tank load {load:.1} N ({:+.2} % of the weight); escaped {}, non-finite {}",
         low.0,
         (low.0 / low.1 - 1.0) * 100.0,
         high.0,
         (high.0 / high.1 - 1.0) * 100.0,
+        (load / weight - 1.0) * 100.0,
         d.escaped,
         d.nan_count
     );

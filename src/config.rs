@@ -117,6 +117,13 @@ pub struct SphConfig {
     /// deeper overlaps (particles spawned into each other, violent impacts) are relaxed over
     /// several steps instead of in one explosive push.
     pub max_density_correction: f32,
+    /// Samples of static lattice walls ([`crate::StaticBoundary`] with
+    /// [`crate::boundary::BoundarySampling::Lattice`]) take part in both pressure solves as
+    /// density constraints of their own, with their own stiffness (Band et al. 2018's
+    /// pressure boundaries in DFSPH form, see [`crate::dfsph::walls`]), instead of mirroring
+    /// each fluid particle's (Akinci et al. 2012). Default off. Collider samples keep the
+    /// mirrored term either way.
+    pub wall_constraints: bool,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,
     /// Most iterations of the density solve; default 100.
@@ -159,6 +166,7 @@ impl Default for SphConfig {
             divergence_tolerance: 1.0e-3,
             max_error_factor: 100.0,
             max_density_correction: 0.05,
+            wall_constraints: false,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,
             max_divergence_iterations: 100,

@@ -158,6 +158,9 @@ pub struct FluidSnapshot {
     kappa_v: Vec<f32>,
     wall_grip: Vec<f32>,
     viscous_change: Vec<[f32; 3]>,
+    /// κ_k of the wall constraints per boundary sample (empty without them).
+    #[serde(default)]
+    wall_kappa: Vec<f32>,
 }
 
 fn arrays(v: &[Vec3]) -> Vec<[f32; 3]> {
@@ -203,6 +206,7 @@ impl FluidSnapshot {
             kappa_v: p.kappa_v.clone(),
             wall_grip: p.wall_grip.clone(),
             viscous_change: arrays(&p.viscous_change),
+            wall_kappa: state.walls.stiffness().to_vec(),
         })
     }
 
@@ -291,6 +295,7 @@ impl FluidSnapshot {
             ("kappa", &self.kappa),
             ("kappa_v", &self.kappa_v),
             ("wall_grip", &self.wall_grip),
+            ("wall_kappa", &self.wall_kappa),
         ];
         for (field, values) in floats {
             if let Some(index) = values.iter().position(|v| !v.is_finite()) {
@@ -371,6 +376,7 @@ impl FluidSnapshot {
             state.ensure(&config);
             state.max_speed = self.max_speed;
             state.steps_since_sort = self.steps_since_sort;
+            state.walls.restore_stiffness(self.wall_kappa.clone());
         }
         {
             let mut diag = world.resource_mut::<SphDiagnostics>();

@@ -111,3 +111,141 @@ fn hydrostatic_column_at_rest() {
     );
     assert_clean(&app);
 }
+
+/// Water (ν = 1e-6 m²/s) 1 m deep at rest in a closed 1 × 1.5 × 1 m tank of lattice walls,
+/// Δ = 0.1 m, dt = 5 ms, for 2 s: the speeds (median of each frame, then its largest and its
+/// mean over 0.5–2 s), the free surface's drift and the tank's load.
+fn water_at_rest(wall_constraints: bool) -> (f32, f32, f32, f32) {
+    let (dx, depth) = (0.1f32, 1.0f32);
+    let tank = Vec3::new(1.0, 1.5, 1.0);
+    let config = SphConfig {
+        spacing: dx,
+        domain: Domain::new(Vec3::ZERO, tank),
+        min_dt: 5.0e-3,
+        max_dt: 5.0e-3,
+        wall_constraints,
+        ..default()
+    };
+    let mut app = build_app(config);
+    let walls = app
+        .world_mut()
+        .spawn((
+            StaticBoundary::tank(Vec3::ZERO, tank),
+            FluidForces::default(),
+        ))
+        .id();
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(tank.x, depth, tank.z),
+        FluidMaterial::water(),
+    ));
+    start(&mut app);
+    let top = |p: &FluidParticles| p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
+    let surface0 = top(&particles(&app));
+    let (mut max_median, mut sum_median, mut frames, mut drift) = (0.0f32, 0.0f32, 0, 0.0f32);
+    let mut load = 0.0f32;
+    while diagnostics(&app).simulated_seconds < 2.0 - 1e-9 {
+        app.update();
+        if diagnostics(&app).simulated_seconds < 0.5 {
+            continue;
+        }
+        let p = particles(&app);
+        let mut speeds: Vec<f32> = p.velocity.iter().map(|v| v.length()).collect();
+        speeds.sort_by(f32::total_cmp);
+        let median = speeds[speeds.len() / 2];
+        max_median = max_median.max(median);
+        sum_median += median;
+        frames += 1;
+        drift = drift.max((top(&p) - surface0).abs());
+        load += -app.world().get::<FluidForces>(walls).unwrap().force.y;
+    }
+    let p = particles(&app);
+    let weight = p.len() as f32 * dx.powi(3) * 1000.0 * 9.81;
+    assert_clean(&app);
+    (
+        max_median,
+        sum_median / frames as f32,
+        drift,
+        (load / frames as f32 - weight) / weight,
+    )
+}
+
+/// Lattice wall samples as density constraints (`SphConfig::wall_constraints`) against
+/// Akinci's mirrored wall term, on water at rest (issue 16, cause A of docs/quiet_rest.md):
+/// with them the particles beside the walls are held and the column does not sink into the
+/// walls. Measured: the median speed over 0.5–2 s 281 → 86 mm/s on average (largest 324 →
+/// 100 mm/s), the surface drift 53 → 19 mm, the tank's load +0.02 % and +0.05 % of the
+/// weight. Asserted: the mean median speed at most half of the mirrored term's, the surface
+/// drift at most half, the tank's load the water's weight within 0.5 % both ways (with the
+/// constraints their reaction is part of it). The
+/// still-moving column is issue 16's open part (the cubic lattice under pressure buckles,
+/// cause B), so no absolute bound on the speeds here.
+#[test]
+fn wall_constraints_keep_water_at_rest_better_than_the_mirrored_wall() {
+    let (max_a, mean_a, drift_a, load_a) = water_at_rest(false);
+    let (max_c, mean_c, drift_c, load_c) = water_at_rest(true);
+    println!(
+        "water at rest, 0.5–2 s: median speed largest {:.1} → {:.1} mm/s, mean {:.1} → {:.1} mm/s; surface drift {:.1} → {:.1} mm; tank load {:+.3} % → {:+.3} % of the weight (mirrored wall term → wall constraints)",
+        max_a * 1e3,
+        max_c * 1e3,
+        mean_a * 1e3,
+        mean_c * 1e3,
+        drift_a * 1e3,
+        drift_c * 1e3,
+        load_a * 100.0,
+        load_c * 100.0
+    );
+    assert!(
+        mean_c <= 0.5 * mean_a,
+        "median speed {mean_c} against {mean_a}"
+    );
+    assert!(
+        drift_c <= 0.5 * drift_a,
+        "surface drift {drift_c} against {drift_a}"
+    );
+    assert!(load_a.abs() <= 5.0e-3, "tank load {load_a}");
+    assert!(load_c.abs() <= 5.0e-3, "tank load {load_c}");
+}
+
+/// A lattice block that fills a closed tank of lattice walls: with
+/// `SphConfig::wall_constraints` every wall sample beside the fluid reads the rest density
+/// (its fluid part Σᵢ V W_ki plus its static part ψ_k is 1 within 1e-4: the fluid's lattice
+/// volume Δ³ reads 0.99997 of the walls' 1/ΣW). Measured: 4.2e-6 at worst over the 292
+/// face samples; the edge and corner samples, with fluid only diagonally in reach, fall below
+/// the diagonal's floor and take no part.
+#[test]
+fn wall_samples_beside_a_full_lattice_read_the_rest_density() {
+    let (dx, tank) = (0.05f32, Vec3::new(0.4, 0.3, 0.35));
+    let config = SphConfig {
+        spacing: dx,
+        domain: Domain::new(Vec3::ZERO, tank),
+        gravity: Vec3::ZERO,
+        wall_constraints: true,
+        ..default()
+    };
+    let mut app = build_app(config);
+    app.world_mut()
+        .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+    app.world_mut()
+        .spawn(FluidBlock::new(Vec3::ZERO, tank, FluidMaterial::water()));
+    start(&mut app);
+    let state = app
+        .world()
+        .resource::<bevy_viscous_sph::dfsph::SolverState>();
+    let errors: Vec<f32> = state.walls.start_errors().map(|(_, e)| e).collect();
+    let worst = errors.iter().copied().fold(0.0f32, |m, e| m.max(e.abs()));
+    println!(
+        "{} wall samples beside the fluid, largest |ρ_k/ρ0 − 1| {worst:.2e}",
+        errors.len()
+    );
+    // Faces of 8×6, 8×7 and 6×7 samples on both sides.
+    assert!(
+        errors.len() >= 2 * (8 * 6 + 8 * 7 + 6 * 7),
+        "{} samples",
+        errors.len()
+    );
+    assert!(
+        worst <= 1.0e-4,
+        "a wall sample reads {worst} off the rest density"
+    );
+}

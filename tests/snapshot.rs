@@ -46,7 +46,17 @@ fn empty_tank(material: FluidMaterial) -> App {
 /// `frames` frames, and does the same from the checkpoint in a new app; returns both runs'
 /// particles and the number of steps the resumed part took.
 fn resume(material: FluidMaterial, frames: usize) -> (FluidParticles, FluidParticles, u64, u64) {
+    resume_with(material, frames, false)
+}
+
+/// [`resume`] with `SphConfig::wall_constraints` set as `walls` in both apps.
+fn resume_with(
+    material: FluidMaterial,
+    frames: usize,
+    walls: bool,
+) -> (FluidParticles, FluidParticles, u64, u64) {
     let mut a = small_dam_break(material, 0.0);
+    a.world_mut().resource_mut::<SphConfig>().wall_constraints = walls;
     start(&mut a);
     run_until(&mut a, 0.4);
     let text = FluidSnapshot::capture(a.world())
@@ -61,6 +71,7 @@ fn resume(material: FluidMaterial, frames: usize) -> (FluidParticles, FluidParti
 
     let snapshot = FluidSnapshot::from_ron(&text).expect("read back");
     let mut b = empty_tank(material);
+    b.world_mut().resource_mut::<SphConfig>().wall_constraints = walls;
     b.update();
     snapshot.restore(b.world_mut()).expect("restore");
     assert_eq!(diagnostics(&b).steps, steps_before);
@@ -102,6 +113,14 @@ fn assert_identical(name: &str, a: &FluidParticles, b: &FluidParticles, steps: u
 fn a_water_run_resumes_bit_identically() {
     let (a, b, steps, _) = resume(FluidMaterial::water(), 12);
     assert_identical("water", &a, &b, steps);
+}
+
+/// Water with the lattice walls as density constraints: their stiffnesses (the density
+/// solve's warm start) are in the snapshot too, so the resumed run is the same bit for bit.
+#[test]
+fn a_run_with_wall_constraints_resumes_bit_identically() {
+    let (a, b, steps, _) = resume_with(FluidMaterial::water(), 12, true);
+    assert_identical("wall constraints", &a, &b, steps);
 }
 
 /// A shear-thinning fluid stiff enough for the implicit viscosity solve (its warm start is

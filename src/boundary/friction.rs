@@ -108,8 +108,9 @@ pub fn wall_friction(u: Vec3, n: Vec3, mu: f32, dv_n: f32, drag: Vec3, grip: f32
 }
 
 /// What pushed each particle against the walls in the step: the stiffnesses of both solves
-/// (κᵢ, κᵛᵢ; their push through a sample k is −dt(κᵢ + κᵛᵢ)V_k∇W_ik, eq. 17) and the viscous
-/// wall drag of the viscosity pass (m/s).
+/// (κᵢ, κᵛᵢ and the samples' κ_k, κᵛ_k; their push through a sample k is
+/// −dt((κᵢ + κᵛᵢ)V_k + (κ_k + κᵛ_k)V)∇W_ik, eq. 17) and the viscous wall drag of the viscosity
+/// pass (m/s).
 pub struct WallPush<'a> {
     /// κᵢ of the density solve (m²/s²).
     pub kappa: &'a [f32],
@@ -117,6 +118,9 @@ pub struct WallPush<'a> {
     pub kappa_v: &'a [f32],
     /// The viscous wall drag's velocity change (m/s).
     pub drag: &'a [Vec3],
+    /// κ_k + κᵛ_k of each wall sample that is a density constraint (0 for the others; empty:
+    /// none), see [`crate::dfsph::walls`] (m²/s²).
+    pub wall_kappa: &'a [f32],
 }
 
 /// Each particle's [`WallContact`] with the friction walls (samples with μ > 0) in its support,
@@ -136,7 +140,7 @@ pub fn wall_contacts(
     out.resize(x.len(), WallContact::default());
     step.lists.par_map(out, |i, nb| {
         let (mut n, mut vw, mut mu, mut wsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
-        let mut through = Vec3::ZERO;
+        let (mut through, mut through_walls) = (Vec3::ZERO, Vec3::ZERO);
         for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
             let b = b as usize;
             let m = boundary.friction_of(b);
@@ -145,8 +149,11 @@ pub fn wall_contacts(
                 vw += boundary.velocity[b] * w;
                 mu += m * w;
                 wsum += w;
-                through +=
-                    geo.periodic.delta(x[i], boundary.position[b]) * (boundary.volume[b] * g);
+                let d = geo.periodic.delta(x[i], boundary.position[b]);
+                through += d * (boundary.volume[b] * g);
+                if let Some(&kb) = push.wall_kappa.get(b) {
+                    through_walls += d * (kb * g);
+                }
             }
         }
         if wsum <= 0.0 || n.length_squared() < 1e-12 {
@@ -154,6 +161,7 @@ pub fn wall_contacts(
         }
         let n = n.normalize();
         let normal_change = (through * (-dt * (push.kappa[i] + push.kappa_v[i]))).dot(n)
+            + (through_walls * (-dt * geo.fluid_volume)).dot(n)
             + push.drag[i].dot(n).max(0.0);
         WallContact {
             normal: n,

@@ -35,6 +35,10 @@ pub struct BoundaryBody {
     pub adhesion: f32,
     /// Fixed surface temperature (K) seen by the heat pass; `None`: insulated.
     pub temperature: Option<f32>,
+    /// Whether its samples continue the fluid's lattice ([`crate::StaticBoundary`] sampled
+    /// as [`crate::boundary::BoundarySampling::Lattice`]): such samples are density
+    /// constraints of the pressure solves ([`crate::dfsph::walls`]).
+    pub lattice: bool,
     /// Force and torque (about the centre of mass) of the fluid on the body in the last step
     /// (N, N·m), eq. 20–21.
     pub force: Vec3,
@@ -192,6 +196,9 @@ pub struct BoundarySamples {
     pub bodies: Vec<BoundaryBody>,
     /// Set when samples were added, removed or moved: the boundary grid is rebuilt.
     pub(crate) dirty: bool,
+    /// Counts the additions and removals of bodies (the sample layout), so that what is
+    /// computed once per layout (the wall constraints' fluid shares) knows when to redo it.
+    pub(crate) layout: u64,
 }
 
 impl BoundarySamples {
@@ -290,6 +297,7 @@ impl BoundarySamples {
             artificial_viscosity: 0.0,
             adhesion: 0.0,
             temperature: None,
+            lattice: false,
             force: Vec3::ZERO,
             torque: Vec3::ZERO,
             report: kind != BodyKind::Static,
@@ -305,6 +313,7 @@ impl BoundarySamples {
             applied_torque: Vec3::ZERO,
         });
         self.dirty = true;
+        self.layout += 1;
         body as usize
     }
 
@@ -330,6 +339,7 @@ impl BoundarySamples {
             body.samples = body.samples.start - n..body.samples.end - n;
         }
         self.dirty = true;
+        self.layout += 1;
     }
 
     /// Places the samples of every moving body at its current pose, with the body's velocity

@@ -9,7 +9,7 @@ use crate::boundary::artificial_viscosity::boundary_artificial_viscosity;
 use crate::boundary::friction::{
     FrictionState, WallPush, bounded_friction, friction_reaction, wall_contacts,
 };
-use crate::boundary::{BodyKind, BoundarySamples, StaticBoundary};
+use crate::boundary::{BodyKind, BoundarySamples, BoundarySampling, StaticBoundary};
 use crate::config::{ConfigCheck, SphConfig};
 use crate::density::{FluidView, StepView};
 use crate::dfsph::state::SolverState;
@@ -57,6 +57,8 @@ pub fn sample_static_boundaries(
                 let range = samples.bodies[index].samples.clone();
                 samples.velocity[range].fill(boundary.surface_velocity);
                 samples.bodies[index].temperature = boundary.temperature;
+                samples.bodies[index].lattice =
+                    matches!(boundary.sampling, BoundarySampling::Lattice { .. });
                 commands.entity(entity).insert(BoundarySampled { index });
             }
             Err(e) => {
@@ -141,6 +143,7 @@ pub fn friction_pass(
         kappa: &p.kappa,
         kappa_v: &p.kappa_v,
         drag: &st.friction_wall_drag,
+        wall_kappa: &st.wall_kappa,
     };
     wall_contacts(
         step,

@@ -16,11 +16,16 @@
 //! solve cold, with its start errors computed by the density pass
 //! ([`crate::density::StartRates`]), and the density solve warm, from an estimate of its
 //! start errors (the divergence solve's last rates plus gravity) instead of a sweep.
+//!
+//! With [`crate::SphConfig::wall_constraints`] the samples of static lattice walls are
+//! constraints of both solves too, each with its own κ_k, and the wall term of a pair becomes
+//! (V_kκᵢ + Vκ_k)∇W_ik ([`walls`]).
 
 mod readout;
 mod solvers;
 pub mod state;
 pub(crate) mod systems;
+pub mod walls;
 
 pub use readout::{pressure_reaction, pressures};
 pub use state::SolverState;

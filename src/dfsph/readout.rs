@@ -8,26 +8,43 @@ use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
 use crate::density::StepView;
 
-/// Eq. 17's reaction (eq. 19) of both solves: they changed vᵢ by −dt(κᵢ + κᵛᵢ)Σ_k V_k∇W_ik
-/// through the samples (with this step's positions `x`), so sample k carries
-/// mᵢ(κᵢ + κᵛᵢ)V_k∇W_ik, added to `loads`. `kappa` is (κ, κᵛ) per particle (m²/s²).
+/// Eq. 17's reaction (eq. 19) of both solves: they changed vᵢ by
+/// −dt Σ_k ((κᵢ + κᵛᵢ)V_k + (κ_k + κᵛ_k)V)∇W_ik through the samples (with this step's
+/// positions `x`), so sample k carries mᵢ((κᵢ + κᵛᵢ)V_k + (κ_k + κᵛ_k)V)∇W_ik, added to
+/// `loads`. `kappa` is (κ, κᵛ) per particle, `wall_kappa` κ_k + κᵛ_k per sample (empty, or
+/// zero for samples that are no constraint) (m²/s²).
 pub fn pressure_reaction(
     step: StepView<'_>,
     x: &[Vec3],
     kappa: (&[f32], &[f32]),
+    wall_kappa: &[f32],
     boundary: &BoundarySamples,
     loads: &mut BodyLoads,
 ) {
     let (kappa, kappa_v) = kappa;
     let mass = step.particle_mass();
-    let geo = step.geo;
+    let (geo, vol) = (step.geo, step.geo.fluid_volume);
+    if wall_kappa.len() != boundary.len() {
+        loads.add_pairs(step.lists, boundary, |i, nb, sink| {
+            let k = mass * (kappa[i] + kappa_v[i]);
+            if k != 0.0 {
+                for (&s, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+                    let s = s as usize;
+                    let d = geo.periodic.delta(x[i], boundary.position[s]);
+                    sink.add(s, d * (k * boundary.volume[s] * g));
+                }
+            }
+        });
+        return;
+    }
     loads.add_pairs(step.lists, boundary, |i, nb, sink| {
-        let k = mass * (kappa[i] + kappa_v[i]);
-        if k != 0.0 {
-            for (&s, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-                let s = s as usize;
-                let d = geo.periodic.delta(x[i], boundary.position[s]);
-                sink.add(s, d * (k * boundary.volume[s] * g));
+        let k = kappa[i] + kappa_v[i];
+        for (&s, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+            let s = s as usize;
+            let d = geo.periodic.delta(x[i], boundary.position[s]);
+            let pair = k * boundary.volume[s] + wall_kappa[s] * vol;
+            if pair != 0.0 {
+                sink.add(s, d * (mass * pair * g));
             }
         }
     });

@@ -2,6 +2,7 @@ use bevy::math::Vec3;
 use rayon::prelude::*;
 
 use crate::density::StepGeometry;
+use crate::dfsph::walls::{WallPairs, WallSolve};
 use crate::neighbours::{Image, NeighbourLists, Neighbours, Open};
 
 /// What both solvers read: geometry, boundary samples, α factors, tolerances.
@@ -78,11 +79,14 @@ fn density_rate<I: Image>(
     rate
 }
 
-/// v_new = v − dt[Σⱼ V(κᵢ+κⱼ)∇Wᵢⱼ + Σ_k V_kκᵢ∇W_ik], eq. 29.
+/// v_new = v − dt[Σⱼ V(κᵢ+κⱼ)∇Wᵢⱼ + Σ_k (V_kκᵢ + Vκ_k)∇W_ik], eq. 29 with the wall term
+/// of [`crate::dfsph::walls`] (κ_k = 0 for samples that are no constraint, and all of them
+/// when `kappa_b` is `None`: Akinci's mirrored term alone).
 fn apply_stiffness<I: Image>(
     img: I,
     inp: &SolverInput<'_>,
     kappa: &[f32],
+    kappa_b: Option<&[f32]>,
     v: &[Vec3],
     v_new: &mut [Vec3],
 ) {
@@ -91,17 +95,28 @@ fn apply_stiffness<I: Image>(
         inp.lists.boundary_view(inp.xb),
         inp.lists.boundary_view(inp.volb),
     );
+    let vol = inp.geo.fluid_volume;
+    let kb = kappa_b.map(|kb| inp.lists.boundary_view(kb));
     inp.lists.par_map(v_new, |i, nb| {
         let (xi, ki) = (inp.x[i], kappa[i]);
         let mut dv = Vec3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             dv += img.delta(xi, x.get(j)) * ((ki + k.get(j)) * g);
         }
-        dv *= inp.geo.fluid_volume;
-        if ki != 0.0 {
-            for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-                dv += img.delta(xi, xb.get(b)) * (ki * g * volb.get(b));
+        dv *= vol;
+        match &kb {
+            Some(kb) => {
+                for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+                    let s = ki * volb.get(b) + kb.get(b) * vol;
+                    dv += img.delta(xi, xb.get(b)) * (s * g);
+                }
             }
+            None if ki != 0.0 => {
+                for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
+                    dv += img.delta(xi, xb.get(b)) * (ki * g * volb.get(b));
+                }
+            }
+            None => {}
         }
         v[i] - inp.dt * dv
     });
@@ -118,7 +133,7 @@ pub enum Start<'a> {
     Cold,
     /// κ = ½κ of the last step where `estimate[i] > 0`, the caller's estimate of the error at
     /// the start: SPlisHSPlasH's warm start (which keeps ½κ where the start error, found by
-    /// a sweep, is positive) without that sweep.
+    /// a sweep, is positive) without that sweep. Wall constraints keep ½κ_k.
     WarmWhere(&'a [f32]),
 }
 
@@ -135,16 +150,73 @@ pub struct SolverBuffers<'a> {
     pub errors: &'a mut [f32],
     /// Scratch velocities (m/s).
     pub v_tmp: &'a mut Vec<Vec3>,
+    /// The wall constraints of the step with this solve's stiffnesses, if any sample is one.
+    pub walls: Option<WallSolve<'a>>,
+    /// Per active wall sample: the increment of the iteration (scratch).
+    pub wall_scratch: &'a mut Vec<f32>,
 }
 
 /// What a solve drives to zero: `error(i, nb, v)` gives a particle's raw error and
 /// `counted(nb)` whether it takes part; δκ = max(error, 0)·αᵢ·`to_kappa`, and the error
-/// norms are of the errors times `error_scale` (fractions).
+/// norms are of the errors times `error_scale` (fractions). A wall sample's raw error is its
+/// density rate, or, when `existing` is set, its existing compression (capped at
+/// `max_correction`) plus dt times the rate (the density solve's error).
 struct Residual<E, C> {
     error: E,
     counted: C,
     to_kappa: f32,
     error_scale: f32,
+    existing: bool,
+}
+
+/// The Jacobi step of one constraint: (δκ, error counted) for raw error `e` and inverse
+/// diagonal `alpha_to_kappa` (only compression is corrected).
+#[inline(always)]
+fn increment(e: f32, alpha_to_kappa: f32) -> (f32, f32) {
+    let e = e.max(0.0);
+    (e * alpha_to_kappa, e)
+}
+
+/// One sweep over the wall constraints: each active sample's increment into `scratch` (by
+/// slot) and then `walls.delta` (by sample); returns (Σ residual, max residual, count).
+fn wall_sweep(
+    inp: &SolverInput<'_>,
+    (to_kappa, error_scale, existing): (f32, f32, bool),
+    v: &[Vec3],
+    walls: &mut WallSolve<'_>,
+    scratch: &mut Vec<f32>,
+) -> (f64, f32, usize) {
+    let pairs: WallPairs<'_> = walls.pairs;
+    let (dt, vol) = (inp.dt, inp.geo.fluid_volume);
+    scratch.resize(pairs.len(), 0.0);
+    let (sum, max, count) = scratch
+        .par_iter_mut()
+        .enumerate()
+        .map(|(s, out)| {
+            let k = pairs.sample(s);
+            if !pairs.takes_part(s) {
+                *out = 0.0;
+                return (0.0f64, 0.0f32, 0usize);
+            }
+            let rate = pairs.rate(s, v, inp.vb[k], vol);
+            let e = if existing {
+                pairs.excess(s).min(inp.max_correction) + dt * rate
+            } else {
+                rate
+            };
+            let (d, r) = increment(e, to_kappa / pairs.diag(s));
+            *out = d;
+            let r = r * error_scale;
+            (r as f64, r, 1usize)
+        })
+        .reduce(
+            || (0.0, 0.0, 0),
+            |a, b| (a.0 + b.0, a.1.max(b.1), a.2 + b.2),
+        );
+    for (s, &d) in scratch.iter().enumerate() {
+        walls.delta[pairs.sample(s)] = d;
+    }
+    (sum, max, count)
 }
 
 /// Shared Jacobi loop over the [`Residual`] `res`.
@@ -160,17 +232,13 @@ where
     E: Fn(usize, Neighbours<'_>, &[Vec3]) -> f32 + Sync,
     C: Fn(Neighbours<'_>) -> bool + Sync,
 {
-    let Residual {
-        error,
-        counted,
-        to_kappa,
-        error_scale,
-    } = res;
     let SolverBuffers {
         kappa,
         delta,
         errors,
         v_tmp,
+        mut walls,
+        wall_scratch,
     } = buf;
     let n = v.len();
     assert!(kappa.len() == n && delta.len() == n && errors.len() == n);
@@ -179,40 +247,62 @@ where
     // that are compressed now; a particle that has left the compressed region keeps none.
     let mut given = false;
     match start {
-        Start::ColdGiven => {
+        Start::ColdGiven | Start::Cold => {
             kappa.fill(0.0);
-            given = true;
+            if let Some(w) = walls.as_mut() {
+                w.scale(0.0);
+            }
+            given = matches!(start, Start::ColdGiven);
         }
-        Start::Cold => kappa.fill(0.0),
         Start::WarmWhere(estimate) => {
             assert_eq!(estimate.len(), n, "one warm-start estimate per particle");
             kappa
                 .par_iter_mut()
                 .zip(estimate.par_iter())
                 .for_each(|(k, &e)| *k = if e > 0.0 { 0.5 * *k } else { 0.0 });
-            apply_stiffness(img, inp, kappa, v, v_tmp);
+            if let Some(w) = walls.as_mut() {
+                w.scale(0.5);
+            }
+            apply_stiffness(img, inp, kappa, walls.as_ref().map(|w| &*w.kappa), v, v_tmp);
             std::mem::swap(v, v_tmp);
         }
     }
     let mut result = SolverResult::default();
     loop {
         let increment = |i: usize, nb: Neighbours<'_>, e: f32| {
-            let e = if counted(nb) { e.max(0.0) } else { 0.0 };
-            (e * inp.factor[i] * to_kappa, e * error_scale)
+            let e = if (res.counted)(nb) { e.max(0.0) } else { 0.0 };
+            (e * inp.factor[i] * res.to_kappa, e * res.error_scale)
         };
-        let (sum, max) = if given {
+        let (mut sum, mut max) = if given {
             given = false;
             let errors = &*errors;
             inp.lists
                 .par_map_stats(delta, |i, nb| increment(i, nb, errors[i]))
         } else {
             inp.lists.par_map2_stats(delta, errors, |i, nb| {
-                let e = error(i, nb, v);
+                let e = (res.error)(i, nb, v);
                 let (d, s) = increment(i, nb, e);
                 (d, e, s)
             })
         };
-        result.avg_error = if n > 0 { (sum / n as f64) as f32 } else { 0.0 };
+        let mut count = n;
+        if let Some(w) = walls.as_mut() {
+            let (ws, wm, wc) = wall_sweep(
+                inp,
+                (res.to_kappa, res.error_scale, res.existing),
+                v,
+                w,
+                wall_scratch,
+            );
+            sum += ws;
+            max = max.max(wm);
+            count += wc;
+        }
+        result.avg_error = if count > 0 {
+            (sum / count as f64) as f32
+        } else {
+            0.0
+        };
         result.max_error = max;
         if (result.iterations >= inp.min_iterations
             && result.avg_error <= inp.tolerance
@@ -221,12 +311,19 @@ where
         {
             break;
         }
-        apply_stiffness(img, inp, delta, v, v_tmp);
+        apply_stiffness(img, inp, delta, walls.as_ref().map(|w| &*w.delta), v, v_tmp);
         std::mem::swap(v, v_tmp);
         kappa
             .par_iter_mut()
             .zip(delta.par_iter())
             .for_each(|(k, d)| *k += d);
+        if let Some(w) = walls.as_mut() {
+            let pairs = w.pairs;
+            for s in 0..pairs.len() {
+                let k = pairs.sample(s);
+                w.kappa[k] += w.delta[k];
+            }
+        }
         result.iterations += 1;
     }
     result
@@ -269,6 +366,7 @@ fn density_solve<I: Image>(
         counted: |_: Neighbours<'_>| true,
         to_kappa: 1.0 / (dt * dt),
         error_scale: 1.0,
+        existing: true,
     };
     iterate(img, inp, start, res, v, buf)
 }
@@ -310,6 +408,7 @@ fn divergence_solve<I: Image>(
         counted: |nb: Neighbours<'_>| nb.fluid.len() + nb.boundary.len() >= 20,
         to_kappa: 1.0 / dt,
         error_scale: dt,
+        existing: false,
     };
     iterate(img, inp, start, res, v, buf)
 }

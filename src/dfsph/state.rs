@@ -6,6 +6,7 @@ use bevy::prelude::Resource;
 use crate::config::{Domain, SphConfig};
 use crate::coupling::BodyLoads;
 use crate::density::StepGeometry;
+use crate::dfsph::walls::WallConstraints;
 use crate::diagnostics::StepStats;
 use crate::fluid::particles::PermuteScratch;
 use crate::kernel::CubicSpline;
@@ -56,6 +57,11 @@ pub struct SolverState {
     pub(crate) pending: StepStats,
     /// Pairwise reactions on boundary bodies gathered by the passes of the current step.
     pub loads: BodyLoads,
+    /// Static lattice wall samples as density constraints (see [`crate::dfsph::walls`]).
+    pub walls: WallConstraints,
+    /// κ_k + κᵛ_k per sample of the last solve (m²/s²), for the reaction and the friction.
+    pub(crate) wall_kappa: Vec<f32>,
+    pub(crate) wall_scratch: Vec<f32>,
 }
 
 impl SolverState {

@@ -57,6 +57,8 @@ pub fn pressure_pass(
         .par_iter_mut()
         .zip(st.start_rate.par_iter())
         .for_each(|(g, &r)| *g += dt * r);
+    let walls = (config.wall_constraints && st.walls.any()).then(|| st.walls.density_solve());
+    let with_walls = walls.is_some();
     let r = solve_density(
         &input,
         Start::WarmWhere(&st.density_gate),
@@ -66,8 +68,15 @@ pub fn pressure_pass(
             delta: &mut p.scratch,
             errors: &mut st.solve_errors,
             v_tmp: &mut st.v_tmp,
+            walls,
+            wall_scratch: &mut st.wall_scratch,
         },
     );
+    if with_walls {
+        st.walls.total_kappa(&mut st.wall_kappa);
+    } else {
+        st.wall_kappa.clear();
+    }
     let step = StepView {
         lists: &st.lists,
         geo: &geo,
@@ -78,6 +87,7 @@ pub fn pressure_pass(
         step,
         &p.position,
         (&p.kappa, &p.kappa_v),
+        &st.wall_kappa,
         &boundary,
         &mut st.loads,
     );
@@ -163,6 +173,8 @@ pub fn divergence_pass(
             delta: &mut p.scratch,
             errors: &mut st.start_rate,
             v_tmp: &mut st.v_tmp,
+            walls: (config.wall_constraints && st.walls.any()).then(|| st.walls.divergence_solve()),
+            wall_scratch: &mut st.wall_scratch,
         },
     );
     st.pending.divergence_iterations = r.iterations;

@@ -119,6 +119,8 @@ pub fn relax_overlaps(
                 delta: &mut scratch,
                 errors: &mut errors,
                 v_tmp: &mut tmp,
+                walls: None,
+                wall_scratch: &mut Vec::new(),
             },
         );
         // No move brings a particle nearer than Δ/2 to a static wall's surface: the pressure

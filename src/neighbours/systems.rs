@@ -47,6 +47,12 @@ pub fn neighbour_search(
         &geo.kernel,
         &geo.periodic,
     );
+    if config.wall_constraints {
+        st.walls
+            .update_layout(&boundary, boundary.layout, &st.boundary_grid, &geo);
+        st.walls
+            .build(&st.lists, &particles.position, &boundary.position, &geo);
+    }
     st.loads.begin(&boundary);
     diag.passes.neighbour_search += 1;
     diag.seconds.neighbour_search += t0.elapsed().as_secs_f64();

@@ -131,6 +131,8 @@ pub struct SceneSolver {
     pub divergence_tolerance: Option<f32>,
     /// Divergence-free solve on or off.
     pub divergence_solver: Option<bool>,
+    /// Lattice wall samples as density constraints ([`crate::SphConfig::wall_constraints`]).
+    pub wall_constraints: Option<bool>,
     /// Largest time step (s).
     #[serde(deserialize_with = "positive_opt")]
     pub max_dt: Option<f32>,
