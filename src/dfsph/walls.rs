@@ -238,7 +238,7 @@ impl WallConstraints {
         self.excess.clear();
         self.excess.resize(self.active.len(), 0.0);
         if has_constraints {
-            for i in 0..lists.len() {
+            for (i, &xi) in x.iter().enumerate().take(lists.len()) {
                 let nb = lists.of(i);
                 for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
                     let s = self.slot[b as usize];
@@ -249,7 +249,7 @@ impl WallConstraints {
                     let at = (self.offset[s] + self.count[s]) as usize;
                     self.count[s] += 1;
                     self.fluid[at] = i as u32;
-                    self.grad[at] = geo.periodic.delta(xb[b as usize], x[i]) * g;
+                    self.grad[at] = geo.periodic.delta(xb[b as usize], xi) * g;
                     self.excess[s] += w;
                 }
             }
