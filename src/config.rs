@@ -122,7 +122,8 @@ pub struct SphConfig {
     /// density constraints of their own, with their own stiffness (Band et al. 2018's
     /// pressure boundaries in DFSPH form, see [`crate::dfsph::walls`]), instead of mirroring
     /// each fluid particle's (Akinci et al. 2012). Default off. Collider samples keep the
-    /// mirrored term either way.
+    /// mirrored term either way, and so do lattice walls with Coulomb friction (for now, see
+    /// the module).
     pub wall_constraints: bool,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,

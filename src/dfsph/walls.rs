@@ -19,6 +19,10 @@
 //! Surface-sampled solids (colliders, [`crate::boundary::BoundarySampling::Surface`]) and
 //! moving bodies keep Akinci's term: a sheet's own samples already read a full density
 //! (ψ_k ≈ 1 by eq. 14), so its fluid share would have to come from the geometry instead.
+//! Lattice walls with Coulomb friction (μ > 0 when sampled) keep it too for now: together with
+//! the friction pass the constraints let a very viscous fluid's wall layer run away (the butter
+//! scene: 9 m/s within 0.05 s on the heated plate, 163 m/s in 1 s on a cold one, against
+//! 0.02 m/s without either), which is not understood yet.
 
 use bevy::math::Vec3;
 use rayon::prelude::*;
@@ -144,9 +148,11 @@ impl WallConstraints {
         }
         self.share_for = Some(key);
         let n = samples.len();
+        // Walls with Coulomb friction keep the mirrored term for now: with the constraints,
+        // friction under a very viscous fluid ran away (docs/quiet_rest.md, fourth session).
         let is_static_lattice = |k: usize| {
             let body = &samples.bodies[samples.body[k] as usize];
-            body.lattice && body.kind == BodyKind::Static
+            body.lattice && body.kind == BodyKind::Static && body.friction == 0.0
         };
         let kernel = geo.kernel;
         let h2 = kernel.support() * kernel.support();
