@@ -528,3 +528,28 @@ fn scene_sinks_drain_and_export_writes_frames() {
         "{e}"
     );
 }
+
+/// The butter scene on a cold plate (the butter at its hardened viscosity, ν up to 2000 m²/s,
+/// on a lattice plate with Coulomb friction μ = 0.5) with `wall_constraints: true`: the
+/// friction plate keeps the mirrored wall term, so nothing runs away. With the plate's samples
+/// as constraints the wall layer reached 163 m/s within 1 s (docs/quiet_rest.md); measured
+/// now 0.012 m/s, as without the constraints. Asserted: below 0.1 m/s over 0.5 s.
+#[test]
+fn a_friction_plate_under_hard_butter_stays_still_with_wall_constraints() {
+    let text = std::fs::read_to_string("assets/scenes/butter.ron").expect("the butter scene");
+    let text = text
+        .replace("solver: (", "solver: (wall_constraints: true, ")
+        .replace("temperature: 335.0,", "temperature: 278.0,");
+    let scene = SceneFile::parse(&text).expect("the modified scene parses");
+    let mut app = scene_app(&scene, None);
+    start(&mut app);
+    assert!(app.world().resource::<SphConfig>().wall_constraints);
+    let mut fastest = 0.0f32;
+    while diagnostics(&app).simulated_seconds < 0.5 {
+        app.update();
+        fastest = fastest.max(diagnostics(&app).last.max_speed);
+    }
+    println!("hard butter on a friction plate, wall constraints on: {fastest:.4} m/s at most");
+    assert!(fastest < 0.1, "the butter moves at {fastest} m/s");
+    assert_clean(&app);
+}
