@@ -292,22 +292,20 @@ impl WallConstraints {
 
     /// The density solve's view: pairs and κ_k.
     pub fn density_solve(&mut self) -> WallSolve<'_> {
-        WallSolve {
-            pairs: WallPairs {
-                active: &self.active,
-                excess: &self.excess,
-                diag: &self.diag,
-                offset: &self.offset,
-                fluid: &self.fluid,
-                grad: &self.grad,
-            },
-            kappa: &mut self.kappa,
-            delta: &mut self.delta,
-        }
+        self.solve_view(false)
     }
 
     /// The divergence solve's view: pairs and κᵛ_k.
     pub fn divergence_solve(&mut self) -> WallSolve<'_> {
+        self.solve_view(true)
+    }
+
+    fn solve_view(&mut self, divergence: bool) -> WallSolve<'_> {
+        let kappa = if divergence {
+            &mut self.kappa_v
+        } else {
+            &mut self.kappa
+        };
         WallSolve {
             pairs: WallPairs {
                 active: &self.active,
@@ -317,7 +315,7 @@ impl WallConstraints {
                 fluid: &self.fluid,
                 grad: &self.grad,
             },
-            kappa: &mut self.kappa_v,
+            kappa,
             delta: &mut self.delta,
         }
     }
