@@ -24,6 +24,8 @@ pub fn pressure_reaction(
     let (kappa, kappa_v) = kappa;
     let mass = step.particle_mass();
     let (geo, vol) = (step.geo, step.geo.fluid_volume);
+    // Without wall constraints the sum as it always was (the same rounding, so results stay
+    // bit-identical); with them every pair may carry a sample's κ_k.
     if wall_kappa.len() != boundary.len() {
         loads.add_pairs(step.lists, boundary, |i, nb, sink| {
             let k = mass * (kappa[i] + kappa_v[i]);

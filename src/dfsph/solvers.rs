@@ -169,10 +169,10 @@ struct Residual<E, C> {
     existing: bool,
 }
 
-/// The Jacobi step of one constraint: (δκ, error counted) for raw error `e` and inverse
+/// The Jacobi step of one wall constraint: (δκ, error counted) for raw error `e` and inverse
 /// diagonal `alpha_to_kappa` (only compression is corrected).
 #[inline(always)]
-fn increment(e: f32, alpha_to_kappa: f32) -> (f32, f32) {
+fn wall_increment(e: f32, alpha_to_kappa: f32) -> (f32, f32) {
     let e = e.max(0.0);
     (e * alpha_to_kappa, e)
 }
@@ -204,7 +204,7 @@ fn wall_sweep(
             } else {
                 rate
             };
-            let (d, r) = increment(e, to_kappa / pairs.diag(s));
+            let (d, r) = wall_increment(e, to_kappa / pairs.diag(s));
             *out = d;
             let r = r * error_scale;
             (r as f64, r, 1usize)

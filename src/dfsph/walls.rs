@@ -5,8 +5,8 @@
 //! particle beside a lattice wall is not held at first order: its neighbourhood is full, so
 //! Σⱼ V∇Wᵢⱼ + Σ_k V_k∇W_ik = 0, its own κᵢ exerts no net force on it and its density does not
 //! see its own motion. Only the κ of the layer above acts on it, pushing it into the wall, and
-//! a resting column is no equilibrium for κ ≥ 0 (`docs/quiet_rest.md`, cause A: the floor layer
-//! sinks about 0.1Δ and the column falls with it; median speeds 0.2–0.3 m/s).
+//! a resting column is no equilibrium for κ ≥ 0 (`docs/quiet_rest.md`, cause A: the fluid
+//! sinks into the walls and the column falls with it).
 //!
 //! Here every sample k of a static lattice wall carries a stiffness κ_k ≥ 0 and the constraint
 //! ρ_k/ρ0 = Σᵢ V W_ki + ψ_k ≤ 1 with ψ_k = Σ_k' V_k' W_kk' over the static samples (itself
@@ -40,6 +40,8 @@ pub struct WallConstraints {
     share: Vec<f32>,
     /// The sample layout and spacing `share` was computed for.
     share_for: Option<(u64, f32)>,
+    /// Number of constraint samples (those with a share).
+    constraints: usize,
     /// Per sample: κ_k of the density solve (m²/s²); 0 outside the active set.
     pub(crate) kappa: Vec<f32>,
     /// Per sample: κᵛ_k of the divergence solve (m²/s²); 0 outside the active set.
@@ -93,7 +95,7 @@ impl WallConstraints {
 
     /// Whether any sample is a constraint.
     pub fn any(&self) -> bool {
-        self.share.iter().any(|s| !s.is_nan())
+        self.constraints > 0
     }
 
     /// Number of samples taking part this step.
@@ -179,6 +181,7 @@ impl WallConstraints {
                 });
                 *share = (1.0 - psi) as f32;
             });
+        self.constraints = self.share.iter().filter(|s| !s.is_nan()).count();
         for v in [&mut self.kappa, &mut self.kappa_v, &mut self.delta] {
             v.clear();
             v.resize(n, 0.0);
@@ -213,7 +216,7 @@ impl WallConstraints {
         self.active.clear();
         self.count.clear();
         debug_assert_eq!(self.share.len(), xb.len(), "update_layout runs first");
-        let has_constraints = self.share.iter().any(|s| !s.is_nan());
+        let has_constraints = self.any();
         if has_constraints {
             for i in 0..lists.len() {
                 for &b in lists.of(i).boundary {
