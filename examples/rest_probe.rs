@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
 //! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
-//! [--walls]`
+//! [--walls] [--wendland] [--depth M]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -19,7 +19,10 @@
 //! - `--tolerance F`: θ of both solvers (default 0.1 %), `--max-error-factor F` the largest
 //!   per-particle error over θ at convergence (default 100);
 //! - `--periodic`: periodic along x and z, so the tank is a floor (and a ceiling) only;
-//! - `--walls`: `SphConfig::wall_constraints` on (the tank's samples as density constraints).
+//! - `--walls`: `SphConfig::wall_constraints` on (the tank's samples as density constraints);
+//! - `--wendland`: the Wendland C2 kernel (`SphConfig::kernel`) instead of the cubic B-spline;
+//! - `--depth M`: the liquid's depth (default 1 m; 1.5 fills the tank to its lid, so there is
+//!   no free surface).
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's largest drift, and the mean pressure of the interior
@@ -32,8 +35,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_viscous_sph::prelude::*;
 
-/// Depth of the liquid and height of the tank (m); fixed frame (s).
-const DEPTH: f32 = 1.0;
+/// Height of the tank (m); fixed frame (s).
 const TANK_HEIGHT: f32 = 1.5;
 const FRAME: f64 = 1.0 / 40.0;
 
@@ -49,6 +51,8 @@ struct Options {
     periodic: bool,
     layers: bool,
     walls: bool,
+    wendland: bool,
+    depth: f32,
 }
 
 fn options() -> Options {
@@ -64,6 +68,8 @@ fn options() -> Options {
         periodic: false,
         layers: false,
         walls: false,
+        wendland: false,
+        depth: 1.0,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -81,14 +87,17 @@ fn options() -> Options {
             "--dt" => o.fixed_dt = Some(value(i) as f32),
             "--seconds" => o.seconds = value(i),
             "--width" => o.width = value(i) as f32,
+            "--depth" => o.depth = value(i).min(TANK_HEIGHT as f64) as f32,
             "--tolerance" => o.tolerance = value(i) as f32,
             "--max-error-factor" => o.max_error_factor = value(i) as f32,
-            flag @ ("--honey" | "--trace" | "--periodic" | "--layers" | "--walls") => {
+            flag @ ("--honey" | "--trace" | "--periodic" | "--layers" | "--walls"
+            | "--wendland") => {
                 let slot = match flag {
                     "--honey" => &mut o.honey,
                     "--trace" => &mut o.trace,
                     "--periodic" => &mut o.periodic,
                     "--walls" => &mut o.walls,
+                    "--wendland" => &mut o.wendland,
                     _ => &mut o.layers,
                 };
                 *slot = true;
@@ -97,7 +106,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M]"
                 );
                 std::process::exit(0);
             }
@@ -124,7 +133,13 @@ fn surface_height(p: &FluidParticles, dx: f32) -> f32 {
 
 /// Mean pressure of the particles within 0.75Δ of height `y` (at least h from the side walls),
 /// and the mean hydrostatic pressure ρ0·g·(depth − yᵢ) of the same particles (Pa).
-fn slab_pressure(p: &FluidParticles, y: f32, dx: f32, width: f32, periodic: bool) -> (f64, f64) {
+fn slab_pressure(
+    p: &FluidParticles,
+    y: f32,
+    dx: f32,
+    (width, depth): (f32, f32),
+    periodic: bool,
+) -> (f64, f64) {
     let h = 2.0 * dx;
     let rho_g = p.rest_density() as f64 * 9.81;
     let (mut s, mut e, mut n) = (0.0f64, 0.0f64, 0);
@@ -132,7 +147,7 @@ fn slab_pressure(p: &FluidParticles, y: f32, dx: f32, width: f32, periodic: bool
         let inside = periodic || (x.x > h && x.x < width - h && x.z > h && x.z < width - h);
         if inside && (x.y - y).abs() < 0.75 * dx {
             s += pr as f64;
-            e += rho_g * (DEPTH - x.y) as f64;
+            e += rho_g * (depth - x.y) as f64;
             n += 1;
         }
     }
@@ -161,6 +176,11 @@ fn main() {
         divergence_tolerance: o.tolerance,
         max_error_factor: o.max_error_factor,
         wall_constraints: o.walls,
+        kernel: if o.wendland {
+            KernelShape::WendlandC2
+        } else {
+            KernelShape::CubicSpline
+        },
         ..default()
     };
     let mut app = App::new();
@@ -178,7 +198,7 @@ fn main() {
         .id();
     app.world_mut().spawn(FluidBlock::new(
         Vec3::ZERO,
-        Vec3::new(tank.x, DEPTH, tank.z),
+        Vec3::new(tank.x, o.depth, tank.z),
         material,
     ));
     let dx = o.spacing;
@@ -211,13 +231,13 @@ fn main() {
                 "t {t:.2} s: max {:.1} mm/s, median {:.2} mm/s, surface {surface:.4} m, p(0.3) {:.0} Pa, p(0.7) {:.0} Pa, {} density iterations, dt {:.2e} s",
                 max * 1e3,
                 median * 1e3,
-                slab_pressure(p, 0.3, dx, o.width, o.periodic).0,
-                slab_pressure(p, 0.7, dx, o.width, o.periodic).0,
+                slab_pressure(p, 0.3, dx, (o.width, o.depth), o.periodic).0,
+                slab_pressure(p, 0.7, dx, (o.width, o.depth), o.periodic).0,
                 d.last.pressure_iterations,
                 d.last.dt
             );
             if o.layers {
-                let layers = (DEPTH / dx).ceil() as usize + 2;
+                let layers = (o.depth / dx).ceil() as usize + 2;
                 let mut sum = vec![(0.0f64, 0.0f32, 0.0f64, 0u32); layers];
                 for (x, v) in p.position.iter().zip(&p.velocity) {
                     let l = ((x.y / dx).max(0.0) as usize).min(layers - 1);
@@ -244,8 +264,8 @@ fn main() {
         }
         if t >= o.seconds - 1.0 - 1e-9 {
             let (l, h) = (
-                slab_pressure(p, 0.3, dx, o.width, o.periodic),
-                slab_pressure(p, 0.7, dx, o.width, o.periodic),
+                slab_pressure(p, 0.3, dx, (o.width, o.depth), o.periodic),
+                slab_pressure(p, 0.7, dx, (o.width, o.depth), o.periodic),
             );
             low = (low.0 + l.0, low.1 + l.1);
             load += app
@@ -263,7 +283,8 @@ fn main() {
     let p = app.world().resource::<FluidParticles>();
     let f = frames as f64;
     let (low, high) = ((low.0 / f, low.1 / f), (high.0 / f, high.1 / f));
-    let weight = p.len() as f64 * (dx as f64).powi(3) * p.rest_density() as f64 * 9.81;
+    let volume = app.world().resource::<SphConfig>().particle_volume() as f64;
+    let weight = p.len() as f64 * volume * p.rest_density() as f64 * 9.81;
     let load = -load / f;
     println!(
         "{} particles, Δ = {dx} m, {} steps in {:.1} s wall, {:.2} density iterations per step",
@@ -277,7 +298,7 @@ fn main() {
         max_speed * 1e3,
         max_median * 1e3,
         drift * 1e3,
-        drift / DEPTH * 100.0
+        drift / o.depth * 100.0
     );
     println!(
         "last second: p(0.3) = {:.0} Pa ({:+.2} % of ρ0·g·depth), p(0.7) = {:.0} Pa ({:+.2} %), tank load {load:.1} N ({:+.2} % of the weight); escaped {}, non-finite {}",

@@ -6,6 +6,7 @@ use bevy::prelude::Resource;
 use bevy::reflect::Reflect;
 
 use crate::error::{SphError, non_negative, positive};
+use crate::kernel::{Kernel, KernelShape};
 
 /// Axis-aligned simulation domain (m). Fluid particles more than h beyond it are removed and counted
 /// as escaped; along a periodic axis they wrap around instead.
@@ -125,6 +126,10 @@ pub struct SphConfig {
     /// mirrored term either way, and so do lattice walls with Coulomb friction (for now, see
     /// the module).
     pub wall_constraints: bool,
+    /// Shape of the smoothing kernel W (support h = 2Δ either way). Default: the paper's
+    /// cubic B-spline. [`KernelShape::WendlandC2`] makes the pressurised cubic lattice a
+    /// stable rest state (see [`KernelShape`]); a particle's volume is then 0.967Δ³.
+    pub kernel: KernelShape,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,
     /// Most iterations of the density solve; default 100.
@@ -168,6 +173,7 @@ impl Default for SphConfig {
             max_error_factor: 100.0,
             max_density_correction: 0.05,
             wall_constraints: false,
+            kernel: KernelShape::CubicSpline,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,
             max_divergence_iterations: 100,
@@ -184,9 +190,15 @@ impl SphConfig {
         2.0 * self.spacing
     }
 
-    /// Rest volume of one particle, Δ³ (m³).
+    /// The smoothing kernel of [`Self::kernel`]'s shape with support h = 2Δ.
+    pub fn smoothing_kernel(&self) -> Kernel {
+        Kernel::new(self.kernel, self.support_radius())
+    }
+
+    /// Rest volume of one particle (m³): Δ³ for the cubic B-spline, 1/ΣW over a full cubic
+    /// lattice for Wendland C2 ([`Kernel::particle_volume`]).
     pub fn particle_volume(&self) -> f32 {
-        self.spacing.powi(3)
+        self.smoothing_kernel().particle_volume(self.spacing)
     }
 
     /// Checks every field; the error names the first bad one.

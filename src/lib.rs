@@ -8,7 +8,7 @@
 //! ## Equation map
 //! | paper | here |
 //! |---|---|
-//! | cubic B-spline, h = 2Δ (Table 1) | [`kernel::CubicSpline`] |
+//! | cubic B-spline, h = 2Δ (Table 1); Wendland C2 as an option | [`kernel::Kernel`], [`kernel::KernelShape`] |
 //! | eq. 2–4, 10–11 (Cross viscosity) | [`non_pressure::viscosity`], [`fluid::CrossModel`] |
 //! | eq. 12 (free surface, no tension) | [`dfsph`] (κ ≥ 0) |
 //! | eq. 13–16 (boundary Ψ, density) | [`boundary::sampling`], [`density`] |
@@ -94,6 +94,7 @@ pub use fluid::{
     CrossModel, FluidBlock, FluidBlockError, FluidEmitter, FluidMaterial, FluidParticles,
     FluidSink, SinkCount, ThermalModel,
 };
+pub use kernel::KernelShape;
 pub use kinematic::{KinematicMotion, Motion};
 pub use plugin::SphPlugin;
 pub use probes::{Probe, ProbeRecorder, ProbeSeries};
@@ -109,8 +110,8 @@ pub mod prelude {
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, ExportAttributes,
         ExportFormat, FluidBlock, FluidBlockError, FluidEmitter, FluidError, FluidEscaped,
         FluidExport, FluidForces, FluidMaterial, FluidParticles, FluidSink, FluidSnapshot,
-        FluidSpawned, KinematicMotion, Motion, Probe, ProbeRecorder, SceneError, SceneFile,
-        SinkCount, SnapshotError, SphBoundary, SphConfig, SphDiagnostics, SphError,
+        FluidSpawned, KernelShape, KinematicMotion, Motion, Probe, ProbeRecorder, SceneError,
+        SceneFile, SinkCount, SnapshotError, SphBoundary, SphConfig, SphDiagnostics, SphError,
         SphFrameSystems, SphPlugin, SphSubstep, SphSystems, StaticBoundary, ThermalModel,
         ViscositySolver,
     };

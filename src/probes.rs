@@ -12,7 +12,6 @@ use crate::config::SphConfig;
 use crate::coupling::FluidForces;
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::FluidParticles;
-use crate::kernel::CubicSpline;
 
 /// One measurement. Positions in metres (world frame).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -176,7 +175,7 @@ pub fn interpolate<const N: usize>(
     x: Vec3,
     value: impl Fn(usize) -> [f32; N],
 ) -> Option<[f32; N]> {
-    let kernel = CubicSpline::new(config.support_radius());
+    let kernel = config.smoothing_kernel();
     let h2 = kernel.support() * kernel.support();
     let dx3 = config.particle_volume();
     let (mut wsum, mut acc) = (0.0f64, [0.0f64; N]);

@@ -207,6 +207,92 @@ fn wall_constraints_keep_water_at_rest_better_than_the_mirrored_wall() {
     assert!(load_c.abs() <= 5.0e-3, "tank load {load_c}");
 }
 
+/// Water filling a closed 1 × 1.5 × 1 m tank of lattice walls to its lid (no free surface),
+/// Δ = 0.1 m, wall constraints on, dt = 2.5 ms, θ = 1e-5 for both solves (so the solve's
+/// residual is not what moves it), 1.5 s: the largest median and the largest speed of a frame
+/// after 0.5 s, and the tank's load against the weight.
+fn full_tank_at_rest(kernel: KernelShape) -> (f32, f32, f32) {
+    let (dx, tank) = (0.1f32, Vec3::new(1.0, 1.5, 1.0));
+    let config = SphConfig {
+        spacing: dx,
+        domain: Domain::new(Vec3::ZERO, tank),
+        min_dt: 2.5e-3,
+        max_dt: 2.5e-3,
+        density_tolerance: 1.0e-5,
+        divergence_tolerance: 1.0e-5,
+        wall_constraints: true,
+        kernel,
+        ..default()
+    };
+    let volume = config.particle_volume();
+    let mut app = build_app(config);
+    let walls = app
+        .world_mut()
+        .spawn((
+            StaticBoundary::tank(Vec3::ZERO, tank),
+            FluidForces::default(),
+        ))
+        .id();
+    app.world_mut()
+        .spawn(FluidBlock::new(Vec3::ZERO, tank, FluidMaterial::water()));
+    start(&mut app);
+    let (mut max_median, mut max_speed, mut load, mut frames) = (0.0f32, 0.0f32, 0.0f32, 0);
+    while diagnostics(&app).simulated_seconds < 1.5 - 1e-9 {
+        app.update();
+        if diagnostics(&app).simulated_seconds < 0.5 {
+            continue;
+        }
+        let p = particles(&app);
+        let mut speeds: Vec<f32> = p.velocity.iter().map(|v| v.length()).collect();
+        speeds.sort_by(f32::total_cmp);
+        max_median = max_median.max(speeds[speeds.len() / 2]);
+        max_speed = max_speed.max(speeds[speeds.len() - 1]);
+        load += -app.world().get::<FluidForces>(walls).unwrap().force.y;
+        frames += 1;
+    }
+    let weight = particles(&app).len() as f32 * volume * 1000.0 * 9.81;
+    assert_clean(&app);
+    (
+        max_median,
+        max_speed,
+        (load / frames as f32 - weight) / weight,
+    )
+}
+
+/// Issue 16, cause B (`docs/quiet_rest.md`): the cubic start lattice under pressure is a rest
+/// state with the Wendland C2 kernel and not with the cubic B-spline. With the cubic spline,
+/// neighbouring columns slide past each other (a motion no density sees, pushed on by the
+/// pressure force's curvature); with Wendland C2 every such motion has a positive stiffness.
+/// Measured: Wendland C2 largest median 3.1 mm/s and largest speed 19 mm/s after 0.5 s, the
+/// cubic spline 183 mm/s and 3.0 m/s; the load is the weight within 0.02 % for both.
+/// Asserted: Wendland C2 at most 6 mm/s median and 40 mm/s anywhere, the cubic spline above
+/// 30 mm/s median (the same run sees the buckling), the load within 0.5 % for both.
+#[test]
+fn a_full_tank_rests_with_the_wendland_kernel_where_the_cubic_spline_buckles() {
+    let (median_w, max_w, load_w) = full_tank_at_rest(KernelShape::WendlandC2);
+    let (median_c, max_c, load_c) = full_tank_at_rest(KernelShape::CubicSpline);
+    println!(
+        "full tank, 0.5–1.5 s: Wendland C2 median {:.2} mm/s, largest {:.1} mm/s, load {:+.3} %; cubic spline {:.1} mm/s, {:.1} mm/s, {:+.3} %",
+        median_w * 1e3,
+        max_w * 1e3,
+        load_w * 100.0,
+        median_c * 1e3,
+        max_c * 1e3,
+        load_c * 100.0
+    );
+    assert!(
+        median_w <= 6.0e-3,
+        "Wendland C2: median speed {median_w} m/s"
+    );
+    assert!(max_w <= 40.0e-3, "Wendland C2: largest speed {max_w} m/s");
+    assert!(
+        median_c >= 30.0e-3,
+        "cubic spline: median speed {median_c} m/s"
+    );
+    assert!(load_w.abs() <= 5.0e-3, "Wendland C2: tank load {load_w}");
+    assert!(load_c.abs() <= 5.0e-3, "cubic spline: tank load {load_c}");
+}
+
 /// A lattice block that fills a closed tank of lattice walls: with
 /// `SphConfig::wall_constraints` every wall sample beside the fluid reads the rest density
 /// (its fluid part Σᵢ V W_ki plus its static part ψ_k is 1 within 1e-4: the fluid's lattice

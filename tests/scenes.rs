@@ -431,6 +431,31 @@ fn experiment_1_runs_at_the_velocity_cfl_step() {
     assert!(last <= 1.01 * explicit_limit);
 }
 
+/// A scene's `solver.kernel` picks the smoothing kernel (`SphConfig::kernel`): the cubic
+/// B-spline when absent, Wendland C2 when asked, and an unknown name is an error that says so.
+#[test]
+fn a_scene_chooses_its_kernel() {
+    let text = |solver: &str| {
+        format!(
+            r#"Scene(
+        name: "kernel",
+        duration: 1.0,
+        domain: (min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0)),
+        solver: ({solver}),
+        fluids: [Block(min: (0.1, 0.1, 0.1), max: (0.5, 0.5, 0.5), material: Newtonian(density: 1000.0, nu: 1e-6))],
+    )"#
+        )
+    };
+    let kernel = |solver: &str| SceneFile::parse(&text(solver)).map(|s| s.config(None).kernel);
+    assert_eq!(kernel("").unwrap(), KernelShape::CubicSpline);
+    assert_eq!(
+        kernel("kernel: WendlandC2").unwrap(),
+        KernelShape::WendlandC2
+    );
+    let e = kernel("kernel: Quintic").unwrap_err().to_string();
+    assert!(e.contains("Quintic"), "{e}");
+}
+
 /// Shells that do not leak: 3 m of honey (Cross, ν0 = 2 m²/s) at rest in the honey example's
 /// bowl, a single-layer sampled mesh (a 5.2 m hemisphere) at the default sample spacing: after
 /// 5 s no particle has left the domain or crossed the shell (none outside a sphere of the

@@ -16,7 +16,7 @@ use bevy::reflect::Reflect;
 
 use crate::config::{Domain, SphConfig};
 use crate::error::SphError;
-use crate::kernel::CubicSpline;
+use crate::kernel::Kernel;
 use crate::neighbours::{Grid, Periodic};
 
 /// Shape of a static solid, axis-aligned (m).
@@ -229,11 +229,11 @@ impl StaticBoundary {
                 "boundary box [{min}, {max}] gives no sample (all its faces are periodic?)"
             )));
         }
-        let kernel = CubicSpline::new(config.support_radius());
+        let kernel = config.smoothing_kernel();
         match self.sampling {
             BoundarySampling::Surface => surface_volumes(&mut out, &config.domain, &kernel),
             BoundarySampling::Lattice { .. } => {
-                let v = lattice_volume(dx, &kernel);
+                let v = kernel.lattice_volume(dx);
                 out.iter_mut().for_each(|s| s.2 = v);
             }
         }
@@ -281,17 +281,8 @@ impl StaticBoundary {
     }
 }
 
-/// Eq. 14 on the complete cubic lattice of spacing `dx`: V = 1/Σ W(|k|·dx) (≈ dx³).
-pub fn lattice_volume(dx: f32, kernel: &CubicSpline) -> f32 {
-    let sum: f64 = kernel
-        .lattice_offsets(dx)
-        .map(|d| kernel.w(d.length()) as f64)
-        .sum();
-    (1.0 / sum) as f32
-}
-
 /// Eq. 14 over the samples themselves: V_b = 1/Σ_k W_bk, self included.
-fn surface_volumes(samples: &mut [(Vec3, Vec3, f32, f32)], domain: &Domain, kernel: &CubicSpline) {
+fn surface_volumes(samples: &mut [(Vec3, Vec3, f32, f32)], domain: &Domain, kernel: &Kernel) {
     let pts: Vec<Vec3> = samples.iter().map(|s| s.0).collect();
     for (s, v) in samples.iter_mut().zip(eq14_volumes(&pts, domain, kernel)) {
         s.2 = v;
@@ -300,7 +291,7 @@ fn surface_volumes(samples: &mut [(Vec3, Vec3, f32, f32)], domain: &Domain, kern
 
 /// Eq. 14, V_b = 1/Σ_k W(x_b − x_k) over `points` (self included), the samples of one body
 /// (m³). `domain` gives the periodic axes; points outside it see only themselves.
-pub fn eq14_volumes(points: &[Vec3], domain: &Domain, kernel: &CubicSpline) -> Vec<f32> {
+pub fn eq14_volumes(points: &[Vec3], domain: &Domain, kernel: &Kernel) -> Vec<f32> {
     let mut grid = Grid::new(domain, kernel.support());
     grid.build(points);
     let per = Periodic::new(domain);
@@ -320,7 +311,7 @@ pub fn eq14_volumes(points: &[Vec3], domain: &Domain, kernel: &CubicSpline) -> V
 }
 
 /// Eq. 14 for the samples of a body in its own frame: the grid covers their bounding box.
-pub fn local_volumes(points: &[Vec3], kernel: &CubicSpline) -> Vec<f32> {
+pub fn local_volumes(points: &[Vec3], kernel: &Kernel) -> Vec<f32> {
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
     for &p in points {
         lo = lo.min(p);
@@ -340,7 +331,7 @@ mod tests {
     #[test]
     fn lattice_volume_is_spacing_cubed() {
         let dx = 0.05;
-        let v = lattice_volume(dx, &CubicSpline::new(2.0 * dx));
+        let v = Kernel::cubic(2.0 * dx).lattice_volume(dx);
         assert!((v / (dx * dx * dx) - 1.0).abs() < 1e-3, "{v}");
     }
 

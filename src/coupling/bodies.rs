@@ -17,7 +17,6 @@ use crate::config::SphConfig;
 use crate::dfsph::state::SolverState;
 use crate::diagnostics::SphDiagnostics;
 use crate::fluid::FluidParticles;
-use crate::kernel::CubicSpline;
 use crate::schedule::SphTimeStep;
 
 /// What a collider's samples were made from: its shape (pointer of rapier's shared shape)
@@ -72,7 +71,7 @@ pub fn sync_collider_boundaries(
     if changed.is_empty() || !check.is_ok() {
         return;
     }
-    let kernel = CubicSpline::new(config.support_radius());
+    let kernel = config.smoothing_kernel();
     for (entity, boundary, collider, body, transform, sampled, mass_props) in &changed {
         let key = SampledCollider {
             shape: std::sync::Arc::as_ptr(&collider.raw.0) as *const () as usize,

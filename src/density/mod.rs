@@ -3,7 +3,7 @@
 use bevy::math::Vec3;
 
 use crate::boundary::BoundarySamples;
-use crate::kernel::CubicSpline;
+use crate::kernel::Kernel;
 use crate::neighbours::{NeighbourLists, Neighbours, Periodic};
 
 pub(crate) mod systems;
@@ -12,7 +12,7 @@ pub(crate) mod systems;
 #[derive(Clone, Copy, Debug)]
 pub struct StepGeometry {
     /// Cubic B-spline kernel at support h = 2Δ.
-    pub kernel: CubicSpline,
+    pub kernel: Kernel,
     /// Minimum-image wrapping along the domain's periodic axes.
     pub periodic: Periodic,
     /// Rest volume of a fluid particle V = m/ρ0 = Δ³ (m³).
@@ -56,9 +56,10 @@ pub struct FluidView<'a> {
 }
 
 impl StepGeometry {
-    /// For particles at `spacing` Δ (m), V = Δ³.
-    pub fn new(kernel: CubicSpline, periodic: Periodic, spacing: f32) -> Self {
-        let fluid_volume = spacing.powi(3);
+    /// For particles at `spacing` Δ (m), V = [`Kernel::particle_volume`] (Δ³ for the cubic
+    /// B-spline).
+    pub fn new(kernel: Kernel, periodic: Periodic, spacing: f32) -> Self {
+        let fluid_volume = kernel.particle_volume(spacing);
         Self {
             kernel,
             periodic,
@@ -70,8 +71,8 @@ impl StepGeometry {
 }
 
 /// A quarter of Σⱼ |V∇Wᵢⱼ|² over a full lattice of spacing Δ (1/m²).
-fn min_factor_denominator(kernel: &CubicSpline, dx: f32) -> f32 {
-    let volume = dx.powi(3);
+fn min_factor_denominator(kernel: &Kernel, dx: f32) -> f32 {
+    let volume = kernel.particle_volume(dx);
     let sum: f64 = kernel
         .lattice_offsets(dx)
         .filter(|d| *d != Vec3::ZERO)
@@ -238,7 +239,7 @@ mod tests {
 
     /// Δ = 0.1 m, h = 2Δ, in a 2 m domain.
     fn geometry() -> StepGeometry {
-        StepGeometry::new(CubicSpline::new(2.0 * DX), Periodic::new(&domain()), DX)
+        StepGeometry::new(Kernel::cubic(2.0 * DX), Periodic::new(&domain()), DX)
     }
 
     /// α of one particle among fluid particles `fluid` and boundary samples `walls` (volume

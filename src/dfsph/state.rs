@@ -9,7 +9,6 @@ use crate::density::StepGeometry;
 use crate::dfsph::walls::WallConstraints;
 use crate::diagnostics::StepStats;
 use crate::fluid::particles::PermuteScratch;
-use crate::kernel::CubicSpline;
 use crate::neighbours::{Grid, NeighbourLists, Periodic};
 use crate::non_pressure::viscosity::ImplicitScratch;
 
@@ -22,7 +21,7 @@ pub struct SolverState {
     /// Neighbour lists of the current step.
     pub lists: NeighbourLists,
     pub(crate) geometry: Option<StepGeometry>,
-    built_for: Option<(f32, Domain)>,
+    built_for: Option<(f32, Domain, crate::KernelShape)>,
     pub(crate) permute: PermuteScratch,
     pub(crate) keys: Vec<(u64, u32)>,
     pub(crate) perm: Vec<u32>,
@@ -68,14 +67,14 @@ impl SolverState {
     /// (Re)creates the grids when spacing or domain changed. Returns the step geometry and
     /// whether the grids were recreated (the boundary grid then has to be rebuilt).
     pub(crate) fn ensure(&mut self, config: &SphConfig) -> (StepGeometry, bool) {
-        let key = (config.spacing, config.domain);
+        let key = (config.spacing, config.domain, config.kernel);
         let rebuilt = self.built_for != Some(key);
         if rebuilt {
             let h = config.support_radius();
             self.grid = Grid::new(&config.domain, h);
             self.boundary_grid = Grid::new(&config.domain, h);
             self.geometry = Some(StepGeometry::new(
-                CubicSpline::new(h),
+                config.smoothing_kernel(),
                 Periodic::new(&config.domain),
                 config.spacing,
             ));

@@ -277,7 +277,7 @@ fn compact(js: &[u32], cj: &mut [u32], cr: &mut [f32], h2: f32, skip: u32) -> us
 /// the square roots and divisions vectorise.
 #[inline(always)]
 pub(super) fn append(
-    kernel: &CubicSpline,
+    kernel: &Kernel,
     cand: &[u32],
     cand_r2: &[f32],
     idx: &mut Vec<u32>,
@@ -289,10 +289,5 @@ pub(super) fn append(
     idx.extend_from_slice(cand);
     w.resize(base + n, 0.0);
     g.resize(base + n, 0.0);
-    for (w, &r2) in w[base..].iter_mut().zip(cand_r2) {
-        *w = kernel.w_inside(r2);
-    }
-    for (g, &r2) in g[base..].iter_mut().zip(cand_r2) {
-        *g = kernel.grad_scale_inside(r2);
-    }
+    kernel.fill_pairs(cand_r2, &mut w[base..], &mut g[base..]);
 }

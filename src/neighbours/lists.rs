@@ -118,7 +118,7 @@ impl NeighbourLists {
         fluid: &[Vec3],
         fluid_grid: &Grid,
         boundary_grid: Option<&Grid>,
-        kernel: &CubicSpline,
+        kernel: &Kernel,
         periodic: &Periodic,
     ) {
         let n = fluid.len();

@@ -16,7 +16,7 @@ use bevy::math::{UVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::config::Domain;
-use crate::kernel::CubicSpline;
+use crate::kernel::Kernel;
 
 /// Particles per neighbour-list chunk (one rayon task).
 pub const CHUNK: usize = 256;

@@ -10,7 +10,7 @@ fn grid_matches_brute_force() {
             periodic,
         };
         let h = 0.11;
-        let kernel = CubicSpline::new(h);
+        let kernel = Kernel::cubic(h);
         let per = Periodic::new(&domain);
         let mut seed = 12345u64;
         let mut rnd = || {

@@ -84,6 +84,25 @@ pub struct SceneExport {
     pub format: SceneExportFormat,
 }
 
+/// Shape of the smoothing kernel, [`crate::KernelShape`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SceneKernel {
+    /// The paper's cubic B-spline.
+    #[default]
+    CubicSpline,
+    /// Wendland C2.
+    WendlandC2,
+}
+
+impl From<SceneKernel> for crate::KernelShape {
+    fn from(k: SceneKernel) -> Self {
+        match k {
+            SceneKernel::CubicSpline => Self::CubicSpline,
+            SceneKernel::WendlandC2 => Self::WendlandC2,
+        }
+    }
+}
+
 /// File format of [`SceneExport`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SceneExportFormat {
@@ -133,6 +152,9 @@ pub struct SceneSolver {
     pub divergence_solver: Option<bool>,
     /// Lattice wall samples as density constraints ([`crate::SphConfig::wall_constraints`]).
     pub wall_constraints: Option<bool>,
+    /// Smoothing kernel ([`crate::SphConfig::kernel`]): `CubicSpline` (default) or
+    /// `WendlandC2`.
+    pub kernel: Option<SceneKernel>,
     /// Largest time step (s).
     #[serde(deserialize_with = "positive_opt")]
     pub max_dt: Option<f32>,
