@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
 //! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
-//! [--walls] [--wendland] [--depth M]`
+//! [--walls] [--wendland] [--depth M] [--settle S]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -22,7 +22,9 @@
 //! - `--walls`: `SphConfig::wall_constraints` on (the tank's samples as density constraints);
 //! - `--wendland`: the Wendland C2 kernel (`SphConfig::kernel`) instead of the cubic B-spline;
 //! - `--depth M`: the liquid's depth (default 1 m; 1.5 fills the tank to its lid, so there is
-//!   no free surface).
+//!   no free surface);
+//! - `--settle S`: every velocity is halved after each frame of the first S seconds (a damped
+//!   settling of the start), and the figures "after 0.5 s" are taken from S + 0.5 s on.
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's largest drift, and the mean pressure of the interior
@@ -53,6 +55,7 @@ struct Options {
     walls: bool,
     wendland: bool,
     depth: f32,
+    settle: f64,
 }
 
 fn options() -> Options {
@@ -70,6 +73,7 @@ fn options() -> Options {
         walls: false,
         wendland: false,
         depth: 1.0,
+        settle: 0.0,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -87,6 +91,7 @@ fn options() -> Options {
             "--dt" => o.fixed_dt = Some(value(i) as f32),
             "--seconds" => o.seconds = value(i),
             "--width" => o.width = value(i) as f32,
+            "--settle" => o.settle = value(i),
             "--depth" => o.depth = value(i).min(TANK_HEIGHT as f64) as f32,
             "--tolerance" => o.tolerance = value(i) as f32,
             "--max-error-factor" => o.max_error_factor = value(i) as f32,
@@ -106,7 +111,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S]"
                 );
                 std::process::exit(0);
             }
@@ -216,6 +221,11 @@ fn main() {
             std::process::exit(1);
         }
         let t = d.simulated_seconds;
+        if t < o.settle - 1e-9 {
+            for v in &mut app.world_mut().resource_mut::<FluidParticles>().velocity {
+                *v *= 0.5;
+            }
+        }
         let p = app.world().resource::<FluidParticles>();
         if p.is_empty() {
             continue;
@@ -256,7 +266,7 @@ fn main() {
                 }
             }
         }
-        if t >= 0.5 - 1e-9 {
+        if t >= o.settle + 0.5 - 1e-9 {
             let s0 = *surface0.get_or_insert(surface);
             drift = drift.max((surface - s0).abs());
             max_speed = max_speed.max(max);
