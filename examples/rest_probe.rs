@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
 //! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
-//! [--walls] [--wendland] [--depth M] [--settle S]`
+//! [--walls] [--wendland] [--depth M] [--settle S]
+//! [--start-tolerance F]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -24,7 +25,8 @@
 //! - `--depth M`: the liquid's depth (default 1 m; 1.5 fills the tank to its lid, so there is
 //!   no free surface);
 //! - `--settle S`: every velocity is halved after each frame of the first S seconds (a damped
-//!   settling of the start), and the figures "after 0.5 s" are taken from S + 0.5 s on.
+//!   settling of the start), and the figures "after 0.5 s" are taken from S + 0.5 s on;
+//! - `--start-tolerance F`: θ of both solvers for the first 0.25 s (then `--tolerance`'s).
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's largest drift, and the mean pressure of the interior
@@ -40,6 +42,8 @@ use bevy_viscous_sph::prelude::*;
 /// Height of the tank (m); fixed frame (s).
 const TANK_HEIGHT: f32 = 1.5;
 const FRAME: f64 = 1.0 / 40.0;
+/// How long `--start-tolerance` holds (s).
+const START_SECONDS: f64 = 0.25;
 
 struct Options {
     spacing: f32,
@@ -56,6 +60,7 @@ struct Options {
     wendland: bool,
     depth: f32,
     settle: f64,
+    start_tolerance: Option<f32>,
 }
 
 fn options() -> Options {
@@ -74,6 +79,7 @@ fn options() -> Options {
         wendland: false,
         depth: 1.0,
         settle: 0.0,
+        start_tolerance: None,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -92,6 +98,7 @@ fn options() -> Options {
             "--seconds" => o.seconds = value(i),
             "--width" => o.width = value(i) as f32,
             "--settle" => o.settle = value(i),
+            "--start-tolerance" => o.start_tolerance = Some(value(i) as f32),
             "--depth" => o.depth = value(i).min(TANK_HEIGHT as f64) as f32,
             "--tolerance" => o.tolerance = value(i) as f32,
             "--max-error-factor" => o.max_error_factor = value(i) as f32,
@@ -111,7 +118,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F]"
                 );
                 std::process::exit(0);
             }
@@ -221,6 +228,14 @@ fn main() {
             std::process::exit(1);
         }
         let t = d.simulated_seconds;
+        if let Some(start) = o.start_tolerance {
+            let mut c = app.world_mut().resource_mut::<SphConfig>();
+            let theta = if t < START_SECONDS { start } else { o.tolerance };
+            if c.density_tolerance != theta {
+                c.density_tolerance = theta;
+                c.divergence_tolerance = theta;
+            }
+        }
         if t < o.settle - 1e-9 {
             for v in &mut app.world_mut().resource_mut::<FluidParticles>().velocity {
                 *v *= 0.5;
