@@ -230,7 +230,11 @@ fn main() {
         let t = d.simulated_seconds;
         if let Some(start) = o.start_tolerance {
             let mut c = app.world_mut().resource_mut::<SphConfig>();
-            let theta = if t < START_SECONDS { start } else { o.tolerance };
+            let theta = if t < START_SECONDS {
+                start
+            } else {
+                o.tolerance
+            };
             if c.density_tolerance != theta {
                 c.density_tolerance = theta;
                 c.divergence_tolerance = theta;

@@ -128,7 +128,8 @@ pub struct SphConfig {
     pub wall_constraints: bool,
     /// Shape of the smoothing kernel W (support h = 2Δ either way). Default: the paper's
     /// cubic B-spline. [`KernelShape::WendlandC2`] makes the pressurised cubic lattice a
-    /// stable rest state (see [`KernelShape`]); a particle's volume is then 0.967Δ³.
+    /// stable rest state (see [`KernelShape`]); a particle's volume is then 0.967Δ³. Choose
+    /// it before spawning: boundary sample volumes are computed when a body is sampled.
     pub kernel: KernelShape,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,

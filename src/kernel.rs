@@ -17,9 +17,10 @@ use bevy::reflect::Reflect;
 /// the cubic B-spline at h = 2Δ. Neighbouring columns slide past each other (the wave
 /// k = (0, π, π)/Δ): such a motion leaves every density unchanged to first order, so no
 /// pressure resists it, and the pressure force's curvature term pushes it further. Its
-/// stiffness is −0.136 κV/Δ⁵, which grows at √(0.27 p/ρ0)/Δ (12 /s in water 0.5 m deep at
-/// Δ = 0.1 m). With Wendland C2 at h = 2Δ every such wave has a positive stiffness, so the
-/// pressurised lattice is a stable rest state (`docs/quiet_rest.md`, fifth session).
+/// stiffness is −0.136 κV/Δ⁵, so it grows at √(0.27 p/ρ0)/Δ under a pressure p. With
+/// Wendland C2 at h = 2Δ every such wave has a positive stiffness, so the pressurised lattice
+/// is a stable rest state (`docs/quiet_rest.md`, fifth session). Wendland C2's sums over the
+/// lattice are less exact than the cubic spline's (`docs/quiet_rest.md`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Reflect)]
 pub enum KernelShape {
     /// Cubic B-spline, the paper's kernel. Default. A particle of a full cubic lattice of

@@ -11,11 +11,11 @@ pub(crate) mod systems;
 /// Geometry shared by every pass of one step: kernel, periodic images, rest volume.
 #[derive(Clone, Copy, Debug)]
 pub struct StepGeometry {
-    /// Cubic B-spline kernel at support h = 2Δ.
+    /// The smoothing kernel ([`crate::SphConfig::kernel`]) at support h = 2Δ.
     pub kernel: Kernel,
     /// Minimum-image wrapping along the domain's periodic axes.
     pub periodic: Periodic,
-    /// Rest volume of a fluid particle V = m/ρ0 = Δ³ (m³).
+    /// Rest volume of a fluid particle V = m/ρ0 (m³): Δ³ for the cubic B-spline.
     pub fluid_volume: f32,
     /// Smallest denominator of the DFSPH factor (1/m²), see [`density_and_factor`].
     pub min_factor_denominator: f32,

@@ -64,7 +64,7 @@ pub struct SolverState {
 }
 
 impl SolverState {
-    /// (Re)creates the grids when spacing or domain changed. Returns the step geometry and
+    /// (Re)creates the grids when spacing, domain or kernel changed. Returns the step geometry and
     /// whether the grids were recreated (the boundary grid then has to be rebuilt).
     pub(crate) fn ensure(&mut self, config: &SphConfig) -> (StepGeometry, bool) {
         let key = (config.spacing, config.domain, config.kernel);

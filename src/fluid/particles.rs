@@ -12,7 +12,8 @@ pub const DEFAULT_TEMPERATURE: f32 = 293.15;
 
 /// All fluid particles, one array per quantity (SoA). Index `i` is the same particle in
 /// every array; the order changes when the solver re-sorts particles in z-order.
-/// Mass is uniform per material: mᵢ = ρ0·Δ³.
+/// Mass is uniform per material: mᵢ = ρ0·V, V = [`crate::SphConfig::particle_volume`] (Δ³ for
+/// the cubic B-spline).
 #[derive(Resource, Default, Debug, Clone)]
 pub struct FluidParticles {
     /// Position x (m).
@@ -66,7 +67,7 @@ impl FluidParticles {
         self.materials.first().map_or(1000.0, |m| m.rest_density)
     }
 
-    /// Mass of one particle, ρ0·Δ³ (kg).
+    /// Mass of one particle, ρ0·V (kg).
     pub fn particle_mass(&self, config: &SphConfig) -> f32 {
         self.rest_density() * config.particle_volume()
     }
