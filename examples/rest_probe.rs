@@ -5,7 +5,7 @@
 //! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
 //! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
 //! [--walls] [--wendland] [--depth M] [--settle S]
-//! [--start-tolerance F]`
+//! [--start-tolerance F] [--max-iterations N]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -26,7 +26,8 @@
 //!   no free surface);
 //! - `--settle S`: every velocity is halved after each frame of the first S seconds (a damped
 //!   settling of the start), and the figures "after 0.5 s" are taken from S + 0.5 s on;
-//! - `--start-tolerance F`: θ of both solvers for the first 0.25 s (then `--tolerance`'s).
+//! - `--start-tolerance F`: θ of both solvers for the first 0.25 s (then `--tolerance`'s);
+//! - `--max-iterations N`: both solvers' iteration cap (default 100).
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's largest drift, and the mean pressure of the interior
@@ -61,6 +62,7 @@ struct Options {
     depth: f32,
     settle: f64,
     start_tolerance: Option<f32>,
+    max_iterations: u32,
 }
 
 fn options() -> Options {
@@ -80,6 +82,7 @@ fn options() -> Options {
         depth: 1.0,
         settle: 0.0,
         start_tolerance: None,
+        max_iterations: SphConfig::default().max_pressure_iterations,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -98,6 +101,7 @@ fn options() -> Options {
             "--seconds" => o.seconds = value(i),
             "--width" => o.width = value(i) as f32,
             "--settle" => o.settle = value(i),
+            "--max-iterations" => o.max_iterations = value(i) as u32,
             "--start-tolerance" => o.start_tolerance = Some(value(i) as f32),
             "--depth" => o.depth = value(i).min(TANK_HEIGHT as f64) as f32,
             "--tolerance" => o.tolerance = value(i) as f32,
@@ -118,7 +122,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N]"
                 );
                 std::process::exit(0);
             }
@@ -188,6 +192,8 @@ fn main() {
         divergence_tolerance: o.tolerance,
         max_error_factor: o.max_error_factor,
         wall_constraints: o.walls,
+        max_pressure_iterations: o.max_iterations,
+        max_divergence_iterations: o.max_iterations,
         kernel: if o.wendland {
             KernelShape::WendlandC2
         } else {
