@@ -112,20 +112,9 @@ fn hydrostatic_column_at_rest() {
     assert_clean(&app);
 }
 
-/// Water (ν = 1e-6 m²/s) 1 m deep at rest in a closed 1 × 1.5 × 1 m tank of lattice walls,
-/// Δ = 0.1 m, dt = 5 ms, for 2 s: the speeds (median of each frame, then its largest and its
-/// mean over 0.5–2 s), the free surface's drift and the tank's load.
-fn water_at_rest(wall_constraints: bool) -> (f32, f32, f32, f32) {
-    let (dx, depth) = (0.1f32, 1.0f32);
-    let tank = Vec3::new(1.0, 1.5, 1.0);
-    let config = SphConfig {
-        spacing: dx,
-        domain: Domain::new(Vec3::ZERO, tank),
-        min_dt: 5.0e-3,
-        max_dt: 5.0e-3,
-        wall_constraints,
-        ..default()
-    };
+/// Water `depth` deep (m) at rest in a closed tank of lattice walls from the origin to `tank`,
+/// started: the app and the tank's entity (which records its `FluidForces`).
+fn water_tank(config: SphConfig, tank: Vec3, depth: f32) -> (App, Entity) {
     let mut app = build_app(config);
     let walls = app
         .world_mut()
@@ -140,6 +129,31 @@ fn water_at_rest(wall_constraints: bool) -> (f32, f32, f32, f32) {
         FluidMaterial::water(),
     ));
     start(&mut app);
+    (app, walls)
+}
+
+/// The median and the largest particle speed (m/s).
+fn median_and_largest_speed(p: &FluidParticles) -> (f32, f32) {
+    let mut speeds: Vec<f32> = p.velocity.iter().map(|v| v.length()).collect();
+    speeds.sort_by(f32::total_cmp);
+    (speeds[speeds.len() / 2], speeds[speeds.len() - 1])
+}
+
+/// Water (ν = 1e-6 m²/s) 1 m deep at rest in a closed 1 × 1.5 × 1 m tank of lattice walls,
+/// Δ = 0.1 m, dt = 5 ms, for 2 s: the speeds (median of each frame, then its largest and its
+/// mean over 0.5–2 s), the free surface's drift and the tank's load.
+fn water_at_rest(wall_constraints: bool) -> (f32, f32, f32, f32) {
+    let (dx, depth) = (0.1f32, 1.0f32);
+    let tank = Vec3::new(1.0, 1.5, 1.0);
+    let config = SphConfig {
+        spacing: dx,
+        domain: Domain::new(Vec3::ZERO, tank),
+        min_dt: 5.0e-3,
+        max_dt: 5.0e-3,
+        wall_constraints,
+        ..default()
+    };
+    let (mut app, walls) = water_tank(config, tank, depth);
     let top = |p: &FluidParticles| p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
     let surface0 = top(&particles(&app));
     let (mut max_median, mut sum_median, mut frames, mut drift) = (0.0f32, 0.0f32, 0, 0.0f32);
@@ -150,9 +164,7 @@ fn water_at_rest(wall_constraints: bool) -> (f32, f32, f32, f32) {
             continue;
         }
         let p = particles(&app);
-        let mut speeds: Vec<f32> = p.velocity.iter().map(|v| v.length()).collect();
-        speeds.sort_by(f32::total_cmp);
-        let median = speeds[speeds.len() / 2];
+        let (median, _) = median_and_largest_speed(&p);
         max_median = max_median.max(median);
         sum_median += median;
         frames += 1;
@@ -225,28 +237,16 @@ fn full_tank_at_rest(kernel: KernelShape) -> (f32, f32, f32) {
         ..default()
     };
     let volume = config.particle_volume();
-    let mut app = build_app(config);
-    let walls = app
-        .world_mut()
-        .spawn((
-            StaticBoundary::tank(Vec3::ZERO, tank),
-            FluidForces::default(),
-        ))
-        .id();
-    app.world_mut()
-        .spawn(FluidBlock::new(Vec3::ZERO, tank, FluidMaterial::water()));
-    start(&mut app);
+    let (mut app, walls) = water_tank(config, tank, tank.y);
     let (mut max_median, mut max_speed, mut load, mut frames) = (0.0f32, 0.0f32, 0.0f32, 0);
     while diagnostics(&app).simulated_seconds < 1.5 - 1e-9 {
         app.update();
         if diagnostics(&app).simulated_seconds < 0.5 {
             continue;
         }
-        let p = particles(&app);
-        let mut speeds: Vec<f32> = p.velocity.iter().map(|v| v.length()).collect();
-        speeds.sort_by(f32::total_cmp);
-        max_median = max_median.max(speeds[speeds.len() / 2]);
-        max_speed = max_speed.max(speeds[speeds.len() - 1]);
+        let (median, largest) = median_and_largest_speed(&particles(&app));
+        max_median = max_median.max(median);
+        max_speed = max_speed.max(largest);
         load += -app.world().get::<FluidForces>(walls).unwrap().force.y;
         frames += 1;
     }
