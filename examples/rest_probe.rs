@@ -16,7 +16,7 @@
 //!   water (ν = 1e-6 m²/s);
 //! - `--trace`: a line every frame for the first 0.25 s, then every 0.2 s of simulated time;
 //!   with `--layers` each line is followed by every Δ-thick layer's mean, largest and
-//!   horizontal speed;
+//!   horizontal speed, its particle count and their mean height;
 //! - `--tolerance F`: θ of both solvers (default 0.1 %), `--max-error-factor F` the largest
 //!   per-particle error over θ at convergence (default 100);
 //! - `--periodic`: periodic along x and z, so the tank is a floor (and a ceiling) only;
@@ -30,9 +30,9 @@
 //! - `--max-iterations N`: both solvers' iteration cap (default 100).
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
-//! speed of a frame, the free surface's largest drift, and the mean pressure of the interior
-//! particles within 0.75Δ of y = 0.3 and 0.7 m over the last second against the same
-//! particles' ρ0·g·(depth − y).
+//! speed of a frame, the free surface's and the centre of mass's largest drift, and the mean
+//! pressure of the interior particles within 0.75Δ of y = 0.3 and 0.7 m over the last second
+//! against the same particles' ρ0·g·(depth − y).
 
 use std::time::Duration;
 
@@ -221,6 +221,7 @@ fn main() {
     ));
     let dx = o.spacing;
     let (mut max_speed, mut max_median, mut drift) = (0.0f32, 0.0f32, 0.0f32);
+    let (mut centre0, mut centre_drift) = (None, 0.0f64);
     let mut surface0 = None;
     let (mut low, mut high, mut frames) = ((0.0, 0.0), (0.0, 0.0), 0);
     let mut load = 0.0f64;
@@ -273,20 +274,22 @@ fn main() {
             );
             if o.layers {
                 let layers = (o.depth / dx).ceil() as usize + 2;
-                let mut sum = vec![(0.0f64, 0.0f32, 0.0f64, 0u32); layers];
+                let mut sum = vec![(0.0f64, 0.0f32, 0.0f64, 0u32, 0.0f64); layers];
                 for (x, v) in p.position.iter().zip(&p.velocity) {
                     let l = ((x.y / dx).max(0.0) as usize).min(layers - 1);
                     sum[l].0 += v.length() as f64;
                     sum[l].1 = sum[l].1.max(v.length());
                     sum[l].2 += (v.x * v.x + v.z * v.z).sqrt() as f64;
                     sum[l].3 += 1;
+                    sum[l].4 += x.y as f64;
                 }
-                for (l, (s, m, h, n)) in sum.iter().enumerate().filter(|(_, s)| s.3 > 0) {
+                for (l, (s, m, h, n, y)) in sum.iter().enumerate().filter(|(_, s)| s.3 > 0) {
                     println!(
-                        "   layer {l}: mean {:.2} max {:.2} horizontal {:.2} mm/s, {n} particles",
+                        "   layer {l}: mean {:.2} max {:.2} horizontal {:.2} mm/s, {n} particles at a mean y of {:.4} m",
                         s / *n as f64 * 1e3,
                         m * 1e3,
-                        h / *n as f64 * 1e3
+                        h / *n as f64 * 1e3,
+                        y / *n as f64
                     );
                 }
             }
@@ -294,6 +297,9 @@ fn main() {
         if t >= o.settle + 0.5 - 1e-9 {
             let s0 = *surface0.get_or_insert(surface);
             drift = drift.max((surface - s0).abs());
+            let centre = p.position.iter().map(|x| x.y as f64).sum::<f64>() / p.len() as f64;
+            let c0 = *centre0.get_or_insert(centre);
+            centre_drift = centre_drift.max((centre - c0).abs());
             max_speed = max_speed.max(max);
             max_median = max_median.max(median);
         }
@@ -329,11 +335,12 @@ fn main() {
         d.avg_pressure_iterations()
     );
     println!(
-        "after 0.5 s: max speed {:.1} mm/s, largest median speed {:.2} mm/s, surface drift {:.2} mm ({:.3} % of the depth)",
+        "after 0.5 s: max speed {:.1} mm/s, largest median speed {:.2} mm/s, surface drift {:.2} mm ({:.3} % of the depth), centre of mass drift {:.2} mm",
         max_speed * 1e3,
         max_median * 1e3,
         drift * 1e3,
-        drift / o.depth * 100.0
+        drift / o.depth * 100.0,
+        centre_drift * 1e3
     );
     println!(
         "last second: p(0.3) = {:.0} Pa ({:+.2} % of ρ0·g·depth), p(0.7) = {:.0} Pa ({:+.2} %), tank load {load:.1} N ({:+.2} % of the weight); escaped {}, non-finite {}",
