@@ -34,15 +34,12 @@
 //! pressure of the interior particles within 0.75Δ of y = 0.3 and 0.7 m over the last second
 //! against the same particles' ρ0·g·(depth − y).
 
-use std::time::Duration;
-
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_viscous_sph::prelude::*;
+use bevy_viscous_sph::testing::{FRAME, headless_app, liquid_in_tank};
 
-/// Height of the tank (m); fixed frame (s).
+/// Height of the tank (m).
 const TANK_HEIGHT: f32 = 1.5;
-const FRAME: f64 = 1.0 / 40.0;
 /// How long `--start-tolerance` holds (s).
 const START_SECONDS: f64 = 0.25;
 
@@ -201,24 +198,8 @@ fn main() {
         },
         ..default()
     };
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin))
-        .insert_resource(config)
-        .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(FRAME)))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .add_plugins(SphPlugin::default());
-    let tank_entity = app
-        .world_mut()
-        .spawn((
-            StaticBoundary::tank(Vec3::ZERO, tank),
-            FluidForces::default(),
-        ))
-        .id();
-    app.world_mut().spawn(FluidBlock::new(
-        Vec3::ZERO,
-        Vec3::new(tank.x, o.depth, tank.z),
-        material,
-    ));
+    let mut app = headless_app(config);
+    let tank_entity = liquid_in_tank(&mut app, tank, o.depth, material);
     let dx = o.spacing;
     let (mut max_speed, mut max_median, mut drift) = (0.0f32, 0.0f32, 0.0f32);
     let (mut centre0, mut centre_drift) = (None, 0.0f64);

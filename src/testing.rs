@@ -6,13 +6,17 @@
 use std::time::Duration;
 
 use bevy::app::App;
-use bevy::prelude::{Fixed, MinimalPlugins, Time, TransformPlugin};
+use bevy::math::Vec3;
+use bevy::prelude::{Entity, Fixed, MinimalPlugins, Time, TransformPlugin};
 use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode};
 
+use crate::boundary::StaticBoundary;
 use crate::config::SphConfig;
+use crate::coupling::FluidForces;
 use crate::diagnostics::SphDiagnostics;
 use crate::error::SphError;
+use crate::fluid::{FluidBlock, FluidMaterial};
 use crate::plugin::SphPlugin;
 
 /// Length of one fixed frame of the harness (s); the fluid substeps inside it as its time
@@ -53,6 +57,26 @@ fn fixed_frames(config: SphConfig, frame: f64) -> App {
         .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(frame)))
         .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
     app
+}
+
+/// Spawns a closed tank of lattice walls from the origin to `tank` (m), which records the
+/// fluid's load on it in [`FluidForces`], and a block of `material` filling it to `depth` (m)
+/// on the lattice; returns the tank's entity. The resting tank of the hydrostatic tests and
+/// the `rest_probe` example.
+pub fn liquid_in_tank(app: &mut App, tank: Vec3, depth: f32, material: FluidMaterial) -> Entity {
+    let walls = app
+        .world_mut()
+        .spawn((
+            StaticBoundary::tank(Vec3::ZERO, tank),
+            FluidForces::default(),
+        ))
+        .id();
+    app.world_mut().spawn(FluidBlock::new(
+        Vec3::ZERO,
+        Vec3::new(tank.x, depth, tank.z),
+        material,
+    ));
+    walls
 }
 
 /// Updates `app` until the fluid has simulated at least `seconds` in total. Stops with the

@@ -116,18 +116,8 @@ fn hydrostatic_column_at_rest() {
 /// started: the app and the tank's entity (which records its `FluidForces`).
 fn water_tank(config: SphConfig, tank: Vec3, depth: f32) -> (App, Entity) {
     let mut app = build_app(config);
-    let walls = app
-        .world_mut()
-        .spawn((
-            StaticBoundary::tank(Vec3::ZERO, tank),
-            FluidForces::default(),
-        ))
-        .id();
-    app.world_mut().spawn(FluidBlock::new(
-        Vec3::ZERO,
-        Vec3::new(tank.x, depth, tank.z),
-        FluidMaterial::water(),
-    ));
+    let walls =
+        bevy_viscous_sph::testing::liquid_in_tank(&mut app, tank, depth, FluidMaterial::water());
     start(&mut app);
     (app, walls)
 }

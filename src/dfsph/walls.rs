@@ -29,6 +29,7 @@ use rayon::prelude::*;
 
 use crate::boundary::{BodyKind, BoundarySamples};
 use crate::density::StepGeometry;
+use crate::kernel::KernelShape;
 use crate::neighbours::{Grid, NeighbourLists};
 
 /// Wall constraints of the current step: which samples take part, their fluid neighbours,
@@ -38,8 +39,8 @@ pub struct WallConstraints {
     /// Per sample: the fluid's share of a full neighbourhood's density, 1 − ψ_k, for a
     /// constraint sample; NaN for every other sample.
     share: Vec<f32>,
-    /// The sample layout and spacing `share` was computed for.
-    share_for: Option<(u64, f32)>,
+    /// The sample layout, spacing and kernel `share` was computed for.
+    share_for: Option<(u64, f32, KernelShape)>,
     /// Number of constraint samples (those with a share).
     constraints: usize,
     /// Per sample: κ_k of the density solve (m²/s²); 0 outside the active set.
@@ -134,8 +135,9 @@ impl WallConstraints {
     }
 
     /// Recomputes each sample's fluid share when the sample layout (`layout`, a count of
-    /// additions and removals) or the spacing changed: ψ_k = Σ_k' V_k' W_kk' over the static
-    /// samples within the support (`grid` holds every sample). Resets all stiffnesses then.
+    /// additions and removals), the spacing or the kernel changed: ψ_k = Σ_k' V_k' W_kk' over
+    /// the static samples within the support (`grid` holds every sample). Resets all
+    /// stiffnesses then.
     pub fn update_layout(
         &mut self,
         samples: &BoundarySamples,
@@ -143,7 +145,7 @@ impl WallConstraints {
         grid: &Grid,
         geo: &StepGeometry,
     ) {
-        let key = (layout, geo.spacing);
+        let key = (layout, geo.spacing, geo.kernel.shape());
         if self.share_for == Some(key) && self.share.len() == samples.len() {
             self.apply_restored();
             return;
