@@ -60,23 +60,23 @@ fn measure(
     history.next = t + 0.1;
     let p = &*particles;
     let height = p
-        .position
+        .positions()
         .iter()
         .map(|x| x.y - PLATE_TOP)
         .fold(0.0f32, f32::max);
     let spread = p
-        .position
+        .positions()
         .iter()
         .map(|x| (Vec2::new(x.x, x.z) - CENTRE).abs().max_element())
         .fold(0.0f32, f32::max);
     let melted = p
-        .temperature
+        .temperatures()
         .iter()
         .filter(|&&t| t >= MELTING_POINT)
         .count() as f64
         / p.len() as f64;
     let (lo, hi) = p
-        .temperature
+        .temperatures()
         .iter()
         .fold((f32::MAX, f32::MIN), |(a, b), &t| (a.min(t), b.max(t)));
     history.rows.push([

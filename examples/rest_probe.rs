@@ -135,9 +135,9 @@ fn options() -> Options {
 
 /// Mean y of the particles in the top layer, plus Δ/2: the free surface.
 fn surface_height(p: &FluidParticles, dx: f32) -> f32 {
-    let top = p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
+    let top = p.positions().iter().map(|x| x.y).fold(f32::MIN, f32::max);
     let (mut s, mut n) = (0.0f64, 0);
-    for x in p.position.iter().filter(|x| x.y > top - 0.5 * dx) {
+    for x in p.positions().iter().filter(|x| x.y > top - 0.5 * dx) {
         s += x.y as f64;
         n += 1;
     }
@@ -156,7 +156,7 @@ fn slab_pressure(
     let h = 2.0 * dx;
     let rho_g = p.rest_density() as f64 * 9.81;
     let (mut s, mut e, mut n) = (0.0f64, 0.0f64, 0);
-    for (x, &pr) in p.position.iter().zip(&p.pressure) {
+    for (x, &pr) in p.positions().iter().zip(p.pressures()) {
         let inside = periodic || (x.x > h && x.x < width - h && x.z > h && x.z < width - h);
         if inside && (x.y - y).abs() < 0.75 * dx {
             s += pr as f64;
@@ -229,7 +229,11 @@ fn main() {
             }
         }
         if t < o.settle - 1e-9 {
-            for v in &mut app.world_mut().resource_mut::<FluidParticles>().velocity {
+            for v in app
+                .world_mut()
+                .resource_mut::<FluidParticles>()
+                .velocities_mut()
+            {
                 *v *= 0.5;
             }
         }
@@ -238,7 +242,7 @@ fn main() {
             continue;
         }
         speeds.clear();
-        speeds.extend(p.velocity.iter().map(|v| v.length()));
+        speeds.extend(p.velocities().iter().map(|v| v.length()));
         let max = speeds.iter().copied().fold(0.0, f32::max);
         speeds.sort_by(f32::total_cmp);
         let median = speeds[speeds.len() / 2];
@@ -256,7 +260,7 @@ fn main() {
             if o.layers {
                 let layers = (o.depth / dx).ceil() as usize + 2;
                 let mut sum = vec![(0.0f64, 0.0f32, 0.0f64, 0u32, 0.0f64); layers];
-                for (x, v) in p.position.iter().zip(&p.velocity) {
+                for (x, v) in p.positions().iter().zip(p.velocities()) {
                     let l = ((x.y / dx).max(0.0) as usize).min(layers - 1);
                     sum[l].0 += v.length() as f64;
                     sum[l].1 = sum[l].1.max(v.length());
@@ -278,7 +282,7 @@ fn main() {
         if t >= o.settle + 0.5 - 1e-9 {
             let s0 = *surface0.get_or_insert(surface);
             drift = drift.max((surface - s0).abs());
-            let centre = p.position.iter().map(|x| x.y as f64).sum::<f64>() / p.len() as f64;
+            let centre = p.positions().iter().map(|x| x.y as f64).sum::<f64>() / p.len() as f64;
             let c0 = *centre0.get_or_insert(centre);
             centre_drift = centre_drift.max((centre - c0).abs());
             max_speed = max_speed.max(max);

@@ -51,7 +51,7 @@ impl Domain {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Reflect)]
 pub enum ViscositySolver {
     /// Explicit where that is cheap, implicit where it is not: a step is solved implicitly
-    /// when the CFL step is more than [`crate::integration::AUTO_IMPLICIT_RATIO`] (10) times
+    /// when the CFL step is more than 10 times
     /// the explicit limit C·h²/ν0,max, so a very viscous fluid runs at the velocity-CFL step.
     #[default]
     Auto,
@@ -73,7 +73,7 @@ pub struct SphConfig {
     /// Simulation domain.
     pub domain: Domain,
     /// CFL factor λ: dt ≤ λ·Δ / v_max, at most 2; above 0.5 a wall-contact limit keeps
-    /// particles from crossing static walls ([`crate::boundary::contact`]).
+    /// particles from crossing static walls (`src/boundary/contact.rs`).
     pub cfl: f32,
     /// Viscous limit factor C of the explicit step: dt ≤ C·h²/ν_max.
     pub viscous_dt_factor: f32,
@@ -86,7 +86,7 @@ pub struct SphConfig {
     /// Implicit viscosity: most conjugate-gradient iterations per step; default 200.
     pub max_viscosity_iterations: u32,
     /// Implicit viscosity: add the two-level (coarse) preconditioner to stiff solves
-    /// ([`crate::non_pressure::viscosity::CoarseCorrection`]); off, Jacobi alone.
+    /// (`src/non_pressure/viscosity/coarse.rs`); off, Jacobi alone.
     pub viscosity_coarse_correction: bool,
     /// Largest and smallest time step (s).
     pub max_dt: f32,
@@ -121,7 +121,7 @@ pub struct SphConfig {
     /// Samples of static lattice walls ([`crate::StaticBoundary`] with
     /// [`crate::boundary::BoundarySampling::Lattice`]) take part in both pressure solves as
     /// density constraints of their own, with their own stiffness (Band et al. 2018's
-    /// pressure boundaries in DFSPH form, see [`crate::dfsph::walls`]), instead of mirroring
+    /// pressure boundaries in DFSPH form, see `src/dfsph/walls.rs`), instead of mirroring
     /// each fluid particle's (Akinci et al. 2012). Default off. Collider samples keep the
     /// mirrored term either way, and so do lattice walls with Coulomb friction (for now, see
     /// the module).
@@ -197,7 +197,7 @@ impl SphConfig {
     }
 
     /// Rest volume of one particle (m³): Δ³ for the cubic B-spline, 1/ΣW over a full cubic
-    /// lattice for Wendland C2 ([`Kernel::particle_volume`]).
+    /// lattice for Wendland C2 (see [`KernelShape`]).
     pub fn particle_volume(&self) -> f32 {
         self.smoothing_kernel().particle_volume(self.spacing)
     }

@@ -269,7 +269,7 @@ pub struct FluidSpawned {
 
 /// Sends [`FluidError`] and [`FluidEscaped`] for what [`SphDiagnostics`] gained since the last
 /// run (the frame's [`crate::SphFrameSystems::Handover`]).
-pub fn send_diagnostic_messages(
+pub(crate) fn send_diagnostic_messages(
     diag: bevy::prelude::Res<SphDiagnostics>,
     mut last: bevy::prelude::Local<(u64, Option<SphError>)>,
     mut errors: bevy::prelude::MessageWriter<FluidError>,

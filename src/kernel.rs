@@ -28,7 +28,7 @@ pub enum KernelShape {
     #[default]
     CubicSpline,
     /// Wendland C2. A particle of a full cubic lattice reads Σⱼ Δ³Wᵢⱼ = 1.034, so a particle's
-    /// volume is 1/ΣⱼWᵢⱼ = 0.967 Δ³ ([`Kernel::particle_volume`]) and the lattice starts at
+    /// volume is 1/ΣⱼWᵢⱼ = 0.967 Δ³ ([`crate::SphConfig::particle_volume`]) and the lattice starts at
     /// the rest density.
     WendlandC2,
 }

@@ -5,10 +5,11 @@ use bevy::prelude::*;
 use bevy_rapier3d::prelude::Velocity;
 
 use crate::diagnostics::SphDiagnostics;
+use crate::error::SphError;
 
 /// Fastest a kinematic [`Motion::Path`] may move (m/s), faster than sound in water (1480 m/s).
 /// The time step follows the fastest boundary (CFL), so a faster path would take millions of
-/// substeps; it is refused with an error naming this limit.
+/// substeps; it is refused with an error.
 pub const MAX_KINEMATIC_SPEED: f32 = 2000.0;
 
 /// How a kinematic body moves, from its pose when the motion starts (t = 0).
@@ -58,8 +59,8 @@ impl KinematicMotion {
         }
     }
 
-    /// Checks the motion's parameters; the message names the bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks the motion's parameters; the error names the bad one.
+    pub fn validate(&self) -> Result<(), SphError> {
         match &self.motion {
             Motion::Rotate {
                 center,
@@ -67,35 +68,66 @@ impl KinematicMotion {
                 speed,
                 spin_up,
             } => {
-                if !(center.is_finite() && axis.is_finite() && speed.is_finite()) {
-                    return Err("motion Rotate: center, axis and speed must be finite".into());
+                for (field, ok) in [
+                    ("Rotate.center", center.is_finite()),
+                    ("Rotate.axis", axis.is_finite()),
+                ] {
+                    if !ok {
+                        return Err(SphError::param(field, f64::NAN, "must be finite"));
+                    }
+                }
+                if !speed.is_finite() {
+                    return Err(SphError::param(
+                        "Rotate.speed",
+                        *speed as f64,
+                        "must be finite",
+                    ));
                 }
                 if !(spin_up.is_finite() && *spin_up >= 0.0) {
-                    return Err(format!(
-                        "motion Rotate: spin_up must be finite and >= 0 s, got {spin_up}"
+                    return Err(SphError::param(
+                        "Rotate.spin_up",
+                        *spin_up as f64,
+                        "must be finite and >= 0 s",
                     ));
                 }
                 if axis.length_squared() < 1e-12 {
-                    return Err("motion Rotate: axis must be non-zero".into());
+                    return Err(SphError::param(
+                        "Rotate.axis",
+                        axis.length() as f64,
+                        "must be non-zero",
+                    ));
                 }
             }
             Motion::Path { points, .. } => {
                 if points.is_empty() {
-                    return Err("motion Path: needs at least one point".into());
+                    return Err(SphError::param(
+                        "Path.points",
+                        0.0,
+                        "needs at least one point",
+                    ));
                 }
                 if points.iter().any(|(t, p)| !t.is_finite() || !p.is_finite()) {
-                    return Err("motion Path: times and positions must be finite".into());
+                    return Err(SphError::param(
+                        "Path.points",
+                        f64::NAN,
+                        "times and positions must be finite",
+                    ));
                 }
                 if points.windows(2).any(|w| w[1].0 <= w[0].0) {
-                    return Err("motion Path: times must increase".into());
+                    return Err(SphError::param(
+                        "Path.points",
+                        f64::NAN,
+                        "times must increase",
+                    ));
                 }
                 // Refused before it is stepped: the CFL step follows the body's speed.
-                for (k, w) in points.windows(2).enumerate() {
+                for w in points.windows(2) {
                     let speed = w[1].1.distance(w[0].1) / (w[1].0 - w[0].0);
                     if speed.is_nan() || speed > MAX_KINEMATIC_SPEED {
-                        return Err(format!(
-                            "motion Path: points {k} to {} take {speed:.3e} m/s, more than the limit of {MAX_KINEMATIC_SPEED} m/s (MAX_KINEMATIC_SPEED)",
-                            k + 1
+                        return Err(SphError::param(
+                            "Path.points",
+                            speed as f64,
+                            "a segment's speed must be at most 2000 m/s",
                         ));
                     }
                 }
@@ -211,6 +243,6 @@ mod tests {
             speed: 1.0,
             spin_up: -1.0,
         });
-        assert!(bad.validate().unwrap_err().contains("spin_up"));
+        assert!(bad.validate().unwrap_err().to_string().contains("spin_up"));
     }
 }

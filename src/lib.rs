@@ -6,37 +6,54 @@
 //! walls, and a DFSPH density solver.
 //!
 //! ## Equation map
-//! | paper | here |
-//! |---|---|
-//! | cubic B-spline, h = 2Δ (Table 1); Wendland C2 as an option | [`kernel::Kernel`], [`kernel::KernelShape`] |
-//! | eq. 2–4, 10–11 (Cross viscosity) | [`non_pressure::viscosity`], [`fluid::CrossModel`] |
-//! | eq. 12 (free surface, no tension) | [`dfsph`] (κ ≥ 0) |
-//! | eq. 13–16 (boundary Ψ, density) | [`boundary::sampling`], [`density`] |
-//! | eq. 17–21 (pairwise fluid–solid forces, body force and torque) | [`coupling`], [`coupling::loads`] |
-//! | eq. 22 (Coulomb friction) | [`boundary::friction`] |
-//! | ref. 22 (Poisson-disk sampling of colliders) | [`boundary::poisson`], [`boundary::collider`] |
-//! | eq. 23–33 (DFSPH) | [`dfsph`] |
-//! | eq. 30 (positions), time step | [`integration`] |
-//! | exp. 5 (melting; no model in the paper): heat conduction, ν(T) | [`non_pressure::heat`], [`fluid::ThermalModel`] |
+//! Where each part of the paper is implemented; the paths are source files under `src/`,
+//! and each function's doc names its equation and where it departs from the paper.
+//!
+//! | paper | source | user-facing |
+//! |---|---|---|
+//! | cubic B-spline, h = 2Δ (Table 1); Wendland C2 as an option | `kernel.rs` | [`KernelShape`] |
+//! | eq. 2–4, 10–11 (Cross viscosity) | `non_pressure/viscosity/` | [`CrossModel`], [`ViscositySolver`] |
+//! | eq. 12 (free surface, no tension) | `dfsph/solvers.rs` (κ ≥ 0) | |
+//! | eq. 13–16 (boundary Ψ, density) | `boundary/sampling.rs`, `density/` | [`BoundarySampling`] |
+//! | eq. 17–21 (pairwise fluid–solid forces, body force and torque) | `coupling/loads.rs`, `coupling/bodies.rs` | [`FluidForces`], [`coupling`] (the scheme) |
+//! | eq. 22 (Coulomb friction) | `boundary/friction.rs` | [`SphBoundary::friction`] |
+//! | ref. 22 (Poisson-disk sampling of colliders) | `boundary/poisson.rs`, `boundary/collider.rs` | [`SphBoundary`] |
+//! | eq. 23–33 (DFSPH) | `dfsph/` | [`SphConfig::density_tolerance`] |
+//! | eq. 30 (positions), time step | `integration/` | [`SphConfig::cfl`], [`SphTimeStep`] |
+//! | exp. 5 (melting; no model in the paper): heat conduction, ν(T) | `non_pressure/heat.rs` | [`ThermalModel`] |
 //!
 //! ## Layout
 //! A folder per stage of the step, in the order the substep runs them; each has a thin
 //! `systems.rs` that gathers the views, calls the pure functions and records the figures.
+//! The stages are internal to the crate; what they read and write is reached through the
+//! resources and components below.
 //!
-//! | stage ([`SphSystems`]) | module | what it holds |
+//! | stage ([`SphSystems`]) | source | what it holds |
 //! |---|---|---|
-//! | frame: new blocks, static solids | [`fluid`], [`boundary`] | particles (struct of arrays), materials, blocks, emitters, sinks; boundary samples, sampling, friction, artificial viscosity, adhesion, contact |
-//! | `NeighbourSearch` | [`neighbours`] | the grid and z-order, the SIMD candidate gather, CSR lists and their parallel maps, periodic images |
-//! | `Density` | [`density`] | eq. 16, the α factors, the step's geometry and the views every pass takes |
-//! | `DivergenceSolve`, `Pressure` | [`dfsph`] | both DFSPH solvers and the solver state kept between steps |
-//! | `Heat`, `Viscosity` | [`non_pressure`] | heat conduction, the shear rate and ν, explicit and implicit viscosity |
-//! | `Friction` | [`boundary`] | Coulomb friction (eq. 22) |
-//! | `Integration` | [`integration`] | positions, escapes, statistics |
-//! | `Coupling` | [`coupling`] | loads on bodies (eq. 20–21), the added-mass predictor, kinematic bodies |
+//! | frame: new blocks, static solids | `fluid/`, `boundary/` | particles (struct of arrays), materials, blocks, emitters, sinks; boundary samples, sampling, friction, artificial viscosity, adhesion, contact |
+//! | `NeighbourSearch` | `neighbours/` | the grid and z-order, the SIMD candidate gather, CSR lists and their parallel maps, periodic images |
+//! | `Density` | `density/` | eq. 16, the α factors, the step's geometry and the views every pass takes |
+//! | `DivergenceSolve`, `Pressure` | `dfsph/` | both DFSPH solvers and the solver state kept between steps |
+//! | `Heat`, `Viscosity` | `non_pressure/` | heat conduction, the shear rate and ν, explicit and implicit viscosity |
+//! | `Friction` | `boundary/` | Coulomb friction (eq. 22) |
+//! | `Integration` | `integration/` | positions, escapes, statistics |
+//! | `Coupling` | `coupling/` | loads on bodies (eq. 20–21), the added-mass predictor, kinematic bodies |
 //!
-//! Around them: [`plugin`] and [`schedule`] (the plugin, its sets and time step), [`config`],
-//! [`diagnostics`], [`error`], [`scene`], [`probes`], [`export`], [`snapshot`], [`reference`](mod@reference)
-//! (analytic solutions), [`kernel`], [`testing`].
+//! ## Public API
+//! - the plugin and its schedule: [`SphPlugin`], [`SphSystems`], [`SphFrameSystems`],
+//!   [`SphSubstep`], [`SphTimeStep`], [`SphThreadPool`] ([`plugin`], [`schedule`]);
+//! - configuration: [`SphConfig`], [`Domain`], [`KernelShape`], [`ViscositySolver`]
+//!   ([`config`]);
+//! - fluid: [`FluidBlock`], [`FluidEmitter`], [`FluidSink`], [`FluidMaterial`] and its models,
+//!   and the particle storage [`FluidParticles`] (read through slices, changed in place;
+//!   [`fluid`]);
+//! - solids: [`StaticBoundary`], [`SphBoundary`], [`KinematicMotion`], the samples
+//!   [`BoundarySamples`] (read-only; [`boundary`]) and the loads [`FluidForces`] ([`coupling`]);
+//! - results: [`SphDiagnostics`] and its messages ([`diagnostics`]), [`Probe`]s
+//!   ([`probes`]), [`FluidExport`] ([`export`]), [`FluidSnapshot`] ([`snapshot`]);
+//! - scene files: [`SceneFile`] and the asset ([`scene`]); analytic solutions
+//!   ([`reference`](mod@reference)); errors ([`SphError`], [`error`]); the headless test
+//!   harness ([`testing`]).
 //!
 //! Drawing (feature `render`): `render::SphRenderPlugin` shows the fluid as particles in one
 //! draw or as a reconstructed surface, in each material's look or a colour map, with gizmos.
@@ -63,17 +80,17 @@
 pub mod boundary;
 pub mod config;
 pub mod coupling;
-pub mod density;
-pub mod dfsph;
+pub(crate) mod density;
+pub(crate) mod dfsph;
 pub mod diagnostics;
 pub mod error;
 pub mod export;
 pub mod fluid;
-pub mod integration;
-pub mod kernel;
-pub mod kinematic;
-pub mod neighbours;
-pub mod non_pressure;
+pub(crate) mod integration;
+pub(crate) mod kernel;
+pub(crate) mod kinematic;
+pub(crate) mod neighbours;
+pub(crate) mod non_pressure;
 pub mod plugin;
 pub mod probes;
 pub mod reference;

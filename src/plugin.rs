@@ -2,7 +2,7 @@
 //!
 //! | adds | kind |
 //! |---|---|
-//! | [`SphConfig`] (default if absent), [`FluidParticles`], [`BoundarySamples`], [`SphDiagnostics`], [`SolverState`], [`SphTimeStep`] | resources |
+//! | [`SphConfig`] (default if absent), [`FluidParticles`], [`BoundarySamples`], [`SphDiagnostics`], the solver state, [`SphTimeStep`] | resources |
 //! | [`SphSubstep`] with [`SphSystems`] chained | schedule |
 //! | [`SphFrameSystems::Setup`] → [`SphFrameSystems::Advance`] → [`SphFrameSystems::Handover`] | sets in the chosen schedule, before rapier's `SyncBackend` |
 

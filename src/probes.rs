@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::SphConfig;
 use crate::coupling::FluidForces;
 use crate::diagnostics::SphDiagnostics;
+use crate::error::SphError;
 use crate::fluid::FluidParticles;
 
 /// One measurement. Positions in metres (world frame).
@@ -92,27 +93,43 @@ impl Probe {
         }
     }
 
-    /// Checks the probe's parameters.
-    pub fn validate(&self) -> Result<(), String> {
-        let finite = |v: &[f32; 3]| v.iter().all(|c| c.is_finite());
-        let ok = match self {
+    /// Checks the probe's parameters: positions finite, a front's direction non-zero, a
+    /// profile with at least one point. The error names the field.
+    pub fn validate(&self) -> Result<(), SphError> {
+        let finite = |field: &'static str, v: &[f32; 3]| {
+            if v.iter().all(|c| c.is_finite()) {
+                Ok(())
+            } else {
+                Err(SphError::param(field, f64::NAN, "must be finite"))
+            }
+        };
+        match self {
             Probe::VelocityProfile {
                 from, to, points, ..
-            } => finite(from) && finite(to) && *points >= 1,
-            Probe::Pressure { at, .. } | Probe::Height { at, .. } => finite(at),
+            } => {
+                finite("from", from)?;
+                finite("to", to)?;
+                if *points < 1 {
+                    return Err(SphError::param(
+                        "points",
+                        *points as f64,
+                        "must be at least 1",
+                    ));
+                }
+            }
+            Probe::Pressure { at, .. } | Probe::Height { at, .. } => finite("at", at)?,
             Probe::Front {
                 origin, direction, ..
-            } => finite(origin) && finite(direction) && Vec3::from(*direction).length() > 0.0,
-            Probe::Body { .. } => true,
-        };
-        if ok {
-            Ok(())
-        } else {
-            Err(format!(
-                "probe `{}`: positions must be finite, a direction non-zero, points >= 1",
-                self.name()
-            ))
+            } => {
+                finite("origin", origin)?;
+                finite("direction", direction)?;
+                if Vec3::from(*direction).length() == 0.0 {
+                    return Err(SphError::param("direction", 0.0, "must be non-zero"));
+                }
+            }
+            Probe::Body { .. } => {}
         }
+        Ok(())
     }
 }
 
@@ -136,15 +153,28 @@ pub struct ProbeRecorder {
     /// Sampling interval of simulated time (s); 0 or less samples every frame.
     pub interval: f64,
     /// The probes, in the order of `series`.
-    pub probes: Vec<Probe>,
+    probes: Vec<Probe>,
     /// One series per probe.
-    pub series: Vec<ProbeSeries>,
+    series: Vec<ProbeSeries>,
     next: f64,
 }
 
 impl ProbeRecorder {
     /// Recorder sampling `probes` every `interval` s of simulated time, with empty series.
-    pub fn new(interval: f64, probes: Vec<Probe>) -> Self {
+    /// Refuses a probe that does not pass [`Probe::validate`] or two probes of one name.
+    pub fn new(interval: f64, probes: Vec<Probe>) -> Result<Self, SphError> {
+        for p in &probes {
+            p.validate()?;
+        }
+        let mut names: Vec<&str> = probes.iter().map(|p| p.name()).collect();
+        names.sort_unstable();
+        if names.windows(2).any(|w| w[0] == w[1]) {
+            return Err(SphError::param(
+                "probes",
+                f64::NAN,
+                "each probe needs a name of its own",
+            ));
+        }
         let series = probes
             .iter()
             .map(|p| ProbeSeries {
@@ -153,12 +183,22 @@ impl ProbeRecorder {
                 ..default()
             })
             .collect();
-        Self {
+        Ok(Self {
             interval,
             probes,
             series,
             next: 0.0,
-        }
+        })
+    }
+
+    /// The probes, in the order of [`Self::all_series`].
+    pub fn probes(&self) -> &[Probe] {
+        &self.probes
+    }
+
+    /// Every probe's series, in the order of [`Self::probes`].
+    pub fn all_series(&self) -> &[ProbeSeries] {
+        &self.series
     }
 
     /// The series named `name`.
@@ -169,7 +209,7 @@ impl ProbeRecorder {
 
 /// Shepard-normalised SPH interpolation of `value(j)` at `x`; `None` where no particle is
 /// within the support.
-pub fn interpolate<const N: usize>(
+pub(crate) fn interpolate<const N: usize>(
     particles: &FluidParticles,
     config: &SphConfig,
     x: Vec3,
@@ -196,7 +236,7 @@ pub fn interpolate<const N: usize>(
 }
 
 /// One sample of `probe`.
-pub fn sample_probe(
+pub(crate) fn sample_probe(
     probe: &Probe,
     particles: &FluidParticles,
     config: &SphConfig,
@@ -274,7 +314,7 @@ pub fn sample_probe(
 }
 
 /// Samples the probes when their time has come (runs after the fluid advanced a frame).
-pub fn record_probes(
+pub(crate) fn record_probes(
     recorder: Option<ResMut<ProbeRecorder>>,
     particles: Res<FluidParticles>,
     config: Res<SphConfig>,
@@ -309,4 +349,49 @@ pub fn record_probes(
     } else {
         t
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A recorder is built from valid probes only: a non-finite position, a zero direction,
+    /// a profile of no points or two probes of one name are refused, naming the field.
+    #[test]
+    fn a_recorder_refuses_bad_probes() {
+        let pressure = |name: &str, at: [f32; 3]| Probe::Pressure {
+            name: name.into(),
+            at,
+        };
+        let field = |r: Result<ProbeRecorder, SphError>| match r {
+            Err(SphError::InvalidParameter { field, .. }) => field,
+            Err(other) => panic!("unexpected error {other}"),
+            Ok(_) => panic!("accepted"),
+        };
+        let ok = ProbeRecorder::new(0.1, vec![pressure("a", [0.0; 3]), pressure("b", [1.0; 3])])
+            .unwrap();
+        assert_eq!(ok.probes().len(), 2);
+        assert_eq!(ok.all_series().len(), 2);
+        assert_eq!(ok.series("b").unwrap().columns, ok.probes()[1].columns());
+        assert_eq!(
+            field(ProbeRecorder::new(
+                0.1,
+                vec![pressure("a", [f32::NAN, 0.0, 0.0])]
+            )),
+            "at"
+        );
+        assert_eq!(
+            field(ProbeRecorder::new(
+                0.1,
+                vec![pressure("a", [0.0; 3]), pressure("a", [1.0; 3])]
+            )),
+            "probes"
+        );
+        let front = Probe::Front {
+            name: "front".into(),
+            origin: [0.0; 3],
+            direction: [0.0; 3],
+        };
+        assert_eq!(field(ProbeRecorder::new(0.1, vec![front])), "direction");
+    }
 }

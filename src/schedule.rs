@@ -73,7 +73,7 @@ pub struct SphTimeStep {
 }
 
 /// Splits `frame` seconds into substeps no longer than `dt_max`, avoiding a tiny last one.
-pub fn next_substep(remaining: f32, dt_max: f32) -> f32 {
+pub(crate) fn next_substep(remaining: f32, dt_max: f32) -> f32 {
     if remaining <= dt_max {
         remaining
     } else if remaining < 2.0 * dt_max {
@@ -120,7 +120,7 @@ impl SphThreadPool {
 /// `frame_budget` of wall time is spent. The substeps run on a rayon worker thread (of the
 /// [`SphThreadPool`] or the global pool): systems added to [`SphSubstep`] must not use
 /// non-`Send` resources.
-pub fn advance_fluid(world: &mut World) {
+pub(crate) fn advance_fluid(world: &mut World) {
     let frame = world.resource::<Time>().delta_secs();
     // Validated once per change: in Setup, and here if it changed since.
     if world.resource_ref::<SphConfig>().is_changed() {

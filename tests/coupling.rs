@@ -84,7 +84,7 @@ fn spawn_box(app: &mut App, half: Vec3, density: f32, bottom: f32) -> Entity {
 /// columns near the tank walls, plus half a spacing.
 fn surface_level(p: &FluidParticles) -> f32 {
     let mut tops = std::collections::HashMap::<(i32, i32), f32>::new();
-    for x in &p.position {
+    for x in p.positions() {
         let near_wall = x.x < 0.12 || x.x > 0.84 || x.z < 0.12 || x.z > 0.84;
         if near_wall {
             let key = ((x.x / DX) as i32, (x.z / DX) as i32);
@@ -191,7 +191,7 @@ fn fluid_momentum_balances_the_body_loads() {
     let momentum = |app: &App| -> Vec3 {
         let p = particles(app);
         let s = p
-            .velocity
+            .velocities()
             .iter()
             .fold(bevy::math::DVec3::ZERO, |a, v| a + v.as_dvec3());
         (s * (RHO * DX * DX * DX) as f64).as_vec3()
@@ -234,7 +234,7 @@ fn kinematic_paddle_stirs_and_feels_the_drag() {
     let p = particles(&app);
     // Mean angular velocity of the liquid about the paddle axis, within 0.3 m of it.
     let (mut l, mut count) = (0.0f32, 0);
-    for (x, v) in p.position.iter().zip(&p.velocity) {
+    for (x, v) in p.positions().iter().zip(p.velocities()) {
         let r = Vec3::new(x.x - 0.48, 0.0, x.z - 0.48);
         if r.length() < 0.3 && r.length() > 0.05 {
             l += r.cross(*v).y / r.length_squared();
@@ -272,7 +272,7 @@ fn spinning_cylinder_drags_the_liquid() {
     run_frames(&mut app, 20);
     let p = particles(&app);
     let (mut s, mut count) = (0.0f32, 0);
-    for (x, v) in p.position.iter().zip(&p.velocity) {
+    for (x, v) in p.positions().iter().zip(p.velocities()) {
         let r = Vec3::new(x.x - 0.48, 0.0, x.z - 0.48);
         if r.length() > 0.12 && r.length() < 0.12 + 2.0 * DX && x.y < 0.35 {
             // Tangential speed in the sense of rotation, relative to the wall speed.
@@ -315,7 +315,7 @@ fn light_fast_ball_stays_stable() {
     }
     let w = app.world();
     let c = w.get::<Transform>(ball).unwrap().translation;
-    let pos = &w.resource::<FluidParticles>().position;
+    let pos = &w.resource::<FluidParticles>().positions();
     let inside = pos.iter().filter(|x| x.distance(c) < r).count();
     let nearest = pos.iter().map(|x| x.distance(c)).fold(f32::MAX, f32::min) - r;
     println!(
@@ -353,8 +353,8 @@ fn jet_does_not_pass_a_thin_wall() {
     start(&mut app);
     run_frames(&mut app, 8);
     let p = particles(&app);
-    let beyond = p.position.iter().filter(|x| x.x > 0.8).count();
-    let max_x = p.position.iter().map(|x| x.x).fold(f32::MIN, f32::max);
+    let beyond = p.positions().iter().filter(|x| x.x > 0.8).count();
+    let max_x = p.positions().iter().map(|x| x.x).fold(f32::MIN, f32::max);
     println!(
         "jet at 10 m/s: {beyond} particles beyond the plate, largest x {max_x:.3} m (plate at 0.8 m)"
     );
@@ -384,7 +384,7 @@ fn incline_speed(floor: impl FnOnce(&mut App, Vec3)) -> (f32, u64) {
     start(&mut app);
     run_frames(&mut app, 10);
     let p = particles(&app);
-    let speed = p.velocity.iter().map(|v| v.x).sum::<f32>() / p.len() as f32;
+    let speed = p.velocities().iter().map(|v| v.x).sum::<f32>() / p.len() as f32;
     (speed, common::diagnostics(&app).passes.artificial_viscosity)
 }
 
@@ -417,7 +417,7 @@ fn bodies_added_rescaled_and_removed_at_run_time() {
     start(&mut app);
     let count = |app: &App| {
         let s = app.world().resource::<BoundarySamples>();
-        (s.len(), s.bodies.len())
+        (s.len(), s.bodies().len())
     };
     let (n0, b0) = count(&app);
     let ball = app
@@ -512,7 +512,7 @@ fn liquid_on_a_rotating_plate_co_rotates() {
     run_frames(&mut app, 40);
     let p = particles(&app);
     let (mut spin, mut count) = (0.0f32, 0);
-    for (x, v) in p.position.iter().zip(&p.velocity) {
+    for (x, v) in p.positions().iter().zip(p.velocities()) {
         let r = Vec3::new(x.x - 0.48, 0.0, x.z - 0.48);
         if r.length() > 0.05 && r.length() < 0.35 && x.y > 0.12 {
             spin += r.cross(*v).y / r.length_squared();
@@ -552,7 +552,11 @@ fn adhesion_holds_liquid_under_a_plate() {
         start(&mut app);
         run_frames(&mut app, 8);
         let p = particles(&app);
-        let attached = p.position.iter().filter(|x| x.y > 0.45 - 2.0 * DX).count();
+        let attached = p
+            .positions()
+            .iter()
+            .filter(|x| x.y > 0.45 - 2.0 * DX)
+            .count();
         (attached, common::diagnostics(&app).passes.adhesion, p.len())
     };
     let ((free, runs0, n), (held, runs1, _)) = (hang(0.0), hang(1.0));
@@ -781,11 +785,11 @@ fn sheet_on_incline(mu: f32, times: &[f64]) -> Vec<(f32, f32, Vec3)> {
     for &t in times {
         common::run_until(&mut app, t);
         let p = particles(&app);
-        let speed = p.velocity.iter().map(|v| v.x).sum::<f32>() / p.len() as f32;
+        let speed = p.velocities().iter().map(|v| v.x).sum::<f32>() / p.len() as f32;
         let bottom: Vec<f32> = p
-            .position
+            .positions()
             .iter()
-            .zip(&p.velocity)
+            .zip(p.velocities())
             .filter(|(x, _)| x.y < DX)
             .map(|(_, v)| v.x)
             .collect();

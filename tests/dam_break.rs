@@ -32,7 +32,7 @@ fn dam_break_stays_finite_and_conserves_mass() {
     run_until(&mut app, 1.0);
     let p = particles(&app);
     let d = diagnostics(&app);
-    let front = p.position.iter().map(|x| x.x).fold(0.0f32, f32::max);
+    let front = p.positions().iter().map(|x| x.x).fold(0.0f32, f32::max);
     println!(
         "front {front:.2} m, avg density error {:.3} %, max speed {:.2} m/s, steps {}",
         d.avg_density_error() * 100.0,

@@ -48,7 +48,7 @@ fn vtk_frames_hold_the_particles_and_their_values() {
     let p = particles(&app);
     let points: Vec<f32> = piece.points.clone().into_vec().unwrap();
     assert_eq!(points.len(), 3 * p.len());
-    for (k, x) in p.position.iter().enumerate() {
+    for (k, x) in p.positions().iter().enumerate() {
         let q = Vec3::new(points[3 * k], points[3 * k + 1], points[3 * k + 2]);
         assert!(q.distance(*x) < 1e-6, "point {k}: {q} vs {x}");
     }
@@ -111,8 +111,8 @@ fn ply_frames_hold_the_chosen_attributes() {
     let body = &bytes[at..];
     assert_eq!(body.len(), 16 * p.len());
     let f = |k: usize| f32::from_le_bytes(body[4 * k..4 * k + 4].try_into().unwrap());
-    assert_eq!(Vec3::new(f(0), f(1), f(2)), p.position[0]);
-    assert_eq!(f(3), p.density[0]);
+    assert_eq!(Vec3::new(f(0), f(1), f(2)), p.positions()[0]);
+    assert_eq!(f(3), p.densities()[0]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

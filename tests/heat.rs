@@ -51,7 +51,7 @@ fn slab_app(l: f32, across: u32, plate: Option<f32>, initial: impl Fn(f32) -> f3
 /// Mean temperature of the layer of particles nearest height `y`.
 fn layer_temperature(p: &FluidParticles, y: f32, dx: f32) -> f32 {
     let (mut s, mut n) = (0.0f64, 0);
-    for (x, t) in p.position.iter().zip(&p.temperature) {
+    for (x, t) in p.positions().iter().zip(p.temperatures()) {
         if (x.y - y).abs() < 0.5 * dx {
             s += *t as f64;
             n += 1;
@@ -119,7 +119,7 @@ fn insulated_slab_keeps_its_heat() {
     start(&mut app);
     let heat = |app: &App| {
         particles(app)
-            .temperature
+            .temperatures()
             .iter()
             .map(|&t| t as f64)
             .sum::<f64>()
@@ -187,7 +187,7 @@ fn viscosity_follows_temperature() {
         run_until(&mut app, 0.1);
         let p = particles(&app);
         let want = nu0 * factor;
-        for &nu in &p.viscosity {
+        for &nu in p.viscosities() {
             assert!(
                 (nu - want).abs() <= 1e-4 * want,
                 "T = {temperature} K: ν = {nu}, want {want}"

@@ -41,7 +41,7 @@ fn pressure_slope(p: &FluidParticles, h: f32) -> f64 {
 }
 
 fn mean_height(p: &FluidParticles) -> f64 {
-    p.position.iter().map(|x| x.y as f64).sum::<f64>() / p.len() as f64
+    p.positions().iter().map(|x| x.y as f64).sum::<f64>() / p.len() as f64
 }
 
 /// A 1 m column of a viscous liquid (ν = 0.05 m²/s, so the settling of the cubic start
@@ -124,7 +124,7 @@ fn water_tank(config: SphConfig, tank: Vec3, depth: f32) -> (App, Entity) {
 
 /// The median and the largest particle speed (m/s).
 fn median_and_largest_speed(p: &FluidParticles) -> (f32, f32) {
-    let mut speeds: Vec<f32> = p.velocity.iter().map(|v| v.length()).collect();
+    let mut speeds: Vec<f32> = p.velocities().iter().map(|v| v.length()).collect();
     speeds.sort_by(f32::total_cmp);
     (speeds[speeds.len() / 2], speeds[speeds.len() - 1])
 }
@@ -144,7 +144,7 @@ fn water_at_rest(wall_constraints: bool) -> (f32, f32, f32, f32) {
         ..default()
     };
     let (mut app, walls) = water_tank(config, tank, depth);
-    let top = |p: &FluidParticles| p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
+    let top = |p: &FluidParticles| p.positions().iter().map(|x| x.y).fold(f32::MIN, f32::max);
     let surface0 = top(&particles(&app));
     let (mut max_median, mut sum_median, mut frames, mut drift) = (0.0f32, 0.0f32, 0, 0.0f32);
     let mut load = 0.0f32;
@@ -281,47 +281,4 @@ fn a_full_tank_rests_with_the_wendland_kernel_where_the_cubic_spline_buckles() {
     );
     assert!(load_w.abs() <= 5.0e-3, "Wendland C2: tank load {load_w}");
     assert!(load_c.abs() <= 5.0e-3, "cubic spline: tank load {load_c}");
-}
-
-/// A lattice block that fills a closed tank of lattice walls: with
-/// `SphConfig::wall_constraints` every wall sample beside the fluid reads the rest density
-/// (its fluid part Σᵢ V W_ki plus its static part ψ_k is 1 within 1e-4: the fluid's lattice
-/// volume Δ³ reads 0.99997 of the walls' 1/ΣW). Measured: 4.2e-6 at worst over the 292
-/// face samples; the edge and corner samples, with fluid only diagonally in reach, fall below
-/// the diagonal's floor and take no part.
-#[test]
-fn wall_samples_beside_a_full_lattice_read_the_rest_density() {
-    let (dx, tank) = (0.05f32, Vec3::new(0.4, 0.3, 0.35));
-    let config = SphConfig {
-        spacing: dx,
-        domain: Domain::new(Vec3::ZERO, tank),
-        gravity: Vec3::ZERO,
-        wall_constraints: true,
-        ..default()
-    };
-    let mut app = build_app(config);
-    app.world_mut()
-        .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
-    app.world_mut()
-        .spawn(FluidBlock::new(Vec3::ZERO, tank, FluidMaterial::water()));
-    start(&mut app);
-    let state = app
-        .world()
-        .resource::<bevy_viscous_sph::dfsph::SolverState>();
-    let errors: Vec<f32> = state.walls.start_errors().map(|(_, e)| e).collect();
-    let worst = errors.iter().copied().fold(0.0f32, |m, e| m.max(e.abs()));
-    println!(
-        "{} wall samples beside the fluid, largest |ρ_k/ρ0 − 1| {worst:.2e}",
-        errors.len()
-    );
-    // Faces of 8×6, 8×7 and 6×7 samples on both sides.
-    assert!(
-        errors.len() >= 2 * (8 * 6 + 8 * 7 + 6 * 7),
-        "{} samples",
-        errors.len()
-    );
-    assert!(
-        worst <= 1.0e-4,
-        "a wall sample reads {worst} off the rest density"
-    );
 }

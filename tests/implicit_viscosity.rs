@@ -204,9 +204,9 @@ fn coarse_correction_cuts_the_iterations_of_a_stiff_solve() {
     // centroid, top and mean speed.
     let summary = |p: &FluidParticles| {
         let n = p.len() as f32;
-        let centroid = p.position.iter().copied().sum::<Vec3>() / n;
-        let top = p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
-        let speed = p.velocity.iter().map(|v| v.length()).sum::<f32>() / n;
+        let centroid = p.positions().iter().copied().sum::<Vec3>() / n;
+        let top = p.positions().iter().map(|x| x.y).fold(f32::MIN, f32::max);
+        let speed = p.velocities().iter().map(|v| v.length()).sum::<f32>() / n;
         (centroid, top, speed)
     };
     let ((ca, ta, sa), (cb, tb, sb)) = (summary(&with), summary(&without));

@@ -374,9 +374,10 @@ fn substeps_run_on_a_worker_of_the_configured_pool() {
     assert_eq!(a.len(), b.len());
     let differing = (0..a.len())
         .filter(|&i| {
-            a.position[i].to_array().map(f32::to_bits) != b.position[i].to_array().map(f32::to_bits)
-                || a.velocity[i].to_array().map(f32::to_bits)
-                    != b.velocity[i].to_array().map(f32::to_bits)
+            a.positions()[i].to_array().map(f32::to_bits)
+                != b.positions()[i].to_array().map(f32::to_bits)
+                || a.velocities()[i].to_array().map(f32::to_bits)
+                    != b.velocities()[i].to_array().map(f32::to_bits)
         })
         .count();
     println!(
@@ -394,7 +395,7 @@ fn despawned_static_boundaries_lose_their_samples() {
     start(&mut app);
     let count = |app: &App| {
         let s = app.world().resource::<BoundarySamples>();
-        (s.len(), s.bodies.len())
+        (s.len(), s.bodies().len())
     };
     let (n0, b0) = count(&app);
     let post = |app: &mut App, x: f32| {
@@ -610,7 +611,7 @@ fn blocks_emitters_and_static_boundaries_follow_their_transform() {
     assert_eq!(count(plain), 64);
     assert_eq!(count(moved), 64);
     let inside = |lo: Vec3, hi: Vec3| {
-        p.position
+        p.positions()
             .iter()
             .filter(|x| x.cmpge(lo).all() && x.cmple(hi).all())
             .count()
@@ -634,9 +635,9 @@ fn blocks_emitters_and_static_boundaries_follow_their_transform() {
         "the turned block is misplaced"
     );
     let v = p
-        .position
+        .positions()
         .iter()
-        .zip(&p.velocity)
+        .zip(p.velocities())
         .find(|(x, _)| x.cmpge(turned_box.0).all() && x.cmple(turned_box.1).all())
         .unwrap()
         .1;
@@ -650,7 +651,7 @@ fn blocks_emitters_and_static_boundaries_follow_their_transform() {
     );
     let b = app.world().resource::<BoundarySamples>();
     let (lo, hi) = b
-        .position
+        .positions()
         .iter()
         .fold((Vec3::MAX, Vec3::MIN), |(l, h), &x| (l.min(x), h.max(x)));
     assert!(
@@ -705,7 +706,7 @@ fn a_sink_removes_and_counts_the_fluid_that_enters_it() {
         let count = *app.world().get::<SinkCount>(sink).unwrap();
         let p = particles(&app);
         let inside = p
-            .position
+            .positions()
             .iter()
             .filter(|x| (x.x - 0.5).abs() < 0.1 && x.y < 0.1 && (x.z - 0.15).abs() <= 0.15)
             .count();

@@ -485,7 +485,7 @@ fn a_sampled_bowl_holds_deep_honey_at_the_default_sampling() {
     let p = particles(&app);
     let centre = Vec3::new(6.0, 5.7, 6.0);
     let outside = p
-        .position
+        .positions()
         .iter()
         .filter(|x| x.distance(centre) > 5.2 + 0.09)
         .count();

@@ -11,9 +11,9 @@ use common::*;
 
 /// Positions and velocities as bits, for an exact comparison.
 fn bits(p: &FluidParticles) -> Vec<[u32; 6]> {
-    p.position
+    p.positions()
         .iter()
-        .zip(&p.velocity)
+        .zip(p.velocities())
         .map(|(x, v)| {
             [
                 x.x.to_bits(),
@@ -91,9 +91,9 @@ fn assert_identical(name: &str, a: &FluidParticles, b: &FluidParticles, steps: u
     let (ba, bb) = (bits(a), bits(b));
     let differing = ba.iter().zip(&bb).filter(|(x, y)| x != y).count();
     let largest = a
-        .position
+        .positions()
         .iter()
-        .zip(&b.position)
+        .zip(b.positions())
         .map(|(x, y)| x.distance(*y))
         .fold(0.0f32, f32::max);
     println!(

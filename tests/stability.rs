@@ -37,7 +37,10 @@ fn a_non_finite_value_does_not_spread() {
     s.app.update();
     let n = s.app.world().resource::<FluidParticles>().len();
     assert!(n > 100);
-    s.app.world_mut().resource_mut::<FluidParticles>().velocity[n / 2] = Vec3::NAN;
+    s.app
+        .world_mut()
+        .resource_mut::<FluidParticles>()
+        .velocities_mut()[n / 2] = Vec3::NAN;
     for _ in 0..10 {
         s.app.update();
     }
@@ -46,9 +49,9 @@ fn a_non_finite_value_does_not_spread() {
     let d = w.resource::<SphDiagnostics>();
     assert_eq!(p.len(), n - 1, "exactly the broken particle is removed");
     assert_eq!(d.nan_count, 1);
-    assert!(p.velocity.iter().all(|v| v.is_finite()));
-    assert!(p.position.iter().all(|x| x.is_finite()));
-    assert!(p.pressure.iter().all(|x| x.is_finite()));
+    assert!(p.velocities().iter().all(|v| v.is_finite()));
+    assert!(p.positions().iter().all(|x| x.is_finite()));
+    assert!(p.pressures().iter().all(|x| x.is_finite()));
 }
 
 #[test]

@@ -60,20 +60,20 @@ fn a_blob_spinning_rigidly_keeps_its_spin() {
                 .collect();
             let w = Vec3::new(0.0, omega, 0.0);
             for x in points {
-                p.push(x, w.cross(x - centre), m);
+                p.push(x, w.cross(x - centre), m).unwrap();
             }
         }
         let p = particles(&app);
-        let (l0, w0) = spin(&p.position, &p.velocity);
+        let (l0, w0) = spin(p.positions(), p.velocities());
         run_until(&mut app, 1.0);
         assert_clean(&app);
         let p = particles(&app);
-        let (l1, w1) = spin(&p.position, &p.velocity);
-        let c = p.position.iter().map(|x| x.as_dvec3()).sum::<DVec3>() / p.len() as f64;
+        let (l1, w1) = spin(p.positions(), p.velocities());
+        let c = p.positions().iter().map(|x| x.as_dvec3()).sum::<DVec3>() / p.len() as f64;
         let rms = (p
-            .position
+            .positions()
             .iter()
-            .zip(&p.velocity)
+            .zip(p.velocities())
             .map(|(x, v)| {
                 let rigid = w1.cross(x.as_dvec3() - c);
                 (v.as_dvec3() - rigid).length_squared()
@@ -184,7 +184,7 @@ fn circular_couette_of_a_cross_fluid_against_the_full_stress_solution() {
             })
             .collect();
         for x in points {
-            p.push(x, Vec3::ZERO, m);
+            p.push(x, Vec3::ZERO, m).unwrap();
         }
     }
     run_until(&mut app, 0.6);
@@ -193,7 +193,7 @@ fn circular_couette_of_a_cross_fluid_against_the_full_stress_solution() {
     let p = particles(&app);
     let bins = ((r2 - r1) / dx).round() as usize;
     let mut sum = vec![(0.0f64, 0.0f64, 0usize); bins];
-    for (x, v) in p.position.iter().zip(&p.velocity) {
+    for (x, v) in p.positions().iter().zip(p.velocities()) {
         let r = Vec3::new(x.x - centre.x, 0.0, x.z - centre.z);
         let k = ((r.length() - r1) / dx).floor();
         if k >= 0.0 && (k as usize) < bins {

@@ -178,7 +178,7 @@ pub fn report(app: &mut App, example: &str, wall: f64) -> Report {
     r.bodies = bodies;
     r.probes = w
         .get_resource::<ProbeRecorder>()
-        .map(|p| p.series.clone())
+        .map(|p| p.all_series().to_vec())
         .unwrap_or_default();
     r.extra = w
         .get_resource::<ReportExtras>()

@@ -381,12 +381,12 @@ fn view_keys(
     }
     if keys.just_pressed(KeyCode::KeyC) {
         let (lo, hi) = particles
-            .viscosity
+            .viscosities()
             .iter()
             .filter(|v| **v > 0.0)
             .fold((f32::MAX, 0.0f32), |(a, b), &v| (a.min(v), b.max(v)));
         let (tlo, thi) = particles
-            .temperature
+            .temperatures()
             .iter()
             .fold((f32::MAX, f32::MIN), |(a, b), &t| (a.min(t), b.max(t)));
         render.colour = match render.colour {

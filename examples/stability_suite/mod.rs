@@ -556,7 +556,7 @@ fn energy(app: &mut App, bodies: &[Entity]) -> f64 {
     let p = app.world().resource::<FluidParticles>();
     let m = p.particle_mass(&config) as f64;
     let mut e = 0.0f64;
-    for (x, v) in p.position.iter().zip(&p.velocity) {
+    for (x, v) in p.positions().iter().zip(p.velocities()) {
         e += m * (0.5 * v.length_squared() as f64 - g.dot(*x) as f64);
     }
     for &b in bodies {
@@ -586,7 +586,7 @@ fn inside(app: &App, solids: &[Solid]) -> usize {
     for s in solids {
         count += match *s {
             Solid::Tank { min, max } => p
-                .position
+                .positions()
                 .iter()
                 .filter(|x| {
                     x.cmplt(min - Vec3::splat(0.5 * dx)).any()
@@ -597,7 +597,7 @@ fn inside(app: &App, solids: &[Solid]) -> usize {
                 let c = w
                     .get::<Transform>(entity)
                     .map_or(Vec3::NAN, |t| t.translation);
-                p.position
+                p.positions()
                     .iter()
                     .filter(|x| x.distance(c) < radius - 0.5 * dx)
                     .count()
@@ -615,7 +615,7 @@ fn inside(app: &App, solids: &[Solid]) -> usize {
                     Vec3::splat(0.5 * dx),
                 );
                 let core = half - margin;
-                p.position
+                p.positions()
                     .iter()
                     .filter(|x| (inv * (**x - t.translation)).abs().cmplt(core).all())
                     .count()
@@ -653,7 +653,7 @@ pub fn run(key: &str, description: &str) -> Outcome {
                 let p = app.world().resource::<FluidParticles>();
                 let mass = p.total_mass(&config);
                 let ke: f64 = p
-                    .velocity
+                    .velocities()
                     .iter()
                     .map(|v| 0.5 * p.particle_mass(&config) as f64 * v.length_squared() as f64)
                     .sum();
@@ -743,7 +743,7 @@ pub fn run(key: &str, description: &str) -> Outcome {
     let check = match s.check {
         Check::None => format!(
             "closest pair {:.2} Δ",
-            closest_pair(&p.position) / config.spacing
+            closest_pair(p.positions()) / config.spacing
         ),
         Check::Spin { omega } => {
             let (l, i) = spin_about_y(&p);
@@ -765,7 +765,7 @@ pub fn run(key: &str, description: &str) -> Outcome {
         Check::Compression { max } => {
             let rho0 = p.rest_density();
             let worst = p
-                .density
+                .densities()
                 .iter()
                 .map(|r| r / rho0 - 1.0)
                 .fold(0.0f32, f32::max);
@@ -803,7 +803,7 @@ pub fn run(key: &str, description: &str) -> Outcome {
             format!("clock {:.2} s", d.simulated_seconds)
         }
         Check::Single => {
-            let y = p.position.first().map_or(f32::NAN, |x| x.y);
+            let y = p.positions().first().map_or(f32::NAN, |x| x.y);
             // Alone, the particle has less than the rest density until the wall's Ψ makes
             // it up: it sinks a little into the wall's support (not past Δ/2) and bounces.
             if p.len() != 1 || !(-0.5 * config.spacing..0.5).contains(&y) {
@@ -847,7 +847,7 @@ fn app_state(app: &App) -> (u64, Vec<Vec3>) {
     let w = app.world();
     (
         w.resource::<SphDiagnostics>().steps,
-        w.resource::<FluidParticles>().position.clone(),
+        w.resource::<FluidParticles>().positions().to_vec(),
     )
 }
 
@@ -855,10 +855,10 @@ fn app_state(app: &App) -> (u64, Vec<Vec3>) {
 /// about it (per unit mass).
 fn spin_about_y(p: &FluidParticles) -> (f64, f64) {
     let n = p.len().max(1) as f64;
-    let c = p.position.iter().fold(Vec3::ZERO, |a, x| a + *x) / n as f32;
-    let mean_v = p.velocity.iter().fold(Vec3::ZERO, |a, v| a + *v) / n as f32;
+    let c = p.positions().iter().fold(Vec3::ZERO, |a, x| a + *x) / n as f32;
+    let mean_v = p.velocities().iter().fold(Vec3::ZERO, |a, v| a + *v) / n as f32;
     let (mut l, mut i) = (0.0f64, 0.0f64);
-    for (x, v) in p.position.iter().zip(&p.velocity) {
+    for (x, v) in p.positions().iter().zip(p.velocities()) {
         let r = *x - c;
         let v = *v - mean_v;
         l += (r.z * v.x - r.x * v.z) as f64;

@@ -227,7 +227,7 @@ fn profile_error(
 ) -> f64 {
     let dx = CHANNEL / across as f32;
     let mut sum = vec![(0.0f64, 0.0f64, 0u32); across as usize];
-    for (x, v) in p.position.iter().zip(&p.velocity) {
+    for (x, v) in p.positions().iter().zip(p.velocities()) {
         let k = ((x.y / dx) as i64).clamp(0, across as i64 - 1) as usize;
         sum[k].0 += v.x as f64;
         sum[k].1 += x.y as f64;
@@ -439,7 +439,7 @@ pub fn dam_break(mode: Mode, log: &dyn Fn(&str)) -> Case {
                     break;
                 }
                 let p = app.world().resource::<FluidParticles>();
-                let front = p.position.iter().map(|x| x.x).fold(0.0f32, f32::max) + 0.5 * dx;
+                let front = p.positions().iter().map(|x| x.x).fold(0.0f32, f32::max) + 0.5 * dx;
                 track.push((d.simulated_seconds * scale, front as f64 / a as f64));
             }
             let z_at = |t: f64| {

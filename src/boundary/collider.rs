@@ -46,7 +46,7 @@ pub struct SphBoundary {
     /// free surface; 1 lets under-dense liquid beside the body pull itself onto it.
     pub adhesion: f32,
     /// Sample spacing relative to the default: samples are at least
-    /// `spacing_factor`·[`POISSON_RADIUS`]·Δ apart (Poisson-disk radius; the default 1 gives
+    /// `spacing_factor`·0.48·Δ apart (Poisson-disk radius; the default 1 gives
     /// ≈ 3 samples per Δ², with gaps of up to ≈ 0.57Δ between them: a single-layer shell holds
     /// deep fluid, e.g. 3 m of honey in a bowl). Above 1 samples a body more coarsely, which
     /// is cheaper and enough where the fluid is shallow; gaps of about Δ let deep fluid through.

@@ -50,14 +50,6 @@ impl SurfaceMesh {
             })
             .sum()
     }
-
-    /// Appends `other` transformed by `f` (positions) — for compound shapes.
-    pub fn append(&mut self, other: &SurfaceMesh, f: impl Fn(Vec3) -> Vec3) {
-        let base = self.vertices.len() as u32;
-        self.vertices.extend(other.vertices.iter().map(|&v| f(v)));
-        self.triangles
-            .extend(other.triangles.iter().map(|t| t.map(|i| i + base)));
-    }
 }
 
 /// Small deterministic generator (SplitMix64), so that a shape always gets the same samples.

@@ -37,7 +37,7 @@ pub struct BoundaryBody {
     pub temperature: Option<f32>,
     /// Whether its samples continue the fluid's lattice ([`crate::StaticBoundary`] sampled
     /// as [`crate::boundary::BoundarySampling::Lattice`]): such samples are density
-    /// constraints of the pressure solves ([`crate::dfsph::walls`]).
+    /// constraints of the pressure solves with [`crate::SphConfig::wall_constraints`].
     pub lattice: bool,
     /// Force and torque (about the centre of mass) of the fluid on the body in the last step
     /// (N, N·m), eq. 20–21.
@@ -51,26 +51,26 @@ pub struct BoundaryBody {
     pub motion: Option<BodyMotion>,
     /// Impulse and angular impulse of the fluid since they were last handed to rapier
     /// (N·s, N·m·s), and the simulated time they cover (s).
-    pub impulse: Vec3,
+    pub(crate) impulse: Vec3,
     /// Angular impulse of the fluid about the centre of mass since the last hand-over (N·m·s).
-    pub angular_impulse: Vec3,
+    pub(crate) angular_impulse: Vec3,
     /// Simulated time the accumulated impulses cover (s).
-    pub impulse_time: f32,
+    pub(crate) impulse_time: f32,
     /// What is handed to rapier for these substeps (N·s, N·m·s): the fluid's impulse, or for
     /// a dynamic body in contact with fluid its added-mass-predicted share (see
     /// [`crate::coupling`]).
-    pub handed_impulse: Vec3,
+    pub(crate) handed_impulse: Vec3,
     /// Angular impulse handed to rapier for these substeps (N·m·s).
-    pub handed_angular_impulse: Vec3,
+    pub(crate) handed_angular_impulse: Vec3,
     /// The force and torque handed over in the last substep (N, N·m): the added-mass
     /// predictor's memory of the body's last acceleration beyond gravity.
-    pub handed_force: Vec3,
+    pub(crate) handed_force: Vec3,
     /// The torque handed over in the last substep (N·m).
-    pub handed_torque: Vec3,
+    pub(crate) handed_torque: Vec3,
     /// This plugin's share of the body's `ExternalForce` (N, N·m), replaced every frame.
-    pub applied_force: Vec3,
+    pub(crate) applied_force: Vec3,
     /// This plugin's share of the body's `ExternalForce` torque (N·m), replaced every frame.
-    pub applied_torque: Vec3,
+    pub(crate) applied_torque: Vec3,
 }
 
 /// Rigid motion of a collider body, as the substeps see it: the pose read from the entity's
@@ -100,11 +100,11 @@ pub struct BodyMotion {
     /// Volume of the collider (m³), for the added-mass predictor of bodies in fluid.
     pub volume: f32,
     /// The `Transform` last read, to tell rapier's (or the game's) writes from our prediction.
-    pub read_translation: Vec3,
+    pub(crate) read_translation: Vec3,
     /// The rotation last read from the `Transform`.
-    pub read_rotation: Quat,
+    pub(crate) read_rotation: Quat,
     /// Simulated time since that read (s).
-    pub elapsed: f32,
+    pub(crate) elapsed: f32,
 }
 
 impl BodyMotion {
@@ -172,28 +172,30 @@ impl BodyMotion {
     }
 }
 
-/// All boundary samples in world space. Index `k` is the same sample in every array.
+/// All boundary samples in world space. Index `k` is the same sample in every array. The
+/// plugin builds and moves them from [`crate::StaticBoundary`] and [`crate::SphBoundary`]
+/// entities; user code reads them through slices ([`Self::positions`], …, [`Self::bodies`]).
 #[derive(Resource, Default, Debug, Clone)]
 pub struct BoundarySamples {
     /// World position (m).
-    pub position: Vec<Vec3>,
+    pub(crate) position: Vec<Vec3>,
     /// Unit normal pointing from the solid into the fluid.
-    pub normal: Vec<Vec3>,
+    pub(crate) normal: Vec<Vec3>,
     /// World velocity (m/s) of the solid at the sample.
-    pub velocity: Vec<Vec3>,
+    pub(crate) velocity: Vec<Vec3>,
     /// Volume V_b (m³), eq. 14; the density contribution is Ψ = ρ0·V_b (eq. 15).
-    pub volume: Vec<f32>,
+    pub(crate) volume: Vec<f32>,
     /// Depth below the solid surface (m): 0 for surface samples, (l + ½)Δ for lattice layer l.
-    pub depth: Vec<f32>,
+    pub(crate) depth: Vec<f32>,
     /// Index into [`Self::bodies`].
-    pub body: Vec<u32>,
+    pub(crate) body: Vec<u32>,
     /// Position and normal in the body frame (collider bodies; equal to the world values for
     /// static solids).
-    pub local_position: Vec<Vec3>,
+    pub(crate) local_position: Vec<Vec3>,
     /// Normal in the body frame.
-    pub local_normal: Vec<Vec3>,
+    pub(crate) local_normal: Vec<Vec3>,
     /// Every solid, owning contiguous ranges of the samples.
-    pub bodies: Vec<BoundaryBody>,
+    pub(crate) bodies: Vec<BoundaryBody>,
     /// Set when samples were added, removed or moved: the boundary grid is rebuilt.
     pub(crate) dirty: bool,
     /// Counts the additions and removals of bodies (the sample layout), so that what is
@@ -210,6 +212,41 @@ impl BoundarySamples {
     /// Whether there are no samples.
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
+    }
+
+    /// World positions (m), one per sample.
+    pub fn positions(&self) -> &[Vec3] {
+        &self.position
+    }
+
+    /// Unit normals, from the solid into the fluid.
+    pub fn normals(&self) -> &[Vec3] {
+        &self.normal
+    }
+
+    /// World velocities of the solid at the samples (m/s).
+    pub fn velocities(&self) -> &[Vec3] {
+        &self.velocity
+    }
+
+    /// Volumes V_b (m³), eq. 14; a sample's density contribution is Ψ = ρ0·V_b (eq. 15).
+    pub fn volumes(&self) -> &[f32] {
+        &self.volume
+    }
+
+    /// Depths below the solid surface (m): 0 for surface samples, (l + ½)Δ for lattice layer l.
+    pub fn depths(&self) -> &[f32] {
+        &self.depth
+    }
+
+    /// Each sample's body, an index into [`Self::bodies`].
+    pub fn body_indices(&self) -> &[u32] {
+        &self.body
+    }
+
+    /// Every solid, each owning a contiguous range of the samples.
+    pub fn bodies(&self) -> &[BoundaryBody] {
+        &self.bodies
     }
 
     /// Whether any body has a fixed temperature.

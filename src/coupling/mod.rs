@@ -1,9 +1,9 @@
 //! Two-way coupling with bevy_rapier3d (paper §4.2, eq. 17–21).
 //!
-//! | module | what |
+//! | source (`src/coupling/`) | what |
 //! |---|---|
-//! | [`loads`] | pairwise reactions summed into force and torque per body (eq. 19–21) |
-//! | [`bodies`] | the systems: sampling colliders, reading poses, placing samples each substep, handing the load to rapier |
+//! | `loads.rs` | pairwise reactions summed into force and torque per body (eq. 19–21) |
+//! | `bodies.rs` | the systems: sampling colliders, reading poses, placing samples each substep, handing the load to rapier |
 //!
 //! ## The coupling scheme
 //! * **Poses are read once per frame**, in [`crate::SphFrameSystems::Setup`], from each body's
@@ -27,15 +27,15 @@
 //!   load times rapier's step.
 //! * [`FluidForces`] on an entity holds the frame's average load (impulse ÷ simulated time).
 
-pub mod bodies;
-pub mod loads;
+pub(crate) mod bodies;
+pub(crate) mod loads;
 
 use bevy::math::Vec3;
 use bevy::prelude::Component;
 use bevy::prelude::ReflectComponent;
 use bevy::reflect::Reflect;
 
-pub use loads::{BodyLoads, LoadSink};
+pub(crate) use loads::BodyLoads;
 
 /// The fluid's load on a boundary body, averaged over the substeps of the last frame that
 /// advanced the fluid: force (N) and torque about the body's centre of mass (N·m; static

@@ -28,8 +28,5 @@ pub(crate) mod systems;
 pub mod walls;
 
 pub use readout::{pressure_reaction, pressures};
-pub use state::SolverState;
 
-pub use solvers::{
-    SolverBuffers, SolverInput, SolverResult, Start, solve_density, solve_divergence,
-};
+pub use solvers::{SolverBuffers, SolverInput, Start, solve_density, solve_divergence};

@@ -89,19 +89,9 @@ pub struct WallPairs<'a> {
 }
 
 impl WallConstraints {
-    /// Whether sample `k` is a constraint (a sample of a static lattice wall).
-    pub fn is_constraint(&self, k: usize) -> bool {
-        self.share.get(k).is_some_and(|s| !s.is_nan())
-    }
-
     /// Whether any sample is a constraint.
     pub fn any(&self) -> bool {
         self.constraints > 0
-    }
-
-    /// Number of samples taking part this step.
-    pub fn active_count(&self) -> usize {
-        self.active.len()
     }
 
     /// κ_k + κᵛ_k per sample (m²/s²), summed into `out` (resized).
@@ -125,6 +115,7 @@ impl WallConstraints {
     /// Each active sample's existing density error ρ_k/ρ0 − 1 of this step (sample index,
     /// fraction): 0 for a sample whose neighbourhood is full of fluid on the lattice.
     /// Samples whose fluid is barely in reach (not taking part) are left out.
+    #[cfg(test)]
     pub fn start_errors(&self) -> impl Iterator<Item = (usize, f32)> + '_ {
         self.active
             .iter()
@@ -375,5 +366,58 @@ impl WallPairs<'_> {
             r += (vk - v[i as usize]).dot(*g);
         }
         r * vol
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use bevy::prelude::*;
+
+    use crate::{Domain, FluidBlock, FluidMaterial, SphConfig, StaticBoundary};
+
+    /// A lattice block that fills a closed tank of lattice walls: with
+    /// `SphConfig::wall_constraints` every wall sample beside the fluid reads the rest density
+    /// (its fluid part Σᵢ V W_ki plus its static part ψ_k is 1 within 1e-4: the fluid's lattice
+    /// volume Δ³ reads 0.99997 of the walls' 1/ΣW). Measured: 4.2e-6 at worst over the 292
+    /// face samples; the edge and corner samples, with fluid only diagonally in reach, fall below
+    /// the diagonal's floor and take no part.
+    #[test]
+    fn wall_samples_beside_a_full_lattice_read_the_rest_density() {
+        let (dx, tank) = (0.05f32, Vec3::new(0.4, 0.3, 0.35));
+        let config = SphConfig {
+            spacing: dx,
+            domain: Domain::new(Vec3::ZERO, tank),
+            gravity: Vec3::ZERO,
+            wall_constraints: true,
+            ..default()
+        };
+        let mut app = crate::testing::headless_app(config);
+        app.world_mut()
+            .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+        app.world_mut()
+            .spawn(FluidBlock::new(Vec3::ZERO, tank, FluidMaterial::water()));
+        for _ in 0..10 {
+            app.update();
+            if !app.world().resource::<crate::FluidParticles>().is_empty() {
+                break;
+            }
+        }
+        let state = app.world().resource::<crate::dfsph::state::SolverState>();
+        let errors: Vec<f32> = state.walls.start_errors().map(|(_, e)| e).collect();
+        let worst = errors.iter().copied().fold(0.0f32, |m, e| m.max(e.abs()));
+        println!(
+            "{} wall samples beside the fluid, largest |ρ_k/ρ0 − 1| {worst:.2e}",
+            errors.len()
+        );
+        // Faces of 8×6, 8×7 and 6×7 samples on both sides.
+        assert!(
+            errors.len() >= 2 * (8 * 6 + 8 * 7 + 6 * 7),
+            "{} samples",
+            errors.len()
+        );
+        assert!(
+            worst <= 1.0e-4,
+            "a wall sample reads {worst} off the rest density"
+        );
     }
 }

@@ -175,7 +175,7 @@ impl FluidBlock {
         particles.position.reserve(count);
         let velocity = r * self.velocity;
         for p in self.lattice(config.spacing) {
-            particles.push_at(place(p), velocity, mat, self.temperature);
+            particles.push_unchecked(place(p), velocity, mat, self.temperature);
         }
         Ok(count)
     }

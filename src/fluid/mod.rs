@@ -5,7 +5,7 @@ mod block;
 pub(crate) mod emitter;
 mod material;
 pub(crate) mod particles;
-pub mod relax;
+pub(crate) mod relax;
 mod sink;
 pub(crate) mod systems;
 

@@ -14,24 +14,30 @@ pub const DEFAULT_TEMPERATURE: f32 = 293.15;
 /// every array; the order changes when the solver re-sorts particles in z-order.
 /// Mass is uniform per material: mᵢ = ρ0·V, V = [`crate::SphConfig::particle_volume`] (Δ³ for
 /// the cubic B-spline).
+///
+/// The arrays are read through slices ([`Self::positions`], [`Self::velocities`], …) and
+/// changed in place through [`Self::positions_mut`], [`Self::velocities_mut`] and
+/// [`Self::temperatures_mut`]; particles are added with [`Self::push`] (or a
+/// [`crate::FluidBlock`] or [`crate::FluidEmitter`]) and removed by a [`crate::FluidSink`] or
+/// [`Self::clear`], so every array always has one entry per particle.
 #[derive(Resource, Default, Debug, Clone)]
 pub struct FluidParticles {
     /// Position x (m).
-    pub position: Vec<Vec3>,
+    pub(crate) position: Vec<Vec3>,
     /// Velocity v (m/s).
-    pub velocity: Vec<Vec3>,
+    pub(crate) velocity: Vec<Vec3>,
     /// Density ρ (kg/m³), eq. 16.
-    pub density: Vec<f32>,
+    pub(crate) density: Vec<f32>,
     /// Kinematic viscosity ν (m²/s) from the Cross model, eq. 4.
-    pub viscosity: Vec<f32>,
+    pub(crate) viscosity: Vec<f32>,
     /// Shear rate M (1/s), eq. 3 (zero when no material is shear-dependent).
-    pub shear_rate: Vec<f32>,
+    pub(crate) shear_rate: Vec<f32>,
     /// Temperature T (K); changes only for materials with a [`super::ThermalModel`].
-    pub temperature: Vec<f32>,
+    pub(crate) temperature: Vec<f32>,
     /// Pressure p (Pa) of the last step, p = (κ + κᵛ)ρ²/ρ0 from both DFSPH solvers (diagnostic).
-    pub pressure: Vec<f32>,
+    pub(crate) pressure: Vec<f32>,
     /// Index into [`Self::materials`].
-    pub material: Vec<u16>,
+    pub(crate) material: Vec<u16>,
     /// DFSPH factor αᵢ (m²), eq. 33 without the density error (see [`crate::density`]).
     pub(crate) factor: Vec<f32>,
     /// Density-solver stiffness κᵢ = pᵢρ0/ρᵢ² (m²/s²), kept for the warm start.
@@ -48,7 +54,7 @@ pub struct FluidParticles {
     /// Viscous acceleration of the last implicit viscosity solve (m/s²), the next one's start.
     pub(crate) viscous_change: Vec<Vec3>,
     /// Materials in use (at most u16::MAX). All share one rest density.
-    pub materials: Vec<FluidMaterial>,
+    pub(crate) materials: Vec<FluidMaterial>,
 }
 
 impl FluidParticles {
@@ -60,6 +66,75 @@ impl FluidParticles {
     /// Whether there are no particles.
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
+    }
+
+    /// Positions x (m), one per particle.
+    pub fn positions(&self) -> &[Vec3] {
+        &self.position
+    }
+
+    /// Velocities v (m/s).
+    pub fn velocities(&self) -> &[Vec3] {
+        &self.velocity
+    }
+
+    /// Densities ρ (kg/m³) of the last step, eq. 16.
+    pub fn densities(&self) -> &[f32] {
+        &self.density
+    }
+
+    /// Kinematic viscosities ν (m²/s) of the last step, from the Cross model (eq. 4).
+    pub fn viscosities(&self) -> &[f32] {
+        &self.viscosity
+    }
+
+    /// Shear rates M (1/s) of the last step, eq. 3 (zero when no material is shear-dependent).
+    pub fn shear_rates(&self) -> &[f32] {
+        &self.shear_rate
+    }
+
+    /// Temperatures T (K); they change only for materials with a [`super::ThermalModel`].
+    pub fn temperatures(&self) -> &[f32] {
+        &self.temperature
+    }
+
+    /// Pressures p (Pa) of the last step, p = (κ + κᵛ)ρ²/ρ0 from both DFSPH solvers.
+    pub fn pressures(&self) -> &[f32] {
+        &self.pressure
+    }
+
+    /// Each particle's material, an index into [`Self::materials`].
+    pub fn material_indices(&self) -> &[u16] {
+        &self.material
+    }
+
+    /// The materials in use (at most `u16::MAX`); all share one rest density.
+    pub fn materials(&self) -> &[FluidMaterial] {
+        &self.materials
+    }
+
+    /// Positions to move particles by hand (m). A particle moved to a non-finite place is
+    /// dropped at the next step's start; one moved outside the domain escapes there.
+    pub fn positions_mut(&mut self) -> &mut [Vec3] {
+        &mut self.position
+    }
+
+    /// Velocities to set by hand (m/s); a non-finite one drops its particle at the next
+    /// step's start.
+    pub fn velocities_mut(&mut self) -> &mut [Vec3] {
+        &mut self.velocity
+    }
+
+    /// Temperatures to set by hand (K); the viscosity follows at the next step for thermal
+    /// materials.
+    pub fn temperatures_mut(&mut self) -> &mut [f32] {
+        &mut self.temperature
+    }
+
+    /// Removes every particle (the materials stay registered).
+    pub fn clear(&mut self) {
+        let keep = vec![false; self.len()];
+        self.retain(&keep);
     }
 
     /// Rest density ρ0 shared by all materials (kg/m³); 1000 if none yet.
@@ -121,13 +196,59 @@ impl FluidParticles {
         Ok((self.materials.len() - 1) as u16)
     }
 
-    /// Appends one particle at rest state (ρ = ρ0, ν = ν0) at [`DEFAULT_TEMPERATURE`].
-    pub fn push(&mut self, position: Vec3, velocity: Vec3, material: u16) {
-        self.push_at(position, velocity, material, DEFAULT_TEMPERATURE);
+    /// Appends one particle of the registered material `material` (from
+    /// [`Self::add_material`]) at rest state (ρ = ρ0, ν = ν0) and [`DEFAULT_TEMPERATURE`];
+    /// returns its index. Refuses an unknown material or a position or velocity that is not
+    /// finite.
+    pub fn push(
+        &mut self,
+        position: Vec3,
+        velocity: Vec3,
+        material: u16,
+    ) -> Result<usize, SphError> {
+        self.push_at(position, velocity, material, DEFAULT_TEMPERATURE)
     }
 
-    /// Like [`Self::push`] at temperature `temperature` (K); ν = ν(0, T).
-    pub fn push_at(&mut self, position: Vec3, velocity: Vec3, material: u16, temperature: f32) {
+    /// Like [`Self::push`] at temperature `temperature` (K, finite and > 0); ν = ν(0, T).
+    pub fn push_at(
+        &mut self,
+        position: Vec3,
+        velocity: Vec3,
+        material: u16,
+        temperature: f32,
+    ) -> Result<usize, SphError> {
+        if material as usize >= self.materials.len() {
+            return Err(SphError::param(
+                "material",
+                material as f64,
+                "must be an index returned by FluidParticles::add_material",
+            ));
+        }
+        if !position.is_finite() {
+            return Err(SphError::param("position", f64::NAN, "must be finite"));
+        }
+        if !velocity.is_finite() {
+            return Err(SphError::param("velocity", f64::NAN, "must be finite"));
+        }
+        if !(temperature.is_finite() && temperature > 0.0) {
+            return Err(SphError::param(
+                "temperature",
+                temperature as f64,
+                "must be finite and above 0 K",
+            ));
+        }
+        self.push_unchecked(position, velocity, material, temperature);
+        Ok(self.len() - 1)
+    }
+
+    /// [`Self::push_at`] for inputs already checked (a validated block or emitter).
+    pub(crate) fn push_unchecked(
+        &mut self,
+        position: Vec3,
+        velocity: Vec3,
+        material: u16,
+        temperature: f32,
+    ) {
         let m = self.materials[material as usize];
         self.position.push(position);
         self.velocity.push(velocity);
@@ -261,4 +382,71 @@ pub(crate) struct PermuteScratch {
     v3: Vec<Vec3>,
     f: Vec<f32>,
     u: Vec<u16>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The storage keeps one entry per particle in every array: particles come in through
+    /// the checked `push` (which refuses an unknown material and non-finite input, naming the
+    /// field) and leave through `clear`; values change in place through the `_mut` slices.
+    #[test]
+    fn storage_keeps_one_entry_per_particle_in_every_array() {
+        let mut p = FluidParticles::default();
+        let field = |e: SphError| match e {
+            SphError::InvalidParameter { field, .. } => field,
+            other => panic!("unexpected error {other}"),
+        };
+        assert_eq!(
+            field(p.push(Vec3::ZERO, Vec3::ZERO, 0).unwrap_err()),
+            "material"
+        );
+        let water = p.add_material(FluidMaterial::water()).unwrap();
+        assert_eq!(p.push(Vec3::ZERO, Vec3::X, water).unwrap(), 0);
+        assert_eq!(p.push(Vec3::Y, Vec3::ZERO, water).unwrap(), 1);
+        assert_eq!(
+            field(p.push(Vec3::NAN, Vec3::ZERO, water).unwrap_err()),
+            "position"
+        );
+        assert_eq!(
+            field(p.push(Vec3::ZERO, Vec3::INFINITY, water).unwrap_err()),
+            "velocity"
+        );
+        assert_eq!(
+            field(p.push_at(Vec3::ZERO, Vec3::ZERO, water, -1.0).unwrap_err()),
+            "temperature"
+        );
+        let lengths = |p: &FluidParticles| {
+            [
+                p.positions().len(),
+                p.velocities().len(),
+                p.densities().len(),
+                p.viscosities().len(),
+                p.shear_rates().len(),
+                p.temperatures().len(),
+                p.pressures().len(),
+                p.material_indices().len(),
+                p.factor.len(),
+                p.kappa.len(),
+                p.kappa_v.len(),
+                p.wall_grip.len(),
+                p.scratch.len(),
+                p.accel.len(),
+                p.viscous_change.len(),
+            ]
+        };
+        assert_eq!(lengths(&p), [2; 15]);
+        assert_eq!(p.densities()[1], 1000.0);
+        assert_eq!(p.temperatures()[0], DEFAULT_TEMPERATURE);
+        p.velocities_mut()[1] = Vec3::Z;
+        p.positions_mut()[0] = Vec3::splat(0.5);
+        p.temperatures_mut()[1] = 300.0;
+        assert_eq!(p.velocities(), &[Vec3::X, Vec3::Z]);
+        assert_eq!(p.positions()[0], Vec3::splat(0.5));
+        assert_eq!(p.temperatures()[1], 300.0);
+        p.clear();
+        assert_eq!(lengths(&p), [0; 15]);
+        assert_eq!(p.materials().len(), 1, "materials stay registered");
+    }
 }

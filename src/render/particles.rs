@@ -152,8 +152,8 @@ mod tests {
         let water = p
             .add_material(FluidMaterial::newtonian(1420.0, 1e-6))
             .unwrap();
-        p.push(Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0), honey);
-        p.push(Vec3::new(1.0, 0.0, 0.0), Vec3::ZERO, water);
+        p.push(Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0), honey).unwrap();
+        p.push(Vec3::new(1.0, 0.0, 0.0), Vec3::ZERO, water).unwrap();
         p
     }
 

@@ -327,7 +327,9 @@ impl Check for SceneBody {
             if self.body != SceneBodyType::Kinematic {
                 return Err("only a Kinematic body takes a motion".into());
             }
-            KinematicMotion::new(m.to_motion()).validate()?;
+            KinematicMotion::new(m.to_motion())
+                .validate()
+                .map_err(|e| format!("motion: {e}"))?;
         }
         Ok(())
     }
@@ -344,6 +346,7 @@ fn positive_value(name: &str, v: f32) -> Result<(), String> {
 impl Check for Probe {
     fn check(&self) -> Result<(), String> {
         self.validate()
+            .map_err(|e| format!("probe `{}`: {e}", self.name()))
     }
 }
 
@@ -353,7 +356,7 @@ impl Check for SceneProbes {
             return Err(format!("interval must be > 0, got {}", self.interval));
         }
         for p in &self.list {
-            p.validate()?;
+            p.check()?;
         }
         let mut names: Vec<&str> = self.list.iter().map(|p| p.name()).collect();
         names.sort();

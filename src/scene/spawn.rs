@@ -147,10 +147,9 @@ impl SceneFile {
             .map_err(|e| SceneError::at("solver", e.to_string()))?;
         let mut spawned = Vec::new();
         world.insert_resource(config);
-        world.insert_resource(ProbeRecorder::new(
-            self.probes.interval,
-            self.probes.list.clone(),
-        ));
+        let recorder = ProbeRecorder::new(self.probes.interval, self.probes.list.clone())
+            .map_err(|e| SceneError::at("probes", e.to_string()))?;
+        world.insert_resource(recorder);
         for (k, f) in self.fluids.iter().enumerate() {
             match f {
                 SceneFluid::Block {

@@ -46,9 +46,9 @@ pub fn assert_clean(app: &App) {
     assert_eq!(d.escaped, 0, "particles escaped");
     assert!(d.error.is_none(), "error: {:?}", d.error);
     let p = particles(app);
-    assert!(p.position.iter().all(|x| x.is_finite()));
-    assert!(p.velocity.iter().all(|v| v.is_finite()));
-    assert!(p.density.iter().all(|r| r.is_finite()));
+    assert!(p.positions().iter().all(|x| x.is_finite()));
+    assert!(p.velocities().iter().all(|v| v.is_finite()));
+    assert!(p.densities().iter().all(|r| r.is_finite()));
 }
 
 /// Plane Poiseuille (or Couette) channel: periodic x and z, plates normal to y at 0 and L,
@@ -99,7 +99,7 @@ pub fn channel_app_with(
 /// Mean x-velocity of the particles in the layer nearest height `y`, and that layer's mean y.
 pub fn layer_velocity(p: &FluidParticles, y: f32, dx: f32) -> (f32, f32) {
     let (mut s, mut sy, mut n) = (0.0f64, 0.0f64, 0);
-    for (x, v) in p.position.iter().zip(&p.velocity) {
+    for (x, v) in p.positions().iter().zip(p.velocities()) {
         if (x.y - y).abs() < 0.5 * dx {
             s += v.x as f64;
             sy += x.y as f64;

@@ -17,11 +17,7 @@ mod strain_rate;
 pub use acceleration::{
     ViscousState, friction_wall_drag, viscous_acceleration, viscous_wall_loads,
 };
-pub use coarse::CoarseCorrection;
-pub use implicit::{
-    COARSE_STIFFNESS, ImplicitOutput, ImplicitResult, ImplicitScratch, ImplicitSolve,
-    implicit_viscosity,
-};
+pub use implicit::{ImplicitOutput, ImplicitScratch, ImplicitSolve, implicit_viscosity};
 pub use strain_rate::{Rheology, strain_rate};
 
 use crate::boundary::BoundarySamples;
