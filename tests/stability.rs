@@ -29,7 +29,8 @@ fn every_stability_case_passes() {
 }
 
 /// A NaN velocity written into one particle between frames is removed at the next step's
-/// start (counted in `nan_count`) and reaches no neighbour.
+/// start (counted in `nan_count`) and reaches no neighbour; a particle moved outside the
+/// domain between frames escapes (counted in `escaped`).
 #[test]
 fn a_non_finite_value_does_not_spread() {
     let mut s = stability_suite::build("nu_1e-2");
@@ -52,6 +53,16 @@ fn a_non_finite_value_does_not_spread() {
     assert!(p.velocities().iter().all(|v| v.is_finite()));
     assert!(p.positions().iter().all(|x| x.is_finite()));
     assert!(p.pressures().iter().all(|x| x.is_finite()));
+    // A particle moved by hand outside the domain escapes at the next step.
+    let (escaped, outside) = (d.escaped, w.resource::<SphConfig>().domain.max + 1.0);
+    s.app
+        .world_mut()
+        .resource_mut::<FluidParticles>()
+        .positions_mut()[0] = outside;
+    s.app.update();
+    let w = s.app.world();
+    assert_eq!(w.resource::<FluidParticles>().len(), n - 2);
+    assert_eq!(w.resource::<SphDiagnostics>().escaped, escaped + 1);
 }
 
 #[test]
