@@ -1,7 +1,8 @@
 //! Headless harness for tests, benchmarks and tools: an app that steps in exact fixed frames
 //! without a window, with or without rapier, and a runner that steps it to a simulated time.
-//! The crate's own tests, validation and stability suites use it, and [`pressure_slope`] for
-//! hydrostatic checks.
+//! The crate's own tests, validation and stability suites use it, with two fixtures (a liquid
+//! resting in a tank, [`liquid_in_tank`]; a periodic plane channel, [`PlaneChannel`]) and
+//! [`pressure_slope`] for hydrostatic checks.
 
 use std::time::Duration;
 
@@ -12,7 +13,7 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::{NoUserData, RapierPhysicsPlugin, TimestepMode};
 
 use crate::boundary::StaticBoundary;
-use crate::config::SphConfig;
+use crate::config::{Domain, SphConfig, ViscositySolver};
 use crate::coupling::FluidForces;
 use crate::diagnostics::SphDiagnostics;
 use crate::error::SphError;
@@ -57,6 +58,70 @@ fn fixed_frames(config: SphConfig, frame: f64) -> App {
         .insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(frame)))
         .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
     app
+}
+
+/// A plane channel between two lattice plates 2Δ thick, `width` (m) apart across y with
+/// `across` particles in between, periodic in x and z over 6Δ, driven by a body force
+/// `force` (m/s²) along x and by the top plate sliding at `top_speed` (m/s) along x: plane
+/// Poiseuille flow (`top_speed` 0) or Couette flow (`force` 0). The validation suite's channel
+/// and the Poiseuille and implicit-viscosity tests'.
+#[derive(Clone, Copy, Debug)]
+pub struct PlaneChannel {
+    /// The fluid.
+    pub material: FluidMaterial,
+    /// Distance between the plates (m).
+    pub width: f32,
+    /// Particles across the channel: Δ = `width` / `across`.
+    pub across: u32,
+    /// Body force along x (m/s²), as gravity.
+    pub force: f32,
+    /// Speed of the top plate along x (m/s).
+    pub top_speed: f32,
+}
+
+impl PlaneChannel {
+    /// Particle spacing Δ (m).
+    pub fn spacing(&self) -> f32 {
+        self.width / self.across as f32
+    }
+
+    /// The channel's periodic domain (6Δ long in x and z), the force as gravity, the time step
+    /// limited only by its conditions (CFL and viscosity), and explicit viscosity at a viscous
+    /// step factor of 0.02 (a closed channel has no free surface and no pressure noise to
+    /// excite; the explicit viscous step is stable up to four times the default factor here).
+    pub fn config(&self) -> SphConfig {
+        let (dx, len) = (self.spacing(), 6.0 * self.spacing());
+        SphConfig {
+            spacing: dx,
+            gravity: Vec3::new(self.force, 0.0, 0.0),
+            domain: Domain::new(Vec3::ZERO, Vec3::new(len, self.width, len))
+                .with_periodic(true, false, true),
+            max_dt: 1.0,
+            max_substeps: 100_000,
+            viscous_dt_factor: 0.02,
+            viscosity_solver: ViscositySolver::Explicit,
+            ..Default::default()
+        }
+    }
+
+    /// Spawns the two plates and the fluid between them into `app`.
+    pub fn spawn(&self, app: &mut App) {
+        let (dx, len, l) = (self.spacing(), 6.0 * self.spacing(), self.width);
+        let w = app.world_mut();
+        w.spawn(StaticBoundary::cuboid(
+            Vec3::new(0.0, -2.0 * dx, 0.0),
+            Vec3::new(len, 0.0, len),
+        ));
+        w.spawn(
+            StaticBoundary::cuboid(Vec3::new(0.0, l, 0.0), Vec3::new(len, l + 2.0 * dx, len))
+                .with_surface_velocity(Vec3::new(self.top_speed, 0.0, 0.0)),
+        );
+        w.spawn(FluidBlock::new(
+            Vec3::ZERO,
+            Vec3::new(len, l, len),
+            self.material,
+        ));
+    }
 }
 
 /// Spawns a closed tank of lattice walls from the origin to `tank` (m), which records the

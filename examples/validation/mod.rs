@@ -69,15 +69,10 @@ fn sim_time(app: &App) -> f64 {
     app.world().resource::<SphDiagnostics>().simulated_seconds
 }
 
-/// Updates until `seconds` are simulated (or the solver reports an error).
+/// Updates until `seconds` are simulated ([`bevy_viscous_sph::testing::run_until`]); a run
+/// that stops early is marked failed by [`finish`], which reads the solver's error.
 fn run_until(app: &mut App, seconds: f64) {
-    for _ in 0..10_000_000 {
-        let d = app.world().resource::<SphDiagnostics>();
-        if d.simulated_seconds >= seconds - 1e-9 || d.error.is_some() {
-            return;
-        }
-        app.update();
-    }
+    let _ = bevy_viscous_sph::testing::run_until(app, seconds);
 }
 
 fn finish(app: &App, resolution: String, error: f64, start: Instant) -> Point {
@@ -174,8 +169,9 @@ fn pressure_slope(p: &FluidParticles, h: f32, tank: Vec3, depth: f32) -> f64 {
         .0
 }
 
-/// Channel L = 1 mm (periodic x and z, plates normal to y), `across` particles between the
-/// plates, body force `force` along x; the top plate's surface slides at `top_speed`.
+/// Channel L = 1 mm ([`PlaneChannel`](bevy_viscous_sph::testing::PlaneChannel)), `across`
+/// particles between the plates, body force `force` along x; the top plate's surface slides
+/// at `top_speed`.
 fn channel(
     material: FluidMaterial,
     across: u32,
@@ -183,34 +179,18 @@ fn channel(
     top_speed: f32,
     viscosity_solver: ViscositySolver,
 ) -> App {
-    let l = CHANNEL;
-    let dx = l / across as f32;
-    let len = 6.0 * dx;
-    let domain = Domain::new(Vec3::ZERO, Vec3::new(len, l, len)).with_periodic(true, false, true);
-    let mut app = app_with(SphConfig {
-        spacing: dx,
-        gravity: Vec3::new(force, 0.0, 0.0),
-        domain,
-        max_dt: 1.0,
-        max_substeps: 100_000,
-        viscous_dt_factor: 0.02,
-        viscosity_solver,
-        ..default()
-    });
-    let w = app.world_mut();
-    w.spawn(StaticBoundary::cuboid(
-        Vec3::new(0.0, -2.0 * dx, 0.0),
-        Vec3::new(len, 0.0, len),
-    ));
-    w.spawn(
-        StaticBoundary::cuboid(Vec3::new(0.0, l, 0.0), Vec3::new(len, l + 2.0 * dx, len))
-            .with_surface_velocity(Vec3::new(top_speed, 0.0, 0.0)),
-    );
-    w.spawn(FluidBlock::new(
-        Vec3::ZERO,
-        Vec3::new(len, l, len),
+    let channel = bevy_viscous_sph::testing::PlaneChannel {
         material,
-    ));
+        width: CHANNEL,
+        across,
+        force,
+        top_speed,
+    };
+    let mut app = app_with(SphConfig {
+        viscosity_solver,
+        ..channel.config()
+    });
+    channel.spawn(&mut app);
     app
 }
 

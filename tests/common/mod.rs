@@ -51,8 +51,8 @@ pub fn assert_clean(app: &App) {
     assert!(p.densities().iter().all(|r| r.is_finite()));
 }
 
-/// Plane Poiseuille (or Couette) channel: periodic x and z, plates normal to y at 0 and L,
-/// `across` particles between them, body force `force` along x.
+/// [`PlaneChannel`](bevy_viscous_sph::testing::PlaneChannel) of `material`, `across`
+/// particles over the width `l` (m), driven by `force` (m/s²), in the no-rapier harness.
 pub fn channel_app(material: FluidMaterial, l: f32, across: u32, force: f32) -> App {
     channel_app_with(material, l, across, force, |_| {})
 }
@@ -66,33 +66,17 @@ pub fn channel_app_with(
     force: f32,
     tweak: impl FnOnce(&mut SphConfig),
 ) -> App {
-    let dx = l / across as f32;
-    let len = 6.0 * dx;
-    let domain = Domain::new(Vec3::ZERO, Vec3::new(len, l, len)).with_periodic(true, false, true);
-    let config = SphConfig {
-        spacing: dx,
-        gravity: Vec3::new(force, 0.0, 0.0),
-        domain,
-        max_dt: 1.0,
-        max_substeps: 100_000,
-        // A closed channel has no free surface and no pressure noise to excite; the explicit
-        // viscous step is stable up to four times the default factor here.
-        viscous_dt_factor: 0.02,
-        viscosity_solver: ViscositySolver::Explicit,
-        ..default()
+    let channel = bevy_viscous_sph::testing::PlaneChannel {
+        material,
+        width: l,
+        across,
+        force,
+        top_speed: 0.0,
     };
-    let mut config = config;
+    let mut config = channel.config();
     tweak(&mut config);
     let mut app = build_app(config);
-    app.world_mut().spawn(
-        StaticBoundary::tank(Vec3::ZERO, Vec3::new(len, l, len))
-            .with_sampling(BoundarySampling::Lattice { layers: 2 }),
-    );
-    app.world_mut().spawn(FluidBlock::new(
-        Vec3::ZERO,
-        Vec3::new(len, l, len),
-        material,
-    ));
+    channel.spawn(&mut app);
     app
 }
 
