@@ -49,6 +49,21 @@ pub fn headless_app_with_rapier_at(config: SphConfig, frame: f64) -> App {
     app
 }
 
+/// `MinimalPlugins`, `TransformPlugin`, `config`, and [`SphPlugin`] in `Update` (the fluid
+/// advances by each frame's length, as in a game), with every `app.update()` a frame of
+/// `frame` seconds (0: frames of no length). For tests of frame handling: spikes, zero-length
+/// frames, `SphConfig::max_frame_time`.
+pub fn headless_app_in_update(config: SphConfig, frame: f64) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin))
+        .insert_resource(config)
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+            frame,
+        )))
+        .add_plugins(SphPlugin::in_schedule(bevy::prelude::Update));
+    app
+}
+
 /// `MinimalPlugins`, `TransformPlugin` and `config`, one fixed frame of `frame` seconds per
 /// `app.update()`.
 fn fixed_frames(config: SphConfig, frame: f64) -> App {

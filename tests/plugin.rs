@@ -54,11 +54,10 @@ fn frame_spike_is_clamped() {
     app.world_mut().resource_mut::<SphConfig>().max_frame_time = 0.05;
     let mut app = {
         // Drive the fluid from Update with a manual 1 s frame.
-        let mut a = App::new();
-        a.add_plugins((MinimalPlugins, TransformPlugin))
-            .insert_resource(app.world().resource::<SphConfig>().clone())
-            .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::ZERO))
-            .add_plugins(SphPlugin::in_schedule(Update));
+        let mut a = bevy_viscous_sph::testing::headless_app_in_update(
+            app.world().resource::<SphConfig>().clone(),
+            0.0,
+        );
         a.world_mut()
             .spawn(StaticBoundary::tank(Vec3::ZERO, Vec3::new(0.6, 0.6, 0.3)));
         a.world_mut().spawn(FluidBlock::new(

@@ -434,13 +434,10 @@ pub const CASES: &[Case] = &[
         description: "1 s frame spike and a zero-length frame",
         build: || {
             let size = Vec3::ONE;
-            let mut app = App::new();
-            app.add_plugins((MinimalPlugins, TransformPlugin))
-                .insert_resource(base_config(0.05, size))
-                .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
-                    1.0 / 60.0,
-                )))
-                .add_plugins(SphPlugin::in_schedule(Update));
+            let mut app = bevy_viscous_sph::testing::headless_app_in_update(
+                base_config(0.05, size),
+                1.0 / 60.0,
+            );
             // Let Bevy pass the whole spike on (its own clamp is 0.25 s).
             app.world_mut()
                 .resource_mut::<Time<Virtual>>()
