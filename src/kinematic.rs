@@ -9,7 +9,7 @@ use crate::error::SphError;
 
 /// Fastest a kinematic [`Motion::Path`] may move (m/s), faster than sound in water (1480 m/s).
 /// The time step follows the fastest boundary (CFL), so a faster path would take millions of
-/// substeps; it is refused with an error.
+/// substeps; it is refused with an error naming this limit.
 pub const MAX_KINEMATIC_SPEED: f32 = 2000.0;
 
 /// How a kinematic body moves, from its pose when the motion starts (t = 0).
@@ -127,7 +127,7 @@ impl KinematicMotion {
                         return Err(SphError::param(
                             "Path.points",
                             speed as f64,
-                            "a segment's speed must be at most 2000 m/s",
+                            "a segment's speed must be at most MAX_KINEMATIC_SPEED (2000 m/s)",
                         ));
                     }
                 }

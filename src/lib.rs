@@ -112,7 +112,7 @@ pub use fluid::{
     FluidSink, SinkCount, ThermalModel,
 };
 pub use kernel::KernelShape;
-pub use kinematic::{KinematicMotion, Motion};
+pub use kinematic::{KinematicMotion, MAX_KINEMATIC_SPEED, Motion};
 pub use plugin::SphPlugin;
 pub use probes::{Probe, ProbeRecorder, ProbeSeries};
 pub use scene::{SceneError, SceneFile};
