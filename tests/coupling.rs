@@ -462,6 +462,50 @@ fn bodies_added_rescaled_and_removed_at_run_time() {
     assert_clean(&app);
 }
 
+/// A fixed collider that the game moves (its `Transform`) is felt where it is now: its samples
+/// follow it, and the fluid it was moved into pushes on it. Fixed colliders' samples are
+/// placed again and re-sorted only when they move, so this checks that a move is seen.
+#[test]
+fn a_fixed_collider_moved_by_the_game_is_felt_where_it_is_now() {
+    let (mut app, _) = tank_app(0.3);
+    start(&mut app);
+    let ball = app
+        .world_mut()
+        .spawn((
+            RigidBody::Fixed,
+            Collider::ball(0.1),
+            SphBoundary::default(),
+            Transform::from_xyz(0.48, 0.7, 0.48),
+        ))
+        .id();
+    let centre = |app: &App| {
+        let s = app.world().resource::<BoundarySamples>();
+        let b = s.bodies().iter().find(|b| b.entity == Some(ball)).unwrap();
+        let x = &s.positions()[b.samples.clone()];
+        x.iter().copied().sum::<Vec3>() / x.len() as f32
+    };
+    let force = |app: &App| app.world().get::<FluidForces>(ball).unwrap().force;
+    run_frames(&mut app, 4);
+    let (in_air, above) = (force(&app), centre(&app));
+    let target = Vec3::new(0.48, 0.15, 0.48);
+    app.world_mut().get_mut::<Transform>(ball).unwrap().translation = target;
+    run_frames(&mut app, 4);
+    let (in_fluid, below) = (force(&app), centre(&app));
+    println!(
+        "fixed ball moved by the game: centre {above} → {below}, fluid force {in_air} → {in_fluid} N"
+    );
+    assert!(in_air.length() < 1e-3, "a ball in air feels {in_air} N");
+    assert!(
+        (above - Vec3::new(0.48, 0.7, 0.48)).length() < 0.01,
+        "samples at {above}"
+    );
+    assert!((below - target).length() < 0.01, "samples at {below}, not {target}");
+    assert!(
+        in_fluid.length() > 1.0,
+        "the ball moved into the fluid feels only {in_fluid} N"
+    );
+}
+
 /// Eq. 18: a floor collider with boundary artificial viscosity δ > 0 slows liquid sliding
 /// down an incline, and the pass runs only then.
 #[test]

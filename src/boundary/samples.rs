@@ -71,6 +71,9 @@ pub struct BoundaryBody {
     pub(crate) applied_force: Vec3,
     /// This plugin's share of the body's `ExternalForce` torque (N·m), replaced every frame.
     pub(crate) applied_torque: Vec3,
+    /// Pose and velocity (translation, rotation, linear, angular) the samples were last
+    /// placed at; `None` until they are.
+    pub(crate) placed: Option<(Vec3, Quat, Vec3, Vec3)>,
 }
 
 /// Rigid motion of a collider body, as the substeps see it: the pose read from the entity's
@@ -196,7 +199,8 @@ pub struct BoundarySamples {
     pub(crate) local_normal: Vec<Vec3>,
     /// Every solid, owning contiguous ranges of the samples.
     pub(crate) bodies: Vec<BoundaryBody>,
-    /// Set when samples were added, removed or moved: the boundary grid is rebuilt.
+    /// Set when samples were added or removed or a resting solid moved: the grid of the
+    /// resting samples is re-sorted (the moving bodies' grid is every step).
     pub(crate) dirty: bool,
     /// Counts the additions and removals of bodies (the sample layout), so that what is
     /// computed once per layout (the wall constraints' fluid shares) knows when to redo it.
@@ -348,6 +352,7 @@ impl BoundarySamples {
             handed_torque: Vec3::ZERO,
             applied_force: Vec3::ZERO,
             applied_torque: Vec3::ZERO,
+            placed: None,
         });
         self.dirty = true;
         self.layout += 1;
@@ -379,20 +384,29 @@ impl BoundarySamples {
         self.layout += 1;
     }
 
-    /// Places the samples of every moving body at its current pose, with the body's velocity
-    /// at each sample's world position (v + ω × (x − x_cm)).
+    /// Places the samples of every collider body at its current pose, with the body's
+    /// velocity at each sample's world position (v + ω × (x − x_cm)). A resting body (a
+    /// fixed collider) whose pose and velocity are those it was last placed at is left as it
+    /// is; one that was moved marks the resting samples changed, so that their grid is
+    /// re-sorted.
     pub fn place_moving_bodies(&mut self) {
-        for body in &self.bodies {
+        for body in &mut self.bodies {
             let Some(m) = body.motion else { continue };
-            let r = body.samples.clone();
+            let pose = (m.translation, m.rotation, m.linvel, m.angvel);
+            if body.kind == BodyKind::Static {
+                if body.placed == Some(pose) {
+                    continue;
+                }
+                self.dirty = true;
+            }
+            body.placed = Some(pose);
             let com = m.world_com();
-            for k in r {
+            for k in body.samples.clone() {
                 let p = m.translation + m.rotation * self.local_position[k];
                 self.position[k] = p;
                 self.normal[k] = m.rotation * self.local_normal[k];
                 self.velocity[k] = m.linvel + m.angvel.cross(p - com);
             }
         }
-        self.dirty = true;
     }
 }

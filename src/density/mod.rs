@@ -256,7 +256,7 @@ mod tests {
         grid.build(&x);
         wall_grid.build(walls);
         let mut lists = NeighbourLists::default();
-        lists.build(&x, &grid, Some(&wall_grid), &kernel, &geo.periodic);
+        lists.build(&x, &grid, &[&wall_grid], &kernel, &geo.periodic);
         let volumes = vec![dx * dx * dx; walls.len()];
         let (mut density, mut factor) = (vec![0.0; x.len()], vec![0.0; x.len()]);
         let samples = BoundarySamples {

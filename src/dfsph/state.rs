@@ -9,7 +9,7 @@ use crate::density::StepGeometry;
 use crate::dfsph::walls::WallConstraints;
 use crate::diagnostics::StepStats;
 use crate::fluid::particles::PermuteScratch;
-use crate::neighbours::{Grid, NeighbourLists, Periodic};
+use crate::neighbours::{BoundaryGrids, Grid, NeighbourLists, Periodic};
 use crate::non_pressure::viscosity::ImplicitScratch;
 
 /// Solver working state. Everything here is reused from step to step, so a steady-state step
@@ -17,7 +17,7 @@ use crate::non_pressure::viscosity::ImplicitScratch;
 #[derive(Resource, Default, Debug)]
 pub struct SolverState {
     pub(crate) grid: Grid,
-    pub(crate) boundary_grid: Grid,
+    pub(crate) boundary_grids: BoundaryGrids,
     /// Neighbour lists of the current step.
     pub lists: NeighbourLists,
     pub(crate) geometry: Option<StepGeometry>,
@@ -72,7 +72,7 @@ impl SolverState {
         if rebuilt {
             let h = config.support_radius();
             self.grid = Grid::new(&config.domain, h);
-            self.boundary_grid = Grid::new(&config.domain, h);
+            self.boundary_grids = BoundaryGrids::new(&config.domain, h);
             self.geometry = Some(StepGeometry::new(
                 config.smoothing_kernel(),
                 Periodic::new(&config.domain),

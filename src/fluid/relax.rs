@@ -53,7 +53,7 @@ pub fn relax_overlaps(
     let rho0 = particles.rest_density();
     let n = particles.len();
     let st = &mut *state;
-    st.boundary_grid.build(&boundary.position);
+    st.boundary_grids.build(boundary, true);
     let mut displacement = vec![Vec3::ZERO; n];
     let mut kappa = vec![0.0f32; n];
     let mut scratch = vec![0.0f32; n];
@@ -63,9 +63,13 @@ pub fn relax_overlaps(
     for pass in 0..200 {
         let p = &mut *particles;
         st.grid.build(&p.position);
-        let bgrid = (!boundary.is_empty()).then_some(&st.boundary_grid);
-        st.lists
-            .build(&p.position, &st.grid, bgrid, &geo.kernel, &geo.periodic);
+        st.lists.build(
+            &p.position,
+            &st.grid,
+            &st.boundary_grids.grids(),
+            &geo.kernel,
+            &geo.periodic,
+        );
         density_and_factor(
             StepView {
                 lists: &st.lists,

@@ -1,6 +1,9 @@
 //! The uniform grid of counting-sorted entries, its stencils, and the z-order of particles.
 
+use std::ops::Range;
+
 use super::*;
+use crate::boundary::{BodyKind, BoundarySamples};
 
 /// Grid cells per kernel support h (the stencil reaches this many cells each way). With cells
 /// of h/2 and each (y, z) row trimmed to the chord of the support sphere, a particle tests
@@ -23,7 +26,10 @@ pub struct Grid {
     /// Positions in `entries` order, one array per axis, so a cell row is read as contiguous
     /// slices and the distance test vectorises.
     sorted: [Vec<f32>; 3],
+    /// Cell of each point entered by the last build, in the order they were entered.
     pub(super) cell_of: Vec<u32>,
+    /// Length of the point array of the last build: every entry is below it.
+    bound: usize,
     /// Lowest and highest linear cell holding a point in the last build: a build rewrites
     /// `cell_start` only over this build's and the last one's range (below it the starts are
     /// 0, above it the entry count), so a small fluid in a large domain costs little.
@@ -59,9 +65,14 @@ impl Grid {
         d.x as f64 * d.y as f64 * d.z as f64
     }
 
-    /// Number of points of the last [`Self::build`]: every entry is below it.
+    /// Length of the point array of the last build (every entry is below it).
     pub fn point_count(&self) -> usize {
-        self.cell_of.len()
+        self.bound
+    }
+
+    /// Whether the last build entered no point.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
     }
 }
 
@@ -95,6 +106,7 @@ impl Grid {
             entries: Vec::new(),
             sorted: Default::default(),
             cell_of: Vec::new(),
+            bound: 0,
             occupied: None,
         }
     }
@@ -141,15 +153,25 @@ impl Grid {
     /// this build and the last (butter, 5 202 particles in a 32 m domain of 1.1 M cells:
     /// the whole-array passes were 15 % of a step).
     pub fn build(&mut self, points: &[Vec3]) {
+        self.build_ranges(points, std::slice::from_ref(&(0..points.len())));
+    }
+
+    /// [`Self::build`] over the points of `ranges` only (each entry is still the point's index
+    /// in `points`): the boundary samples of the solids that stay put, or of the bodies that
+    /// move, in a grid of their own. O(points in the ranges + cells spanned).
+    pub fn build_ranges(&mut self, points: &[Vec3], ranges: &[Range<usize>]) {
         let old_total = self.entries.len() as u32;
+        self.bound = points.len();
         self.cell_of.clear();
         let (mut lo, mut hi) = (u32::MAX, 0u32);
-        for &p in points {
-            let c = self.linear(self.coords(p)).unwrap_or(OUTSIDE);
-            self.cell_of.push(c);
-            if c != OUTSIDE {
-                lo = lo.min(c);
-                hi = hi.max(c);
+        for r in ranges {
+            for &p in &points[r.clone()] {
+                let c = self.linear(self.coords(p)).unwrap_or(OUTSIDE);
+                self.cell_of.push(c);
+                if c != OUTSIDE {
+                    lo = lo.min(c);
+                    hi = hi.max(c);
+                }
             }
         }
         let now = (lo <= hi).then_some((lo, hi));
@@ -182,14 +204,17 @@ impl Grid {
             axis.resize(total, 0.0);
         }
         // Fill using cell_start as a moving cursor, then shift it back.
-        for (i, &c) in self.cell_of.iter().enumerate() {
-            if c != OUTSIDE {
-                let slot = &mut self.cell_start[c as usize];
-                self.entries[*slot as usize] = i as u32;
-                let k = *slot as usize;
-                let p = points[i];
-                (self.sorted[0][k], self.sorted[1][k], self.sorted[2][k]) = (p.x, p.y, p.z);
-                *slot += 1;
+        let mut cells = self.cell_of.iter();
+        for r in ranges {
+            for (i, &c) in r.clone().zip(cells.by_ref()) {
+                if c != OUTSIDE {
+                    let slot = &mut self.cell_start[c as usize];
+                    self.entries[*slot as usize] = i as u32;
+                    let k = *slot as usize;
+                    let p = points[i];
+                    (self.sorted[0][k], self.sorted[1][k], self.sorted[2][k]) = (p.x, p.y, p.z);
+                    *slot += 1;
+                }
             }
         }
         for c in (r0 + 1..=r1).rev() {
@@ -334,6 +359,58 @@ impl Grid {
                 }
             }
         }
+    }
+}
+
+/// The boundary samples in two grids of the fluid grid's layout: the samples of solids that
+/// stay put (static solids and fixed colliders), re-sorted only when they change, and those
+/// of moving bodies, re-sorted every step, so that a moving body does not re-sort every
+/// static sample (the debris flow: 10–14 ms of a step for 440 k samples). With no moving body
+/// the lists are the same as from one grid of all samples.
+#[derive(Clone, Debug, Default)]
+pub struct BoundaryGrids {
+    /// Samples of the solids that stay put.
+    pub resting: Grid,
+    /// Samples of the moving (kinematic and dynamic) bodies.
+    pub moving: Grid,
+    /// Reused: the sample ranges of one kind of body.
+    ranges: Vec<Range<usize>>,
+}
+
+impl BoundaryGrids {
+    /// Empty grids over `domain` for support `h`.
+    pub fn new(domain: &Domain, h: f32) -> Self {
+        Self {
+            resting: Grid::new(domain, h),
+            moving: Grid::new(domain, h),
+            ranges: Vec::new(),
+        }
+    }
+
+    /// Re-sorts the moving bodies' samples, and the resting ones too when `resting_changed`
+    /// (samples added, removed or a resting solid moved).
+    pub fn build(&mut self, samples: &BoundarySamples, resting_changed: bool) {
+        let positions = samples.positions();
+        let kind = |moving: bool| {
+            move |b: &&crate::boundary::BoundaryBody| (b.kind != BodyKind::Static) == moving
+        };
+        if resting_changed {
+            self.ranges.clear();
+            let bodies = samples.bodies().iter().filter(kind(false));
+            self.ranges.extend(bodies.map(|b| b.samples.clone()));
+            self.resting.build_ranges(positions, &self.ranges);
+        }
+        self.ranges.clear();
+        let bodies = samples.bodies().iter().filter(kind(true));
+        self.ranges.extend(bodies.map(|b| b.samples.clone()));
+        if resting_changed || !self.ranges.is_empty() || !self.moving.is_empty() {
+            self.moving.build_ranges(positions, &self.ranges);
+        }
+    }
+
+    /// Both grids, for [`NeighbourLists::build`].
+    pub fn grids(&self) -> [&Grid; 2] {
+        [&self.resting, &self.moving]
     }
 }
 

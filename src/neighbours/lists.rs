@@ -117,7 +117,7 @@ impl NeighbourLists {
         &mut self,
         fluid: &[Vec3],
         fluid_grid: &Grid,
-        boundary_grid: Option<&Grid>,
+        boundary_grids: &[&Grid],
         kernel: &Kernel,
         periodic: &Periodic,
     ) {
@@ -127,9 +127,13 @@ impl NeighbourLists {
         self.len = n;
         self.generation += 1;
         self.fluid_bound = fluid_grid.point_count();
-        self.boundary_bound = boundary_grid.map_or(0, Grid::point_count);
+        self.boundary_bound = boundary_grids
+            .iter()
+            .map(|g| g.point_count())
+            .max()
+            .unwrap_or(0);
         let h2 = kernel.support() * kernel.support();
-        debug_assert!(boundary_grid.is_none_or(|b| b.same_layout(fluid_grid)));
+        debug_assert!(boundary_grids.iter().all(|b| b.same_layout(fluid_grid)));
         self.chunks
             .par_iter_mut()
             .enumerate()
@@ -171,7 +175,7 @@ impl NeighbourLists {
                         (&mut c.fluid, &mut c.fluid_w, &mut c.fluid_g),
                     );
                     c.fluid_offset.push(c.fluid.len() as u32);
-                    if let Some(bg) = boundary_grid {
+                    for bg in boundary_grids.iter().filter(|g| !g.is_empty()) {
                         collect(
                             bg,
                             u32::MAX,

@@ -35,21 +35,19 @@ pub fn neighbour_search(
     }
     st.steps_since_sort = (st.steps_since_sort + 1) % config.sort_interval;
     st.grid.build(&particles.position);
-    if boundary.dirty || rebuilt {
-        st.boundary_grid.build(&boundary.position);
-        boundary.dirty = false;
-    }
-    let bgrid = (!boundary.is_empty()).then_some(&st.boundary_grid);
+    st.boundary_grids
+        .build(&boundary, boundary.dirty || rebuilt);
+    boundary.dirty = false;
     st.lists.build(
         &particles.position,
         &st.grid,
-        bgrid,
+        &st.boundary_grids.grids(),
         &geo.kernel,
         &geo.periodic,
     );
     if config.wall_constraints {
         st.walls
-            .update_layout(&boundary, boundary.layout, &st.boundary_grid, &geo);
+            .update_layout(&boundary, boundary.layout, &st.boundary_grids.resting, &geo);
         st.walls
             .build(&st.lists, &particles.position, &boundary.position, &geo);
     }

@@ -23,7 +23,7 @@ fn grid_matches_brute_force() {
         let mut grid = Grid::new(&domain, h);
         grid.build(&pts);
         let mut lists = NeighbourLists::default();
-        lists.build(&pts, &grid, None, &kernel, &per);
+        lists.build(&pts, &grid, &[], &kernel, &per);
         for i in 0..pts.len() {
             let mut brute: Vec<u32> = (0..pts.len() as u32)
                 .filter(|&j| j as usize != i && per.delta(pts[i], pts[j as usize]).length() < h)
@@ -142,4 +142,87 @@ fn row_tests_agree() {
         assert_eq!(&j1[..m1], &want[..], "row of {len}");
     }
     assert!(kept_any > 50, "the rows kept {kept_any} candidates");
+}
+
+/// Boundary samples split into a resting and a moving grid give every particle the same
+/// boundary neighbours (indices and W) as one grid of all samples: at the start, after the
+/// moving body's samples moved (only its grid re-sorted), and after a resting body was
+/// removed. With no moving body the lists are the same in the same order.
+#[test]
+fn resting_and_moving_boundary_grids_find_every_sample() {
+    use crate::boundary::{BodyKind, BoundarySamples};
+    let domain = Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.8, 0.6));
+    let h = 0.1;
+    let (kernel, per) = (Kernel::cubic(h), Periodic::new(&domain));
+    let mut seed = 4242u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+        (seed >> 33) as f32 / (1u64 << 31) as f32
+    };
+    let mut cloud = |n: usize, lo: Vec3, size: Vec3| -> Vec<Vec3> {
+        (0..n)
+            .map(|_| lo + size * Vec3::new(rnd(), rnd(), rnd()))
+            .collect()
+    };
+    let fluid = cloud(600, Vec3::ZERO, Vec3::new(1.0, 0.8, 0.6));
+    let mut samples = BoundarySamples::default();
+    let body = |pts: Vec<Vec3>| pts.into_iter().map(|p| (p, Vec3::Y, 1e-3, 0.0));
+    for (kind, lo) in [
+        (BodyKind::Static, Vec3::new(0.0, 0.0, 0.0)),
+        (BodyKind::Dynamic, Vec3::new(0.4, 0.3, 0.2)),
+        (BodyKind::Static, Vec3::new(0.6, 0.0, 0.3)),
+    ] {
+        let pts = cloud(300, lo, Vec3::splat(0.35));
+        samples.add_body(None, kind, 0.0, body(pts));
+    }
+    let mut grid = Grid::new(&domain, h);
+    grid.build(&fluid);
+    let mut split = BoundaryGrids::new(&domain, h);
+    let neighbours = |lists: &NeighbourLists, i: usize| {
+        let n = lists.of(i);
+        let mut v: Vec<(u32, u32)> = n
+            .boundary
+            .iter()
+            .zip(n.boundary_w)
+            .map(|(&k, w)| (k, w.to_bits()))
+            .collect();
+        v.sort_unstable();
+        v
+    };
+    let check = |samples: &BoundarySamples, split: &BoundaryGrids, what: &str| {
+        let mut one = Grid::new(&domain, h);
+        one.build(samples.positions());
+        let (mut a, mut b) = (NeighbourLists::default(), NeighbourLists::default());
+        a.build(&fluid, &grid, &[&one], &kernel, &per);
+        b.build(&fluid, &grid, &split.grids(), &kernel, &per);
+        let mut pairs = 0;
+        for i in 0..fluid.len() {
+            assert_eq!(neighbours(&a, i), neighbours(&b, i), "particle {i}, {what}");
+            pairs += a.of(i).boundary.len();
+        }
+        assert!(pairs > 1000, "{what}: only {pairs} fluid–sample pairs");
+    };
+    split.build(&samples, true);
+    check(&samples, &split, "start");
+    // The dynamic body moves: only the moving grid is re-sorted.
+    for k in samples.bodies[1].samples.clone() {
+        samples.position[k] += Vec3::new(0.13, -0.05, 0.07);
+    }
+    split.build(&samples, false);
+    check(&samples, &split, "after the body moved");
+    // A resting body goes: both are re-sorted.
+    samples.remove_body(0);
+    split.build(&samples, true);
+    check(&samples, &split, "after a resting body was removed");
+    // Only resting bodies: the same lists in the same order as one grid.
+    samples.remove_body(0);
+    split.build(&samples, true);
+    let mut one = Grid::new(&domain, h);
+    one.build(samples.positions());
+    let (mut a, mut b) = (NeighbourLists::default(), NeighbourLists::default());
+    a.build(&fluid, &grid, &[&one], &kernel, &per);
+    b.build(&fluid, &grid, &split.grids(), &kernel, &per);
+    for i in 0..fluid.len() {
+        assert_eq!(a.of(i).boundary, b.of(i).boundary, "particle {i}");
+    }
 }
