@@ -10,6 +10,11 @@
 //! `BENCH_SKIP_BODIES=1` leave those runs out; `BENCH_TOLERANCE=0.0005` sets our density
 //! tolerance θ (default 0.001; 0.0005 is SPlisHSPlasH's). Run it on a quiet machine; ratios
 //! are only meaningful within one run.
+//!
+//! `BENCH_SCALING=1` instead prints the scaling table: the same dam break from 8k to 1M fluid
+//! particles (Δ = 0.075 … 0.015 m), each in a process of its own, timing `BENCH_STEPS` steps
+//! (default 10) after 3 unmeasured ones, with each process's peak resident memory (Linux's
+//! `VmHWM`) per particle.
 
 mod common;
 
@@ -153,6 +158,94 @@ fn run_salva(spacing: f32, seconds: f64, dt: f32) -> Row {
     }
 }
 
+/// Peak resident memory of this process (KiB), from Linux's `/proc/self/status`.
+fn peak_memory_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// One row of the scaling table, in this process: the dam break at `spacing`, `steps` steps
+/// timed after 3 unmeasured ones. Prints `ROW particles samples µs/particle-step iterations
+/// density-error peak-KiB` for the parent.
+fn scaling_row(spacing: f32, steps: u64) {
+    let (config, boundary, column) = dam_break::dam_break_scene(spacing);
+    let mut app = common::headless_app(config);
+    app.world_mut().spawn(boundary);
+    app.world_mut().spawn(column);
+    while app.world().resource::<FluidParticles>().is_empty() {
+        app.update();
+    }
+    let step_count = |app: &App| app.world().resource::<SphDiagnostics>().steps;
+    while step_count(&app) < 3 {
+        app.update();
+    }
+    let (s0, iterations0, seconds0) = {
+        let d = app.world().resource::<SphDiagnostics>();
+        (d.steps, d.avg_pressure_iterations() * d.steps as f64, d.seconds)
+    };
+    let n = app.world().resource::<FluidParticles>().len() as u64;
+    let start = Instant::now();
+    while step_count(&app) < s0 + steps {
+        app.update();
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let d = app.world().resource::<SphDiagnostics>();
+    let taken = d.steps - s0;
+    let iterations = (d.avg_pressure_iterations() * d.steps as f64 - iterations0) / taken as f64;
+    let per_particle_step = |seconds: f64| seconds * 1e6 / (taken * n) as f64;
+    println!(
+        "ROW {n} {} {:.4} {iterations:.2} {:.5} {} {:.4} {:.4}",
+        app.world().resource::<BoundarySamples>().len(),
+        per_particle_step(wall),
+        d.avg_density_error(),
+        peak_memory_kib().map_or("n/a".into(), |k| k.to_string()),
+        per_particle_step(d.seconds.neighbour_search - seconds0.neighbour_search),
+        per_particle_step(d.seconds.pressure_solve - seconds0.pressure_solve) / iterations.max(1.0),
+    );
+}
+
+/// The scaling table: every size in a child process (so that each peak memory is its own).
+fn scaling_table() {
+    let steps: u64 = std::env::var("BENCH_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    let exe = std::env::current_exe().expect("the benchmark's own path");
+    println!(
+        "| fluid particles | boundary samples | µs per particle-step | pressure iterations | density error | neighbour search (µs per particle-step) | density solve (µs per particle-iteration) | peak memory (MiB) | per particle (KiB) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for spacing in [0.075f32, 0.05, 0.0375, 0.025, 0.015] {
+        let out = std::process::Command::new(&exe)
+            .env("BENCH_SCALING_ONE", spacing.to_string())
+            .env("BENCH_STEPS", steps.to_string())
+            .output()
+            .expect("run one size");
+        let text = String::from_utf8_lossy(&out.stdout);
+        let Some(row) = text.lines().find_map(|l| l.strip_prefix("ROW ")) else {
+            println!("| Δ = {spacing} m: failed ({}) |", out.status);
+            continue;
+        };
+        let f: Vec<&str> = row.split_whitespace().collect();
+        let n: f64 = f[0].parse().unwrap_or(f64::NAN);
+        let kib: f64 = f[5].parse().unwrap_or(f64::NAN);
+        let error: f64 = f[4].parse().unwrap_or(f64::NAN);
+        println!(
+            "| {} | {} | {} | {} | {:.3} % | {} | {} | {:.0} | {:.2} |",
+            f[0],
+            f[1],
+            f[2],
+            f[3],
+            error * 100.0,
+            f[6],
+            f[7],
+            kib / 1024.0,
+            kib / n
+        );
+    }
+}
+
 fn print_ours(ours: &Row) {
     println!(
         "| {} | bevy_viscous_sph | {} | {:.2} | {:.2} | {:.3} % | |",
@@ -165,6 +258,19 @@ fn print_ours(ours: &Row) {
 }
 
 fn main() {
+    if let Some(spacing) = std::env::var("BENCH_SCALING_ONE")
+        .ok()
+        .and_then(|s| s.parse::<f32>().ok())
+    {
+        let steps = std::env::var("BENCH_STEPS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(10);
+        return scaling_row(spacing, steps);
+    }
+    if std::env::var_os("BENCH_SCALING").is_some() {
+        return scaling_table();
+    }
     let flags = common::Flags::parse(0.5).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(2)
