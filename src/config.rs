@@ -309,10 +309,15 @@ impl SphConfig {
 #[derive(Resource, Clone, Debug, Default, PartialEq)]
 pub struct ConfigCheck {
     /// Why the configuration is invalid; `None` when it is valid.
-    pub error: Option<SphError>,
+    pub(crate) error: Option<SphError>,
 }
 
 impl ConfigCheck {
+    /// Why the configuration is invalid; `None` when it is valid.
+    pub fn error(&self) -> Option<&SphError> {
+        self.error.as_ref()
+    }
+
     /// Whether the configuration is valid.
     pub fn is_ok(&self) -> bool {
         self.error.is_none()

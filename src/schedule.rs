@@ -67,9 +67,22 @@ pub enum SphFrameSystems {
 #[derive(Resource, Clone, Copy, Debug, Default)]
 pub struct SphTimeStep {
     /// Length of the substep (s).
-    pub dt: f32,
+    pub(crate) dt: f32,
     /// Whether this substep solves viscosity implicitly (see [`crate::config::ViscositySolver`]).
-    pub implicit_viscosity: bool,
+    pub(crate) implicit_viscosity: bool,
+}
+
+impl SphTimeStep {
+    /// Length of the current substep (s).
+    pub fn dt(&self) -> f32 {
+        self.dt
+    }
+
+    /// Whether the current substep solves viscosity implicitly (see
+    /// [`crate::config::ViscositySolver`]).
+    pub fn implicit_viscosity(&self) -> bool {
+        self.implicit_viscosity
+    }
 }
 
 /// Splits `frame` seconds into substeps no longer than `dt_max`, avoiding a tiny last one.

@@ -365,8 +365,8 @@ impl Grid {
 /// The boundary samples in two grids of the fluid grid's layout: the samples of solids that
 /// stay put (static solids and fixed colliders), re-sorted only when they change, and those
 /// of moving bodies, re-sorted every step, so that a moving body does not re-sort every
-/// static sample (the debris flow: 10–14 ms of a step for 440 k samples). With no moving body
-/// the lists are the same as from one grid of all samples.
+/// static sample (in a large static scene, most of the boundary's cost in the neighbour
+/// search). With no moving body the lists are the same as from one grid of all samples.
 #[derive(Clone, Debug, Default)]
 pub struct BoundaryGrids {
     /// Samples of the solids that stay put.
