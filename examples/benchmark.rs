@@ -182,7 +182,11 @@ fn scaling_row(spacing: f32, steps: u64) {
     }
     let (s0, iterations0, seconds0) = {
         let d = app.world().resource::<SphDiagnostics>();
-        (d.steps, d.avg_pressure_iterations() * d.steps as f64, d.seconds)
+        (
+            d.steps,
+            d.avg_pressure_iterations() * d.steps as f64,
+            d.seconds,
+        )
     };
     let n = app.world().resource::<FluidParticles>().len() as u64;
     let start = Instant::now();

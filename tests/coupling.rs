@@ -488,7 +488,10 @@ fn a_fixed_collider_moved_by_the_game_is_felt_where_it_is_now() {
     run_frames(&mut app, 4);
     let (in_air, above) = (force(&app), centre(&app));
     let target = Vec3::new(0.48, 0.15, 0.48);
-    app.world_mut().get_mut::<Transform>(ball).unwrap().translation = target;
+    app.world_mut()
+        .get_mut::<Transform>(ball)
+        .unwrap()
+        .translation = target;
     run_frames(&mut app, 4);
     let (in_fluid, below) = (force(&app), centre(&app));
     println!(
@@ -499,7 +502,10 @@ fn a_fixed_collider_moved_by_the_game_is_felt_where_it_is_now() {
         (above - Vec3::new(0.48, 0.7, 0.48)).length() < 0.01,
         "samples at {above}"
     );
-    assert!((below - target).length() < 0.01, "samples at {below}, not {target}");
+    assert!(
+        (below - target).length() < 0.01,
+        "samples at {below}, not {target}"
+    );
     assert!(
         in_fluid.length() > 1.0,
         "the ball moved into the fluid feels only {in_fluid} N"
