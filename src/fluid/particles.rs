@@ -133,8 +133,21 @@ impl FluidParticles {
 
     /// Removes every particle (the materials stay registered).
     pub fn clear(&mut self) {
-        let keep = vec![false; self.len()];
-        self.retain(&keep);
+        self.position.clear();
+        self.velocity.clear();
+        self.density.clear();
+        self.viscosity.clear();
+        self.shear_rate.clear();
+        self.temperature.clear();
+        self.pressure.clear();
+        self.material.clear();
+        self.factor.clear();
+        self.kappa.clear();
+        self.kappa_v.clear();
+        self.wall_grip.clear();
+        self.scratch.clear();
+        self.accel.clear();
+        self.viscous_change.clear();
     }
 
     /// Rest density ρ0 shared by all materials (kg/m³); 1000 if none yet.
