@@ -11,10 +11,19 @@ use crate::error::SphError;
 pub struct StepStats {
     /// Time step (s).
     pub dt: f32,
-    /// Mean and largest predicted density error of the density solve (fractions).
+    /// Mean predicted density error max(ρ*/ρ0 − 1, 0) at the end of the density solve
+    /// (fraction), over the particles and the wall constraints. The solve's error counts at
+    /// most [`crate::SphConfig::max_density_correction`] of a particle's existing
+    /// compression ρ/ρ0 − 1 (the rest is left for later steps).
     pub avg_density_error: f32,
-    /// Largest predicted density error of the density solve (fraction).
+    /// Largest predicted density error of the density solve (fraction), as
+    /// `avg_density_error`.
     pub max_density_error: f32,
+    /// `avg_density_error` with the whole existing compression: larger where particles
+    /// start more than `max_density_correction` compressed (fraction).
+    pub avg_density_error_uncapped: f32,
+    /// `max_density_error` with the whole existing compression (fraction).
+    pub max_density_error_uncapped: f32,
     /// Iterations of the density (pressure) solve.
     pub pressure_iterations: u32,
     /// Iterations of the divergence-free solve (0 when it is off).
@@ -114,6 +123,11 @@ pub struct SphDiagnostics {
     pub sum_avg_density_error: f64,
     /// Largest density error of any step (fraction).
     pub max_density_error: f32,
+    /// Sum over steps of the mean density error with the whole existing compression
+    /// (fraction); see [`Self::avg_density_error_uncapped`].
+    pub sum_avg_density_error_uncapped: f64,
+    /// Largest density error of any step with the whole existing compression (fraction).
+    pub max_density_error_uncapped: f32,
     /// Density-solver iterations over the run.
     pub sum_pressure_iterations: u64,
     /// Divergence-solver iterations over the run.
@@ -154,6 +168,17 @@ impl SphDiagnostics {
             0.0
         } else {
             self.sum_avg_density_error / self.steps as f64
+        }
+    }
+
+    /// Mean over steps of [`StepStats::avg_density_error_uncapped`] (fraction): at least
+    /// [`Self::avg_density_error`], larger when particles were more than
+    /// `max_density_correction` compressed.
+    pub fn avg_density_error_uncapped(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.sum_avg_density_error_uncapped / self.steps as f64
         }
     }
 
@@ -199,6 +224,10 @@ impl SphDiagnostics {
         self.simulated_seconds += s.dt as f64;
         self.sum_avg_density_error += s.avg_density_error as f64;
         self.max_density_error = self.max_density_error.max(s.max_density_error);
+        self.sum_avg_density_error_uncapped += s.avg_density_error_uncapped as f64;
+        self.max_density_error_uncapped = self
+            .max_density_error_uncapped
+            .max(s.max_density_error_uncapped);
         self.sum_pressure_iterations += s.pressure_iterations as u64;
         self.sum_divergence_iterations += s.divergence_iterations as u64;
         self.sum_viscosity_iterations += s.viscosity_iterations as u64;

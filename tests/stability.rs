@@ -95,3 +95,80 @@ fn stiff_case_parameters_are_validated() {
         assert!(e.to_string().contains(field), "{field}: {e}");
     }
 }
+
+/// A blob of 1000 water particles started 10 % closer than its spacing (ρ ≈ 1.37 ρ0 inside),
+/// without gravity: the density solve removes at most `max_density_correction` (5 %) of a
+/// particle's existing compression per step, so its error counts at most that much of it and
+/// reads near 0, while the uncapped error reports the whole. After the first frame (5 steps of
+/// 5 ms) the largest uncapped error is what is left of the compression, about 0.37 − 5 × 0.05;
+/// the mean over those steps is 0.1. For the same blob at its spacing (no particle more than
+/// 5 % compressed), resting on the floor of a tank under gravity for 40 steps, the two
+/// figures are identical.
+#[test]
+fn the_uncapped_density_error_reports_the_whole_compression() {
+    for squeeze in [0.9f32, 1.0] {
+        let dx = 0.1;
+        let squeezed = squeeze < 1.0;
+        let tank = Vec3::new(1.0, 1.5, 1.0);
+        let config = SphConfig {
+            spacing: dx,
+            gravity: if squeezed {
+                Vec3::ZERO
+            } else {
+                -9.81 * Vec3::Y
+            },
+            domain: Domain::new(Vec3::ZERO, if squeezed { Vec3::splat(3.0) } else { tank }),
+            ..default()
+        };
+        let corner = Vec3::splat(if squeezed { 1.0 } else { 0.5 * dx });
+        let mut app = bevy_viscous_sph::testing::headless_app(config);
+        if !squeezed {
+            app.world_mut()
+                .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
+        }
+        {
+            let mut p = app.world_mut().resource_mut::<FluidParticles>();
+            let m = p.add_material(FluidMaterial::water()).unwrap();
+            for i in 0..10 {
+                for j in 0..10 {
+                    for k in 0..10 {
+                        let at = Vec3::new(i as f32, j as f32, k as f32) * (squeeze * dx);
+                        p.push(corner + at, Vec3::ZERO, m).unwrap();
+                    }
+                }
+            }
+        }
+        while app.world().resource::<SphDiagnostics>().steps < if squeezed { 1 } else { 40 } {
+            app.update();
+        }
+        let d = app.world().resource::<SphDiagnostics>().clone();
+        let last = d.last;
+        println!(
+            "squeeze {squeeze}, {} steps: last step's error {:.4} (max {:.4}), uncapped {:.4} \
+             (max {:.4}); mean over the steps {:.4}, uncapped {:.4}",
+            d.steps,
+            last.avg_density_error,
+            last.max_density_error,
+            last.avg_density_error_uncapped,
+            last.max_density_error_uncapped,
+            d.avg_density_error(),
+            d.avg_density_error_uncapped()
+        );
+        assert_eq!(d.nan_count + d.escaped, 0);
+        if squeezed {
+            assert_eq!(d.steps, 5);
+            let left = (1.0 / 0.729 - 1.0) - 5.0 * 0.05;
+            assert!(
+                (last.max_density_error_uncapped - left).abs() < 0.02,
+                "{last:?} against {left}"
+            );
+            assert!(last.max_density_error < 0.01, "{last:?}");
+            assert!(d.avg_density_error_uncapped() > 0.05, "{d:?}");
+            assert!(d.avg_density_error_uncapped() > 20.0 * d.avg_density_error());
+        } else {
+            assert!(d.avg_density_error() > 1.0e-5 && d.max_density_error_uncapped < 0.05);
+            assert_eq!(d.sum_avg_density_error_uncapped, d.sum_avg_density_error);
+            assert_eq!(d.max_density_error_uncapped, d.max_density_error);
+        }
+    }
+}

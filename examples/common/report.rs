@@ -14,6 +14,10 @@ pub struct Report {
     pub wall_seconds: f64,
     pub avg_density_error: f64,
     pub max_density_error: f32,
+    /// The same with the whole existing compression (the solve's error caps it at
+    /// `max_density_correction`).
+    pub avg_density_error_uncapped: f64,
+    pub max_density_error_uncapped: f32,
     pub avg_pressure_iterations: f64,
     pub avg_divergence_iterations: f64,
     /// Steps whose viscosity was implicit, their mean and largest CG iterations.
@@ -125,6 +129,8 @@ impl Report {
             wall_seconds: wall,
             avg_density_error: d.avg_density_error(),
             max_density_error: d.max_density_error,
+            avg_density_error_uncapped: d.avg_density_error_uncapped(),
+            max_density_error_uncapped: d.max_density_error_uncapped,
             avg_pressure_iterations: d.avg_pressure_iterations(),
             avg_divergence_iterations: d.avg_divergence_iterations(),
             implicit_viscosity_steps: d.passes.implicit_viscosity,

@@ -3,7 +3,7 @@ use rayon::prelude::*;
 
 use crate::density::StepGeometry;
 use crate::dfsph::walls::{WallPairs, WallSolve};
-use crate::neighbours::{Image, NeighbourLists, Neighbours, Open};
+use crate::neighbours::{CHUNK, Image, NeighbourLists, Neighbours, Open, ordered_sum_max};
 
 /// What both solvers read: geometry, boundary samples, α factors, tolerances.
 pub struct SolverInput<'a> {
@@ -48,6 +48,12 @@ pub struct SolverResult {
     pub avg_error: f32,
     /// Largest per-particle error at the end (fraction).
     pub max_error: f32,
+    /// The density solve's mean error at the end with the whole existing compression, where
+    /// the solve's error caps it at `max_correction` (fraction; `avg_error` for the
+    /// divergence solve).
+    pub avg_error_uncapped: f32,
+    /// The largest per-particle error at the end with the whole existing compression.
+    pub max_error_uncapped: f32,
 }
 
 /// Dρᵢ/Dt / ρ0 = Σⱼ V(vᵢ − vⱼ)·∇Wᵢⱼ + Σ_k V_k(vᵢ − v_k)·∇W_ik (1/s), the rate behind eq. 28.
@@ -178,45 +184,52 @@ fn wall_increment(e: f32, alpha_to_kappa: f32) -> (f32, f32) {
 }
 
 /// One sweep over the wall constraints: each active sample's increment into `scratch` (by
-/// slot) and then `walls.delta` (by sample); returns (Σ residual, max residual, count).
+/// slot) and then `walls.delta` (by sample); returns (Σ residual, max residual, count) and
+/// (Σ, max) of the residuals with the whole existing compression (the same when not
+/// `existing`).
 fn wall_sweep(
     inp: &SolverInput<'_>,
     (to_kappa, error_scale, existing): (f32, f32, bool),
     v: &[Vec3],
     walls: &mut WallSolve<'_>,
     scratch: &mut Vec<f32>,
-) -> (f64, f32, usize) {
+) -> ((f64, f32, usize), (f64, f32)) {
     let pairs: WallPairs<'_> = walls.pairs;
     let (dt, vol) = (inp.dt, inp.geo.fluid_volume);
     scratch.resize(pairs.len(), 0.0);
-    let (sum, max, count) = scratch
+    let (sum, max, count, sum_u, max_u) = scratch
         .par_iter_mut()
         .enumerate()
         .map(|(s, out)| {
             let k = pairs.sample(s);
             if !pairs.takes_part(s) {
                 *out = 0.0;
-                return (0.0f64, 0.0f32, 0usize);
+                return (0.0f64, 0.0f32, 0usize, 0.0f64, 0.0f32);
             }
             let rate = pairs.rate(s, v, inp.vb[k], vol);
-            let e = if existing {
-                pairs.excess(s).min(inp.max_correction) + dt * rate
+            let (e, uncapped) = if existing {
+                let excess = pairs.excess(s);
+                (
+                    excess.min(inp.max_correction) + dt * rate,
+                    excess + dt * rate,
+                )
             } else {
-                rate
+                (rate, rate)
             };
             let (d, r) = wall_increment(e, to_kappa / pairs.diag(s));
             *out = d;
             let r = r * error_scale;
-            (r as f64, r, 1usize)
+            let u = uncapped.max(0.0) * error_scale;
+            (r as f64, r, 1usize, u as f64, u)
         })
         .reduce(
-            || (0.0, 0.0, 0),
-            |a, b| (a.0 + b.0, a.1.max(b.1), a.2 + b.2),
+            || (0.0, 0.0, 0, 0.0, 0.0),
+            |a, b| (a.0 + b.0, a.1.max(b.1), a.2 + b.2, a.3 + b.3, a.4.max(b.4)),
         );
     for (s, &d) in scratch.iter().enumerate() {
         walls.delta[pairs.sample(s)] = d;
     }
-    (sum, max, count)
+    ((sum, max, count), (sum_u, max_u))
 }
 
 /// Shared Jacobi loop over the [`Residual`] `res`.
@@ -286,8 +299,9 @@ where
             })
         };
         let mut count = n;
+        let mut wall_uncapped = (0.0f64, 0.0f32);
         if let Some(w) = walls.as_mut() {
-            let (ws, wm, wc) = wall_sweep(
+            let ((ws, wm, wc), uncapped) = wall_sweep(
                 inp,
                 (res.to_kappa, res.error_scale, res.existing),
                 v,
@@ -297,6 +311,7 @@ where
             sum += ws;
             max = max.max(wm);
             count += wc;
+            wall_uncapped = uncapped;
         }
         result.avg_error = if count > 0 {
             (sum / count as f64) as f32
@@ -309,6 +324,11 @@ where
             && result.max_error <= inp.max_tolerance)
             || result.iterations >= inp.max_iterations
         {
+            (result.avg_error_uncapped, result.max_error_uncapped) = if res.existing {
+                uncapped_error(inp, errors, wall_uncapped, count)
+            } else {
+                (result.avg_error, result.max_error)
+            };
             break;
         }
         apply_stiffness(img, inp, delta, walls.as_ref().map(|w| &*w.delta), v, v_tmp);
@@ -327,6 +347,39 @@ where
         result.iterations += 1;
     }
     result
+}
+
+/// The density solve's final (mean, max) error with the whole existing compression: each
+/// particle's raw error `errors[i]` plus what the cap left out, max(ρᵢ/ρ0 − 1 − cap, 0),
+/// clamped to ≥ 0; with the wall samples' (Σ, max) `walls` and `count` constraints in all.
+fn uncapped_error(
+    inp: &SolverInput<'_>,
+    errors: &[f32],
+    walls: (f64, f32),
+    count: usize,
+) -> (f32, f32) {
+    let (sum, max) = ordered_sum_max(
+        errors
+            .par_chunks(CHUNK)
+            .zip(inp.density.par_chunks(CHUNK))
+            .map(|(e, rho)| {
+                let (mut sum, mut max) = (0.0f64, 0.0f32);
+                for (&e, &rho) in e.iter().zip(rho) {
+                    let left_out = (rho / inp.rest_density - 1.0 - inp.max_correction).max(0.0);
+                    let u = (e + left_out).max(0.0);
+                    sum += u as f64;
+                    max = max.max(u);
+                }
+                (sum, max)
+            }),
+    );
+    let (sum, max) = (sum + walls.0, max.max(walls.1));
+    let avg = if count > 0 {
+        (sum / count as f64) as f32
+    } else {
+        0.0
+    };
+    (avg, max)
 }
 
 /// Density solve (eq. 28–33): iterate until the mean predicted density error

@@ -119,6 +119,8 @@ pub fn pressure_pass(
     st.pending.pressure_iterations = r.iterations;
     st.pending.avg_density_error = r.avg_error;
     st.pending.max_density_error = r.max_error;
+    st.pending.avg_density_error_uncapped = r.avg_error_uncapped;
+    st.pending.max_density_error_uncapped = r.max_error_uncapped;
     diag.passes.pressure_solve += 1;
     diag.seconds.pressure_solve += t0.elapsed().as_secs_f64();
 }
