@@ -133,13 +133,13 @@ pub fn density_and_factor(
     } = step;
     match rates {
         None => lists.par_map2(density, factor, |i, nb| {
-            let t = terms::<false>(geo, x, samples, &[], i, nb);
+            let t = terms::<false>(lists, geo, x, samples, &[], i, nb);
             ((t.rho * rest_density as f64) as f32, t.alpha)
         }),
         Some(r) => {
             let (g, dt, cap) = (r.gravity, r.dt, r.max_correction);
             lists.par_map4((density, factor, r.rate, r.gate_base), |i, nb| {
-                let t = terms::<true>(geo, x, samples, r.v, i, nb);
+                let t = terms::<true>(lists, geo, x, samples, r.v, i, nb);
                 let compression = (t.rho as f32 - 1.0).min(cap);
                 (
                     (t.rho * rest_density as f64) as f32,
@@ -165,6 +165,7 @@ struct Terms {
 /// `v` (fluid velocities) is read only with `RATE`.
 #[inline(always)]
 fn terms<const RATE: bool>(
+    lists: &NeighbourLists,
     geo: &StepGeometry,
     x: &[Vec3],
     samples: &BoundarySamples,
@@ -172,10 +173,15 @@ fn terms<const RATE: bool>(
     i: usize,
     nb: Neighbours<'_>,
 ) -> Terms {
+    // Checked here, read per pair without a bounds check (`v` only with `RATE`).
+    let (xj, vj) = (
+        lists.fluid_view(x),
+        lists.fluid_view(if RATE { v } else { x }),
+    );
     let (xb, volb, vb) = (
-        &samples.position[..],
-        &samples.volume[..],
-        &samples.velocity[..],
+        lists.boundary_view(&samples.position),
+        lists.boundary_view(&samples.volume),
+        lists.boundary_view(&samples.velocity),
     );
     let k = &geo.kernel;
     let vol = geo.fluid_volume;
@@ -187,13 +193,13 @@ fn terms<const RATE: bool>(
     let mut sum_w = 0.0f32;
     let mut rate = 0.0f32;
     for ((&j, &w), &g) in nb.fluid.iter().zip(nb.fluid_w).zip(nb.fluid_g) {
-        let grad = geo.periodic.delta(xi, x[j as usize]) * g;
+        let grad = geo.periodic.delta(xi, xj.get(j)) * g;
         sum_w += w;
         let gw = grad * vol;
         sum += gw;
         sum2 += gw.length_squared();
         if RATE {
-            rate += (vi - v[j as usize]).dot(grad);
+            rate += (vi - vj.get(j)).dot(grad);
         }
     }
     rho += (vol * sum_w) as f64;
@@ -201,12 +207,12 @@ fn terms<const RATE: bool>(
     let mut sum_b = 0.0f32;
     let mut boundary_gradient = Vec3::ZERO;
     for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
-        let grad = geo.periodic.delta(xi, xb[b as usize]) * g;
-        let vk = volb[b as usize];
+        let grad = geo.periodic.delta(xi, xb.get(b)) * g;
+        let vk = volb.get(b);
         sum_b += vk * w;
         boundary_gradient += grad * vk;
         if RATE {
-            rate += (vi - vb[b as usize]).dot(grad) * vk;
+            rate += (vi - vb.get(b)).dot(grad) * vk;
         }
     }
     sum += boundary_gradient;

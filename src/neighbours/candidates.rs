@@ -61,14 +61,15 @@ pub(super) fn gather(
 }
 
 /// How [`gather`] tests one row of candidates of an open (non-periodic) domain: keeps those
-/// within √`h2` of `xi` (except `skip`) in front of `cj`/`cr` and returns how many. SSE on
-/// x86-64 (part of its baseline), plain loops elsewhere.
+/// within √`h2` of `xi` (except `skip`) in front of `cj`/`cr` and returns how many.
+/// AVX-512 where the CPU has it ([`use_avx512`]), else SSE on x86-64 (part of its baseline),
+/// and elsewhere plain loops that the compiler vectorises (NEON on aarch64).
 #[inline(always)]
 fn open_row(row: Row<'_>, xi: Vec3, h2: f32, skip: u32, cj: &mut [u32], cr: &mut [f32]) -> usize {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked just above; the answer is cached).
+        if use_avx512() {
+            // SAFETY: the CPU has AVX-512F (`use_avx512` checked it; the answer is cached).
             unsafe { gather_open_avx512(row, xi, h2, skip, cj, cr) }
         } else {
             gather_open_sse(row, xi, h2, skip, cj, cr)
@@ -83,6 +84,19 @@ fn open_row(row: Row<'_>, xi: Vec3, h2: f32, skip: u32, cj: &mut [u32], cr: &mut
         }
         compact(row.index, &mut cj[..len], &mut cr[..len], h2, skip)
     }
+}
+
+/// Whether [`open_row`] takes the AVX-512 path: the CPU has AVX-512F and the environment
+/// variable `BEVY_VISCOUS_SPH_NO_AVX512` is not set. Setting it measures, on such a CPU, the
+/// SSE path that every other x86-64 CPU takes (the benchmark's portable-speed table).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn use_avx512() -> bool {
+    static USE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *USE.get_or_init(|| {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::env::var_os("BEVY_VISCOUS_SPH_NO_AVX512").is_none()
+    })
 }
 
 /// The row's length, after checking that its arrays and the outputs `cj`, `cr` are long

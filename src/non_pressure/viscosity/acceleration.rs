@@ -59,16 +59,30 @@ pub fn viscous_acceleration(
         viscosity: nu,
         gradient,
     } = state;
+    // Checked once, read per pair without a bounds check.
+    let (xj, vj, rho_j, nu_j, grad_j) = (
+        lists.fluid_view(x),
+        lists.fluid_view(v),
+        lists.fluid_view(density),
+        lists.fluid_view(nu),
+        lists.fluid_view(gradient),
+    );
     lists.par_map(v_star, |i, nb| {
         let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
         // Morris's sum and the (∇v)ᵀ sum kept apart (the implicit solve sums them the same way).
         let (mut morris, mut transposed) = (Vec3::ZERO, Vec3::ZERO);
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            let j = j as usize;
-            let d = geo.periodic.delta(xi, x[j]);
-            let c = fluid_coefficient(d, g, (rho_i, nui), (density[j], nu[j]), mass, wall.eta2);
-            morris += (vi - v[j]) * c;
-            transposed += transposed_times(gi + gradient[j], d) * (0.5 * c);
+            let d = geo.periodic.delta(xi, xj.get(j));
+            let c = fluid_coefficient(
+                d,
+                g,
+                (rho_i, nui),
+                (rho_j.get(j), nu_j.get(j)),
+                mass,
+                wall.eta2,
+            );
+            morris += (vi - vj.get(j)) * c;
+            transposed += transposed_times(gi + grad_j.get(j), d) * (0.5 * c);
         }
         let mut acc = -morris - transposed;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {

@@ -160,6 +160,14 @@ pub fn implicit_viscosity(
     // apart, as in [`super::viscous_acceleration`]). The pair coefficients are kept for the
     // products of the iterations.
     let s = &mut *s;
+    // Checked once, read per pair without a bounds check.
+    let (xj, vj, rho_j, nu_j, grad_j) = (
+        lists.fluid_view(x),
+        lists.fluid_view(v),
+        lists.fluid_view(density),
+        lists.fluid_view(nu),
+        lists.fluid_view(gradient),
+    );
     lists.par_map2_pairs(
         &mut s.diagonal,
         &mut s.b,
@@ -169,11 +177,11 @@ pub fn implicit_viscosity(
             let mut sum = 0.0f32;
             let (mut morris, mut transposed) = (Vec3::ZERO, Vec3::ZERO);
             for ((&j, &g), slot) in nb.fluid.iter().zip(nb.fluid_g).zip(cs) {
-                let j = j as usize;
-                let d = geo.periodic.delta(xi, x[j]);
-                let c = fluid_coefficient(d, g, (rho_i, nui), (density[j], nu[j]), mass, eta2);
-                morris += (vi - v[j]) * c;
-                transposed += transposed_times(gi + gradient[j], d) * (0.5 * c);
+                let d = geo.periodic.delta(xi, xj.get(j));
+                let c =
+                    fluid_coefficient(d, g, (rho_i, nui), (rho_j.get(j), nu_j.get(j)), mass, eta2);
+                morris += (vi - vj.get(j)) * c;
+                transposed += transposed_times(gi + grad_j.get(j), d) * (0.5 * c);
                 let c = scale * c;
                 *slot = c;
                 sum += c;

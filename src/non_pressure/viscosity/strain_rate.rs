@@ -70,23 +70,34 @@ pub fn strain_rate(
         &samples.depth[..],
     );
     let mass = rest_density * geo.fluid_volume;
+    // Checked once, read per pair without a bounds check.
+    let (xj, vj, rho_j) = (
+        lists.fluid_view(x),
+        lists.fluid_view(v),
+        lists.fluid_view(density),
+    );
+    let (xk, vk, volk, normalk, depthk) = (
+        lists.boundary_view(xb),
+        lists.boundary_view(vb),
+        lists.boundary_view(volb),
+        lists.boundary_view(normalb),
+        lists.boundary_view(depthb),
+    );
     lists.par_map3((shear_rate, viscosity, gradient), |i, nb| {
         let (xi, vi) = (x[i], v[i]);
         let mut grad = Mat3::ZERO;
         let mut k = Mat3::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            let j = j as usize;
-            let d = geo.periodic.delta(xi, x[j]);
-            let gw = d * (g * mass / density[j]);
-            grad += outer(v[j] - vi, gw);
+            let d = geo.periodic.delta(xi, xj.get(j));
+            let gw = d * (g * mass / rho_j.get(j));
+            grad += outer(vj.get(j) - vi, gw);
             k -= outer(d, gw);
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-            let b = b as usize;
-            let d = geo.periodic.delta(xi, xb[b]);
-            let beta = mirror_factor(d, normalb[b], depthb[b], 0.25 * spacing);
-            let gw = d * (g * volb[b]);
-            grad += outer((vb[b] - vi) * beta, gw);
+            let d = geo.periodic.delta(xi, xk.get(b));
+            let beta = mirror_factor(d, normalk.get(b), depthk.get(b), 0.25 * spacing);
+            let gw = d * (g * volk.get(b));
+            grad += outer((vk.get(b) - vi) * beta, gw);
             k -= outer(d, gw);
         }
         let trace = k.x_axis.x + k.y_axis.y + k.z_axis.z;
