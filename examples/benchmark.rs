@@ -15,6 +15,10 @@
 //! particles (Δ = 0.075 … 0.015 m), each in a process of its own, timing `BENCH_STEPS` steps
 //! (default 10) after 3 unmeasured ones, with each process's peak resident memory (Linux's
 //! `VmHWM`) per particle.
+//!
+//! The first line names the neighbour search's distance test (AVX-512, AVX2 or SSE on
+//! x86-64); `BEVY_VISCOUS_SPH_ROW_TEST=avx2` or `sse` measures, on one machine, the paths of
+//! CPUs without AVX-512.
 
 mod common;
 
@@ -279,6 +283,10 @@ fn main() {
         eprintln!("{e}");
         std::process::exit(2)
     });
+    println!(
+        "neighbour distance test: {} (BEVY_VISCOUS_SPH_ROW_TEST=sse or avx2 caps it)",
+        bevy_viscous_sph::diagnostics::neighbour_row_test()
+    );
     println!(
         "| particles | solver | steps | µs per particle-step | avg pressure iterations | avg density error | salva3d / ours |"
     );

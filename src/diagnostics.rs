@@ -6,6 +6,15 @@ use bevy::reflect::Reflect;
 
 use crate::error::SphError;
 
+/// The instruction set of the neighbour search's distance test on this machine: `"avx512"`,
+/// `"avx2"` or `"sse"` on x86-64 (the widest the CPU has, capped by the environment variable
+/// `BEVY_VISCOUS_SPH_ROW_TEST` = `sse` or `avx2`, read once), `"portable"` elsewhere (plain
+/// loops that the compiler vectorises, NEON on aarch64). Every path keeps the same neighbours,
+/// so results do not depend on it.
+pub fn neighbour_row_test() -> &'static str {
+    crate::neighbours::row_test_name()
+}
+
 /// Figures of the last step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Reflect)]
 pub struct StepStats {

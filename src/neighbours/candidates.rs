@@ -61,18 +61,21 @@ pub(super) fn gather(
 }
 
 /// How [`gather`] tests one row of candidates of an open (non-periodic) domain: keeps those
-/// within √`h2` of `xi` (except `skip`) in front of `cj`/`cr` and returns how many.
-/// AVX-512 where the CPU has it ([`use_avx512`]), else SSE on x86-64 (part of its baseline),
-/// and elsewhere plain loops that the compiler vectorises (NEON on aarch64).
+/// within √`h2` of `xi` (except `skip`) in front of `cj`/`cr` and returns how many. On x86-64
+/// the widest of AVX-512, AVX2 and SSE (part of the baseline) that the CPU has
+/// ([`row_test`]); elsewhere plain loops that the compiler vectorises (NEON on aarch64). All
+/// compute the same squared distances (no fused multiply-add), so they keep the same
+/// neighbours.
 #[inline(always)]
 fn open_row(row: Row<'_>, xi: Vec3, h2: f32, skip: u32, cj: &mut [u32], cr: &mut [f32]) -> usize {
     #[cfg(target_arch = "x86_64")]
     {
-        if use_avx512() {
-            // SAFETY: the CPU has AVX-512F (`use_avx512` checked it; the answer is cached).
-            unsafe { gather_open_avx512(row, xi, h2, skip, cj, cr) }
-        } else {
-            gather_open_sse(row, xi, h2, skip, cj, cr)
+        match row_test() {
+            // SAFETY: the CPU has AVX-512F (`row_test` checked it; the answer is cached).
+            RowTest::Avx512 => unsafe { gather_open_avx512(row, xi, h2, skip, cj, cr) },
+            // SAFETY: the CPU has AVX2 (`row_test` checked it).
+            RowTest::Avx2 => unsafe { gather_open_avx2(row, xi, h2, skip, cj, cr) },
+            RowTest::Sse => gather_open_sse(row, xi, h2, skip, cj, cr),
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -86,16 +89,56 @@ fn open_row(row: Row<'_>, xi: Vec3, h2: f32, skip: u32, cj: &mut [u32], cr: &mut
     }
 }
 
-/// Whether [`open_row`] takes the AVX-512 path: the CPU has AVX-512F and the environment
-/// variable `BEVY_VISCOUS_SPH_NO_AVX512` is not set. Setting it measures, on such a CPU, the
-/// SSE path that every other x86-64 CPU takes (the benchmark's portable-speed table).
+/// The instruction set of [`open_row`] on this machine, by name (see
+/// [`crate::diagnostics::neighbour_row_test`]).
+pub(crate) fn row_test_name() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        match row_test() {
+            RowTest::Avx512 => "avx512",
+            RowTest::Avx2 => "avx2",
+            RowTest::Sse => "sse",
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        "portable"
+    }
+}
+
+/// The instruction sets of [`open_row`]'s x86-64 paths, widest last.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum RowTest {
+    /// Four candidates per instruction (the x86-64 baseline).
+    Sse,
+    /// Eight, packed through a permutation table.
+    Avx2,
+    /// Sixteen, packed by `vcompress`.
+    Avx512,
+}
+
+/// The path [`open_row`] takes: the widest the CPU has, capped by the environment variable
+/// `BEVY_VISCOUS_SPH_ROW_TEST` (`sse`, `avx2` or `avx512`), which measures on one machine the
+/// paths that other CPUs take (the benchmark's portable-speed rows). Read once.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn use_avx512() -> bool {
-    static USE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *USE.get_or_init(|| {
-        std::arch::is_x86_feature_detected!("avx512f")
-            && std::env::var_os("BEVY_VISCOUS_SPH_NO_AVX512").is_none()
+pub(crate) fn row_test() -> RowTest {
+    static TEST: std::sync::OnceLock<RowTest> = std::sync::OnceLock::new();
+    *TEST.get_or_init(|| {
+        let has = if std::arch::is_x86_feature_detected!("avx512f") {
+            RowTest::Avx512
+        } else if std::arch::is_x86_feature_detected!("avx2") {
+            RowTest::Avx2
+        } else {
+            RowTest::Sse
+        };
+        let cap = match std::env::var("BEVY_VISCOUS_SPH_ROW_TEST").as_deref() {
+            Ok("sse") => RowTest::Sse,
+            Ok("avx2") => RowTest::Avx2,
+            _ => RowTest::Avx512,
+        };
+        has.min(cap)
     })
 }
 
@@ -151,18 +194,16 @@ pub(super) fn gather_open_sse(
                 _mm_mul_ps(dz, dz),
             );
             let mask = _mm_movemask_ps(_mm_cmplt_ps(r2, ph)) as u32;
-            if mask != 0 {
-                // All four lanes written and the cursor advanced past the kept ones: no
-                // branch per lane (a data-dependent trip count mispredicts; measured 9 %
-                // less neighbour-search time than visiting the set bits).
-                let mut lanes = [0.0f32; 4];
-                _mm_storeu_ps(lanes.as_mut_ptr(), r2);
-                let js: &[u32; 4] = row.index[k..k + 4].try_into().unwrap();
-                for (l, &j) in js.iter().enumerate() {
-                    *cj.get_unchecked_mut(m) = j;
-                    *cr.get_unchecked_mut(m) = lanes[l];
-                    m += (((mask >> l) & 1) as usize) & ((j != skip) as usize);
-                }
+            // All four lanes written and the cursor advanced past the kept ones, whatever
+            // the mask: no data-dependent branch (one per lane measured 9 % more
+            // neighbour-search time, one per block of four about 8 % more than none).
+            let mut lanes = [0.0f32; 4];
+            _mm_storeu_ps(lanes.as_mut_ptr(), r2);
+            let js: &[u32; 4] = row.index[k..k + 4].try_into().unwrap();
+            for (l, &j) in js.iter().enumerate() {
+                *cj.get_unchecked_mut(m) = j;
+                *cr.get_unchecked_mut(m) = lanes[l];
+                m += (((mask >> l) & 1) as usize) & ((j != skip) as usize);
             }
             k += 4;
         }
@@ -249,6 +290,99 @@ pub(super) unsafe fn gather_open_avx512(
             m += count;
         }
         k += 16;
+    }
+    m
+}
+
+/// For each 8-bit mask, the lanes whose bit is set, in order, then zeros: the permutation
+/// that packs the kept lanes of an AVX2 vector to its front.
+#[cfg(target_arch = "x86_64")]
+static PACK8: [[u32; 8]; 256] = {
+    let mut table = [[0u32; 8]; 256];
+    let mut mask = 0;
+    while mask < 256 {
+        let (mut lane, mut m) = (0, 0);
+        while lane < 8 {
+            if mask & (1 << lane) != 0 {
+                table[mask][m] = lane as u32;
+                m += 1;
+            }
+            lane += 1;
+        }
+        mask += 1;
+    }
+    table
+};
+
+/// [`gather_open_sse`] eight candidates at a time with AVX2: the kept lanes are packed to the
+/// front by a permutation from [`PACK8`] and stored as a whole vector at the cursor. The same
+/// squared distances as the SSE path (no fused multiply-add), so both keep the same neighbours.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn gather_open_avx2(
+    row: Row<'_>,
+    xi: Vec3,
+    h2: f32,
+    skip: u32,
+    cj: &mut [u32],
+    cr: &mut [f32],
+) -> usize {
+    use std::arch::x86_64::*;
+    let len = checked_row_len(&row, cj, cr);
+    let (px, py, pz, ph) = (
+        _mm256_set1_ps(xi.x),
+        _mm256_set1_ps(xi.y),
+        _mm256_set1_ps(xi.z),
+        _mm256_set1_ps(h2),
+    );
+    let skip_v = _mm256_set1_epi32(skip as i32);
+    let mut m = 0usize;
+    let mut k = 0usize;
+    while k + 8 <= len {
+        // SAFETY: AVX2 is enabled for this function; the loads read k..k + 8 ≤ len of slices
+        // of length len (checked by `checked_row_len`); the stores write eight lanes at
+        // m ≤ k, so within m..m + 8 ≤ len, inside `cj` and `cr` (each at least len long): the
+        // cursor grows by at most one per lane read. Lanes past the kept ones are written
+        // too and overwritten later or left past the returned count.
+        unsafe {
+            let x = _mm256_loadu_ps(row.x.as_ptr().add(k));
+            let y = _mm256_loadu_ps(row.y.as_ptr().add(k));
+            let z = _mm256_loadu_ps(row.z.as_ptr().add(k));
+            let j = _mm256_loadu_si256(row.index.as_ptr().add(k) as *const __m256i);
+            let (dx, dy, dz) = (
+                _mm256_sub_ps(px, x),
+                _mm256_sub_ps(py, y),
+                _mm256_sub_ps(pz, z),
+            );
+            let r2 = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                _mm256_mul_ps(dz, dz),
+            );
+            let inside = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(r2, ph)) as u32;
+            let is_skip =
+                _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(j, skip_v))) as u32;
+            // Stored whatever the mask (no data-dependent branch).
+            let keep = inside & !is_skip;
+            let perm = _mm256_loadu_si256(PACK8[keep as usize].as_ptr() as *const __m256i);
+            _mm256_storeu_si256(
+                cj.as_mut_ptr().add(m) as *mut __m256i,
+                _mm256_permutevar8x32_epi32(j, perm),
+            );
+            _mm256_storeu_ps(cr.as_mut_ptr().add(m), _mm256_permutevar8x32_ps(r2, perm));
+            m += keep.count_ones() as usize;
+        }
+        k += 8;
+    }
+    for b in k..len {
+        let (dx, dy, dz) = (xi.x - row.x[b], xi.y - row.y[b], xi.z - row.z[b]);
+        let r2 = dx * dx + dy * dy + dz * dz;
+        let j = row.index[b];
+        cj[m] = j;
+        cr[m] = r2;
+        m += ((r2 < h2) & (j != skip)) as usize;
     }
     m
 }

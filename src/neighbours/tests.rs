@@ -86,7 +86,7 @@ fn rebuilt_grid_matches_a_fresh_one() {
     }
 }
 
-/// The SSE and the AVX-512 row tests keep the same candidates in the same order, with
+/// The SSE, AVX2 and AVX-512 row tests keep the same candidates in the same order, with
 /// the same squared distances, for every row length up to 40 (both block tails).
 #[cfg(target_arch = "x86_64")]
 #[test]
@@ -121,6 +121,16 @@ fn row_tests_agree() {
         let (mut j1, mut r1) = (vec![0u32; len], vec![0f32; len]);
         let m1 = gather_open_sse(row, xi, h2, skip, &mut j1, &mut r1);
         kept_any += m1;
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let (mut j2, mut r2) = (vec![0u32; len], vec![0f32; len]);
+            // SAFETY: AVX2 detected.
+            let m2 = unsafe { gather_open_avx2(row, xi, h2, skip, &mut j2, &mut r2) };
+            assert_eq!(
+                (&j1[..m1], &r1[..m1]),
+                (&j2[..m2], &r2[..m2]),
+                "AVX2, {len} candidates"
+            );
+        }
         if std::arch::is_x86_feature_detected!("avx512f") {
             let (mut j2, mut r2) = (vec![0u32; len], vec![0f32; len]);
             // SAFETY: AVX-512F detected.
