@@ -181,7 +181,11 @@ fn terms<const RATE: bool>(
     let (xb, volb, vb) = (
         lists.boundary_view(&samples.position),
         lists.boundary_view(&samples.volume),
-        lists.boundary_view(&samples.velocity),
+        lists.boundary_view(if RATE {
+            &samples.velocity
+        } else {
+            &samples.position
+        }),
     );
     let k = &geo.kernel;
     let vol = geo.fluid_volume;
