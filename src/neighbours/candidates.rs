@@ -153,10 +153,34 @@ fn checked_row_len(row: &Row<'_>, cj: &[u32], cr: &[f32]) -> usize {
     len
 }
 
+/// The candidates `k..` of `row` after the vector blocks, one at a time, kept (except `skip`)
+/// at the cursor `m` onwards; returns the cursor after them.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn row_tail(
+    row: Row<'_>,
+    xi: Vec3,
+    (h2, skip): (f32, u32),
+    (cj, cr): (&mut [u32], &mut [f32]),
+    k: usize,
+    mut m: usize,
+) -> usize {
+    for b in k..row.index.len() {
+        let (dx, dy, dz) = (xi.x - row.x[b], xi.y - row.y[b], xi.z - row.z[b]);
+        let r2 = dx * dx + dy * dy + dz * dz;
+        let j = row.index[b];
+        cj[m] = j;
+        cr[m] = r2;
+        m += ((r2 < h2) & (j != skip)) as usize;
+    }
+    m
+}
+
 /// The open-domain case of [`gather`]'s row loop with SSE (part of the x86-64 baseline): four
-/// squared distances per instruction, a `movmskps` bit mask of those inside √`h2`, and only
-/// the set bits visited. Writes the kept candidates (except `skip`) to the front of `cj`/`cr`
-/// (each at least the row's length) and returns how many.
+/// squared distances per instruction and a `movmskps` bit mask of those inside √`h2`; every
+/// lane is written and the cursor advances past the kept ones. Writes the kept candidates
+/// (except `skip`) to the front of `cj`/`cr` (each at least the row's length) and returns how
+/// many.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 pub(super) fn gather_open_sse(
@@ -208,15 +232,7 @@ pub(super) fn gather_open_sse(
             k += 4;
         }
     }
-    for b in k..len {
-        let (dx, dy, dz) = (xi.x - row.x[b], xi.y - row.y[b], xi.z - row.z[b]);
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let j = row.index[b];
-        cj[m] = j;
-        cr[m] = r2;
-        m += ((r2 < h2) & (j != skip)) as usize;
-    }
-    m
+    row_tail(row, xi, (h2, skip), (cj, cr), k, m)
 }
 
 /// [`gather_open_sse`] sixteen candidates at a time with AVX-512F: the kept ones are packed
@@ -376,15 +392,7 @@ pub(super) unsafe fn gather_open_avx2(
         }
         k += 8;
     }
-    for b in k..len {
-        let (dx, dy, dz) = (xi.x - row.x[b], xi.y - row.y[b], xi.z - row.z[b]);
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let j = row.index[b];
-        cj[m] = j;
-        cr[m] = r2;
-        m += ((r2 < h2) & (j != skip)) as usize;
-    }
-    m
+    row_tail(row, xi, (h2, skip), (cj, cr), k, m)
 }
 
 /// ...then keeps, in front and in order, the candidates within √`h2` (except `skip`); returns

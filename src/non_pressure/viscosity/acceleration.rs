@@ -3,6 +3,7 @@ use bevy::math::{Mat3, Vec3};
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
 use crate::density::{StepGeometry, StepView};
+use crate::neighbours::{ByNeighbour, NeighbourLists};
 
 use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
 
@@ -59,14 +60,7 @@ pub fn viscous_acceleration(
         viscosity: nu,
         gradient,
     } = state;
-    // Checked once, read per pair without a bounds check.
-    let (xj, vj, rho_j, nu_j, grad_j) = (
-        lists.fluid_view(x),
-        lists.fluid_view(v),
-        lists.fluid_view(density),
-        lists.fluid_view(nu),
-        lists.fluid_view(gradient),
-    );
+    let (xj, vj, rho_j, nu_j, grad_j) = state.by_neighbour(lists);
     lists.par_map(v_star, |i, nb| {
         let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
         // Morris's sum and the (∇v)ᵀ sum kept apart (the implicit solve sums them the same way).
@@ -106,6 +100,29 @@ pub struct ViscousState<'a> {
     pub viscosity: &'a [f32],
     /// Velocity gradients ∇v (1/s) of [`super::strain_rate`].
     pub gradient: &'a [Mat3],
+}
+
+/// A [`ViscousState`] read at neighbour indices: (x, v, ρ, ν, ∇v), each checked once against
+/// the lists, read per pair without a bounds check.
+pub(super) type NeighbourState<'a> = (
+    ByNeighbour<'a, Vec3>,
+    ByNeighbour<'a, Vec3>,
+    ByNeighbour<'a, f32>,
+    ByNeighbour<'a, f32>,
+    ByNeighbour<'a, Mat3>,
+);
+
+impl<'a> ViscousState<'a> {
+    /// The state as [`NeighbourState`] views for `lists`.
+    pub(super) fn by_neighbour(&self, lists: &NeighbourLists) -> NeighbourState<'a> {
+        (
+            lists.fluid_view(self.position),
+            lists.fluid_view(self.velocity),
+            lists.fluid_view(self.density),
+            lists.fluid_view(self.viscosity),
+            lists.fluid_view(self.gradient),
+        )
+    }
 }
 
 /// The wall term of [`viscous_acceleration`] between fluid particles and the samples: what

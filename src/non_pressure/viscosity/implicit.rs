@@ -160,14 +160,7 @@ pub fn implicit_viscosity(
     // apart, as in [`super::viscous_acceleration`]). The pair coefficients are kept for the
     // products of the iterations.
     let s = &mut *s;
-    // Checked once, read per pair without a bounds check.
-    let (xj, vj, rho_j, nu_j, grad_j) = (
-        lists.fluid_view(x),
-        lists.fluid_view(v),
-        lists.fluid_view(density),
-        lists.fluid_view(nu),
-        lists.fluid_view(gradient),
-    );
+    let (xj, vj, rho_j, nu_j, grad_j) = state.by_neighbour(lists);
     lists.par_map2_pairs(
         &mut s.diagonal,
         &mut s.b,
