@@ -1,4 +1,4 @@
-//! Gathering a particle's candidates from grid rows within h: scalar, SSE and AVX-512 paths.
+//! Gathering a particle's candidates from grid rows within h: portable, SSE, AVX2 and AVX-512 paths.
 
 use super::*;
 
