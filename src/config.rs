@@ -88,7 +88,9 @@ pub struct SphConfig {
     /// Implicit viscosity: add the two-level (coarse) preconditioner to stiff solves
     /// (`src/non_pressure/viscosity/coarse.rs`); off, Jacobi alone.
     pub viscosity_coarse_correction: bool,
-    /// Largest and smallest time step (s).
+    /// Largest time step (s); default 5 ms. Each frame is split into the fewest equal
+    /// substeps no longer than this, the CFL step and (for explicit viscosity) the viscous
+    /// step.
     pub max_dt: f32,
     /// Smallest time step (s); default 1e-7.
     pub min_dt: f32,

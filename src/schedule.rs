@@ -85,15 +85,20 @@ impl SphTimeStep {
     }
 }
 
-/// Splits `frame` seconds into substeps no longer than `dt_max`, avoiding a tiny last one.
+/// The next substep of the `remaining` frame time: the frame's rest split into equal steps no
+/// longer than `dt_max` (up to a relative 1e-4, so a frame that is a whole number of steps
+/// in exact arithmetic is not given one more by rounding).
+///
+/// Equal steps matter for the density solve: the stiffness that removes a compression left
+/// over from the last step grows as 1/dt², so a step much shorter than the one before kicks
+/// the liquid (a tank at rest split into 2.5 ms steps and two 1.25 ms ones per 25 ms frame
+/// read 3× the hydrostatic pressure on the short steps and bounced once per frame).
 pub(crate) fn next_substep(remaining: f32, dt_max: f32) -> f32 {
     if remaining <= dt_max {
-        remaining
-    } else if remaining < 2.0 * dt_max {
-        0.5 * remaining
-    } else {
-        dt_max
+        return remaining;
     }
+    let steps = (remaining / dt_max * (1.0 - 1e-4)).ceil().max(1.0);
+    remaining / steps
 }
 
 /// The fluid's own rayon pool when [`SphConfig::threads`] asks for one, built on first use
@@ -204,4 +209,48 @@ fn run_substeps(world: &mut World, frame: f32, config: &SphConfig) {
         }
     }
     world.resource_mut::<SphDiagnostics>().dropped_seconds += dropped + remaining.max(0.0) as f64;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_substep;
+
+    /// The substeps `next_substep` splits `frame` seconds into.
+    fn split(frame: f32, dt_max: f32) -> Vec<f32> {
+        let (mut remaining, mut steps) = (frame, Vec::new());
+        while remaining > 1e-7 && steps.len() < 1000 {
+            let dt = next_substep(remaining, dt_max);
+            steps.push(dt);
+            remaining -= dt;
+        }
+        steps
+    }
+
+    /// A frame is split into the fewest equal substeps no longer than `dt_max`; a frame that
+    /// is a whole number of steps in exact arithmetic gets that number despite f32 rounding.
+    #[test]
+    fn a_frame_is_split_into_equal_substeps() {
+        for (frame, dt_max, count) in [
+            (0.025f32, 0.0025f32, 10usize),
+            (0.025, 0.005, 5),
+            (0.025, 0.001, 25),
+            (1.0 / 60.0, 0.003, 6),
+            (0.025, 0.0029, 9),
+            (0.025, 1.0, 1),
+        ] {
+            let steps = split(frame, dt_max);
+            assert_eq!(
+                steps.len(),
+                count,
+                "{frame} s in steps ≤ {dt_max} s: {steps:?}"
+            );
+            let total: f32 = steps.iter().sum();
+            assert!((total - frame).abs() <= 1e-6, "{steps:?} sum to {total}");
+            let (lo, hi) = steps
+                .iter()
+                .fold((f32::MAX, 0.0f32), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+            assert!(hi - lo <= 1e-6 * frame, "unequal steps {steps:?}");
+            assert!(hi <= dt_max * (1.0 + 1e-4), "{hi} above {dt_max}");
+        }
+    }
 }

@@ -282,3 +282,71 @@ fn a_full_tank_rests_with_the_wendland_kernel_where_the_cubic_spline_buckles() {
     assert!(load_w.abs() <= 5.0e-3, "Wendland C2: tank load {load_w}");
     assert!(load_c.abs() <= 5.0e-3, "cubic spline: tank load {load_c}");
 }
+
+/// Water 1 m deep at rest in the closed 1 × 1.5 × 1 m tank, Δ = 0.1 m, with `max_dt` and
+/// `min_dt` as given, for 2 s: the mean pressure the particles report (`FluidParticles`) within
+/// 0.75Δ of y = 0.3 and 0.7 m, at least h from the side walls, over the last second, each
+/// against the same particles' mean ρ0·g·(depth − y) (fractions).
+fn reported_pressure_error(min_dt: f32, max_dt: f32) -> (f64, f64) {
+    let (dx, depth, tank) = (0.1f32, 1.0f32, Vec3::new(1.0, 1.5, 1.0));
+    let config = SphConfig {
+        spacing: dx,
+        domain: Domain::new(Vec3::ZERO, tank),
+        min_dt,
+        max_dt,
+        ..default()
+    };
+    let (mut app, _) = water_tank(config, tank, depth);
+    let slab = |p: &FluidParticles, y: f32| {
+        let (mut reported, mut expected) = (0.0f64, 0.0f64);
+        for (x, &pr) in p.positions().iter().zip(p.pressures()) {
+            let inside = x.x > 2.0 * dx && x.x < tank.x - 2.0 * dx;
+            let inside = inside && x.z > 2.0 * dx && x.z < tank.z - 2.0 * dx;
+            if inside && (x.y - y).abs() < 0.75 * dx {
+                reported += pr as f64;
+                expected += 1000.0 * 9.81 * (depth - x.y) as f64;
+            }
+        }
+        (reported, expected)
+    };
+    let (mut low, mut high) = ((0.0, 0.0), (0.0, 0.0));
+    while diagnostics(&app).simulated_seconds < 2.0 - 1e-9 {
+        app.update();
+        if diagnostics(&app).simulated_seconds < 1.0 - 1e-9 {
+            continue;
+        }
+        let p = particles(&app);
+        let (l, h) = (slab(&p, 0.3), slab(&p, 0.7));
+        low = (low.0 + l.0, low.1 + l.1);
+        high = (high.0 + h.0, high.1 + h.1);
+    }
+    assert_clean(&app);
+    (low.0 / low.1 - 1.0, high.0 / high.1 - 1.0)
+}
+
+/// Issue 16, item 3: the pressure a particle reports is the pressure of the last substep, so
+/// a frame split into unequal substeps reported that of a short one, whose density solve
+/// removes the compression left by the longer step before as a stiffness ∝ 1/dt². With the
+/// frame split into equal substeps the readout is the hydrostatic pressure at the CFL step
+/// and at a fixed step that divides the frame. Measured here (water, Δ = 0.1 m, no wall
+/// constraints), at y = 0.3 and 0.7 m: CFL step +29.5 % and +31.2 % before, −2.1 % and −3.8 %
+/// after; dt = 2.5 ms (a 25 ms frame is ten steps in exact arithmetic, but was nine and two
+/// halves in f32) +245 % and +263 % before, −2.6 % and −1.7 % after. Asserted: within 8 % at
+/// both heights in both cases (the rest
+/// of the error is issue 16's open part: the water still moves at ≈ 0.3 m/s median).
+#[test]
+fn the_reported_pressure_is_hydrostatic_at_the_cfl_step_and_at_a_fixed_step() {
+    let cfl = reported_pressure_error(1.0e-7, 1.0);
+    let fixed = reported_pressure_error(2.5e-3, 2.5e-3);
+    println!(
+        "reported pressure against ρ0·g·depth at y = 0.3, 0.7 m: CFL step {:+.2} %, {:+.2} %; dt = 2.5 ms {:+.2} %, {:+.2} %",
+        cfl.0 * 100.0,
+        cfl.1 * 100.0,
+        fixed.0 * 100.0,
+        fixed.1 * 100.0
+    );
+    for (case, (low, high)) in [("CFL step", cfl), ("dt = 2.5 ms", fixed)] {
+        assert!(low.abs() <= 0.08, "{case}: p(0.3) {:+.2} %", low * 100.0);
+        assert!(high.abs() <= 0.08, "{case}: p(0.7) {:+.2} %", high * 100.0);
+    }
+}
