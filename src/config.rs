@@ -92,7 +92,8 @@ pub struct SphConfig {
     /// substeps no longer than this, the CFL step and (for explicit viscosity) the viscous
     /// step.
     pub max_dt: f32,
-    /// Smallest time step (s); default 1e-7.
+    /// Smallest time step (s); default 1e-7. The stable step is never taken below it, but a
+    /// frame that is not a whole number of such steps is covered by equal, shorter ones.
     pub min_dt: f32,
     /// Longest frame time accepted (s); a longer frame (a spike) is clamped to this.
     pub max_frame_time: f32,
