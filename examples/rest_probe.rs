@@ -153,22 +153,17 @@ fn slab_pressure(
     (width, depth): (f32, f32),
     periodic: bool,
 ) -> (f64, f64) {
-    let h = 2.0 * dx;
-    let rho_g = p.rest_density() as f64 * 9.81;
-    let (mut s, mut e, mut n) = (0.0f64, 0.0f64, 0);
-    for (x, &pr) in p.positions().iter().zip(p.pressures()) {
-        let inside = periodic || (x.x > h && x.x < width - h && x.z > h && x.z < width - h);
-        if inside && (x.y - y).abs() < 0.75 * dx {
-            s += pr as f64;
-            e += rho_g * (depth - x.y) as f64;
-            n += 1;
-        }
-    }
-    if n == 0 {
-        (f64::NAN, f64::NAN)
+    let side = if periodic {
+        (-1e9, 1e9)
     } else {
-        (s / n as f64, e / n as f64)
-    }
+        (2.0 * dx, width - 2.0 * dx)
+    };
+    let slab = (
+        Vec3::new(side.0, y - 0.75 * dx, side.0),
+        Vec3::new(side.1, y + 0.75 * dx, side.1),
+    );
+    let (reported, expected, _) = bevy_viscous_sph::testing::slab_pressure(p, slab, depth, 9.81);
+    (reported, expected)
 }
 
 fn main() {

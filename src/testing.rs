@@ -212,3 +212,29 @@ pub fn pressure_slope(
     };
     (slope, n as usize)
 }
+
+/// Mean `FluidParticles::pressure` (Pa) of the particles strictly inside the box `min..max`
+/// (m), the mean hydrostatic pressure ρ0·g·(`surface` − yᵢ) of the same particles (`g` in
+/// m/s², `surface` the free surface's height in m), and how many particles that is; both
+/// means are NaN for none.
+pub fn slab_pressure(
+    p: &crate::fluid::FluidParticles,
+    (min, max): (bevy::math::Vec3, bevy::math::Vec3),
+    surface: f32,
+    g: f32,
+) -> (f64, f64, usize) {
+    let rho_g = p.rest_density() as f64 * g as f64;
+    let (mut reported, mut expected, mut n) = (0.0f64, 0.0f64, 0usize);
+    for (x, &pr) in p.position.iter().zip(&p.pressure) {
+        if x.cmpgt(min).all() && x.cmplt(max).all() {
+            reported += pr as f64;
+            expected += rho_g * (surface - x.y) as f64;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        (f64::NAN, f64::NAN, 0)
+    } else {
+        (reported / n as f64, expected / n as f64, n)
+    }
+}

@@ -298,15 +298,14 @@ fn reported_pressure_error(min_dt: f32, max_dt: f32) -> (f64, f64) {
     };
     let (mut app, _) = water_tank(config, tank, depth);
     let slab = |p: &FluidParticles, y: f32| {
-        let (mut reported, mut expected) = (0.0f64, 0.0f64);
-        for (x, &pr) in p.positions().iter().zip(p.pressures()) {
-            let inside = x.x > 2.0 * dx && x.x < tank.x - 2.0 * dx;
-            let inside = inside && x.z > 2.0 * dx && x.z < tank.z - 2.0 * dx;
-            if inside && (x.y - y).abs() < 0.75 * dx {
-                reported += pr as f64;
-                expected += 1000.0 * 9.81 * (depth - x.y) as f64;
-            }
-        }
+        let (side_min, side_max) = (2.0 * dx, tank.x - 2.0 * dx);
+        let slab = (
+            Vec3::new(side_min, y - 0.75 * dx, side_min),
+            Vec3::new(side_max, y + 0.75 * dx, side_max),
+        );
+        let (reported, expected, n) =
+            bevy_viscous_sph::testing::slab_pressure(p, slab, depth, 9.81);
+        assert!(n > 0, "no particle within 0.75Δ of y = {y}");
         (reported, expected)
     };
     let (mut low, mut high) = ((0.0, 0.0), (0.0, 0.0));
@@ -329,9 +328,9 @@ fn reported_pressure_error(min_dt: f32, max_dt: f32) -> (f64, f64) {
 /// removes the compression left by the longer step before as a stiffness ∝ 1/dt². With the
 /// frame split into equal substeps the readout is the hydrostatic pressure at the CFL step
 /// and at a fixed step that divides the frame. Measured here (water, Δ = 0.1 m, no wall
-/// constraints), at y = 0.3 and 0.7 m: CFL step +29.5 % and +31.2 % before, −2.1 % and −3.8 %
+/// constraints), at y = 0.3 and 0.7 m: CFL step +29.5 % and +31.2 % before, −2.0 % and −3.9 %
 /// after; dt = 2.5 ms (a 25 ms frame is ten steps in exact arithmetic, but was nine and two
-/// halves in f32) +245 % and +263 % before, −2.6 % and −1.7 % after. Asserted: within 8 % at
+/// halves in f32) +245 % and +263 % before, −2.5 % and −1.7 % after. Asserted: within 8 % at
 /// both heights in both cases (the rest
 /// of the error is issue 16's open part: the water still moves at ≈ 0.3 m/s median).
 #[test]
