@@ -61,6 +61,23 @@ pub enum ViscositySolver {
     Implicit,
 }
 
+/// Where each step's density (pressure) solve starts (eq. 28–33, Bender & Koschier 2017).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Reflect)]
+pub enum PressureStart {
+    /// SPlisHSPlasH's warm start: half of the last step's stiffness κ, kept only for the
+    /// particles that are compressed at the step's start. Default. Fewest iterations where a
+    /// large pressure persists from step to step (a deep column, a dam break).
+    #[default]
+    HalfWhereCompressed,
+    /// κ = 0 at every step's start: each step's pressure is solved from its own density error
+    /// alone. No stale pressure carries over, which keeps slow shear flows quiet: in a closed
+    /// plane channel the warm start's κ, switched on and off by the sign of density errors far
+    /// below the tolerance, feeds cross-stream velocity noise that grows as the lattice layers
+    /// slide, and with it the measured shear rate of a Cross fluid. Costs more iterations where
+    /// the pressure is large (see `docs/quiet_rest.md`, eighth session, for both).
+    Cold,
+}
+
 /// Global settings of the fluid solver. Insert it before adding [`crate::SphPlugin`]
 /// (or let the plugin insert the default). SI units throughout.
 #[derive(Resource, Clone, Debug, PartialEq, Reflect)]
@@ -134,6 +151,8 @@ pub struct SphConfig {
     /// stable rest state (see [`KernelShape`]); a particle's volume is then 0.967Δ³. Choose
     /// it before spawning: boundary sample volumes are computed when a body is sampled.
     pub kernel: KernelShape,
+    /// Where each step's density solve starts; default [`PressureStart::HalfWhereCompressed`].
+    pub pressure_start: PressureStart,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,
     /// Most iterations of the density solve; default 100.
@@ -178,6 +197,7 @@ impl Default for SphConfig {
             max_density_correction: 0.05,
             wall_constraints: false,
             kernel: KernelShape::CubicSpline,
+            pressure_start: PressureStart::HalfWhereCompressed,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,
             max_divergence_iterations: 100,

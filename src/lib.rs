@@ -42,8 +42,8 @@
 //! ## Public API
 //! - the plugin and its schedule: [`SphPlugin`], [`SphSystems`], [`SphFrameSystems`],
 //!   [`SphSubstep`], [`SphTimeStep`], [`SphThreadPool`] ([`plugin`], [`schedule`]);
-//! - configuration: [`SphConfig`], [`Domain`], [`KernelShape`], [`ViscositySolver`]
-//!   ([`config`]);
+//! - configuration: [`SphConfig`], [`Domain`], [`KernelShape`], [`PressureStart`],
+//!   [`ViscositySolver`] ([`config`]);
 //! - fluid: [`FluidBlock`], [`FluidEmitter`], [`FluidSink`], [`FluidMaterial`] and its models,
 //!   and the particle storage [`FluidParticles`] (read through slices, changed in place;
 //!   [`fluid`]);
@@ -102,7 +102,7 @@ pub mod snapshot;
 pub mod testing;
 
 pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, SphBoundary, StaticBoundary};
-pub use config::{ConfigCheck, Domain, SphConfig, ViscositySolver};
+pub use config::{ConfigCheck, Domain, PressureStart, SphConfig, ViscositySolver};
 pub use coupling::FluidForces;
 pub use diagnostics::{FluidError, FluidEscaped, FluidSpawned, SphDiagnostics, StepStats};
 pub use error::SphError;
@@ -127,9 +127,9 @@ pub mod prelude {
         BoundarySamples, BoundarySampling, BoundaryShape, CrossModel, Domain, ExportAttributes,
         ExportFormat, FluidBlock, FluidBlockError, FluidEmitter, FluidError, FluidEscaped,
         FluidExport, FluidForces, FluidMaterial, FluidParticles, FluidSink, FluidSnapshot,
-        FluidSpawned, KernelShape, KinematicMotion, Motion, Probe, ProbeRecorder, SceneError,
-        SceneFile, SinkCount, SnapshotError, SphBoundary, SphConfig, SphDiagnostics, SphError,
-        SphFrameSystems, SphPlugin, SphSubstep, SphSystems, StaticBoundary, ThermalModel,
+        FluidSpawned, KernelShape, KinematicMotion, Motion, PressureStart, Probe, ProbeRecorder,
+        SceneError, SceneFile, SinkCount, SnapshotError, SphBoundary, SphConfig, SphDiagnostics,
+        SphError, SphFrameSystems, SphPlugin, SphSubstep, SphSystems, StaticBoundary, ThermalModel,
         ViscositySolver,
     };
 }

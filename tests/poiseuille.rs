@@ -107,3 +107,55 @@ fn cross_poiseuille_matches_reference() {
     };
     check_shear_thinning(model, 1.5, 0.02);
 }
+
+/// A slow shear flow stays quiet with [`PressureStart::Cold`]: the Cross channel of
+/// [`cross_poiseuille_matches_reference`] at 40 particles across, implicit viscosity at the
+/// default largest step (5 ms), t = 3.5 s. The largest layer error stays within 2.5 % of the
+/// reference maximum (measured 1.80 %) and the cross-stream velocity's RMS within 6e-3 of it
+/// (measured 3.0e-3). With the default warm start the same run reads 4.06 % and 3.1e-2, and
+/// +17.7 % by t = 7 s: the warm start's κ, kept where the start error is positive, feeds noise
+/// that raises the measured shear rate and lowers ν (`docs/quiet_rest.md`, eighth session).
+#[test]
+fn a_cold_pressure_start_keeps_a_sheared_cross_channel_quiet() {
+    let model = CrossModel {
+        nu0: 2.0e-6,
+        nu_inf: 2.0e-7,
+        i: 10.0,
+        n: 0.5,
+    };
+    let across = 40;
+    let material = FluidMaterial {
+        rest_density: 1000.0,
+        rheology: model,
+        thermal: None,
+    };
+    let mut app = channel_app_with(material, L, across, F, |c| {
+        c.viscosity_solver = ViscositySolver::Implicit;
+        c.max_dt = SphConfig::default().max_dt;
+        c.pressure_start = PressureStart::Cold;
+    });
+    run_until(&mut app, 3.5);
+    let p = particles(&app);
+    let dx = L / across as f32;
+    let u_ref_max = cross_reference(model, 0.5 * L as f64);
+    let mut worst = 0.0f64;
+    for k in 0..across {
+        let (u, ym) = layer_velocity(&p, (k as f32 + 0.5) * dx, dx);
+        let err = (u as f64 - cross_reference(model, ym as f64)).abs() / u_ref_max;
+        worst = worst.max(err);
+    }
+    let cross = p
+        .velocities()
+        .iter()
+        .map(|v| (v.y as f64).powi(2) + (v.z as f64).powi(2))
+        .sum::<f64>()
+        / p.len() as f64;
+    let cross = cross.sqrt() / u_ref_max;
+    println!(
+        "largest layer error {:.2} % of u_max, cross-stream RMS {cross:.2e} of u_max",
+        worst * 100.0
+    );
+    assert!(worst < 0.025, "largest layer error {worst}");
+    assert!(cross < 6.0e-3, "cross-stream RMS {cross} of u_max");
+    assert_clean(&app);
+}

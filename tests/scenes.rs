@@ -432,7 +432,8 @@ fn experiment_1_runs_at_the_velocity_cfl_step() {
 }
 
 /// A scene's `solver.kernel` picks the smoothing kernel (`SphConfig::kernel`): the cubic
-/// B-spline when absent, Wendland C2 when asked, and an unknown name is an error that says so.
+/// B-spline when absent, Wendland C2 when asked, and an unknown name is an error that says so;
+/// `solver.pressure_start` likewise picks `SphConfig::pressure_start`.
 #[test]
 fn a_scene_chooses_its_kernel() {
     let text = |solver: &str| {
@@ -454,6 +455,12 @@ fn a_scene_chooses_its_kernel() {
     );
     let e = kernel("kernel: Quintic").unwrap_err().to_string();
     assert!(e.contains("Quintic"), "{e}");
+    let start =
+        |solver: &str| SceneFile::parse(&text(solver)).map(|s| s.config(None).pressure_start);
+    assert_eq!(start("").unwrap(), PressureStart::HalfWhereCompressed);
+    assert_eq!(start("pressure_start: Cold").unwrap(), PressureStart::Cold);
+    let e = start("pressure_start: Warm").unwrap_err().to_string();
+    assert!(e.contains("Warm"), "{e}");
 }
 
 /// Shells that do not leak: 3 m of honey (Cross, ν0 = 2 m²/s) at rest in the honey example's

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use crate::boundary::BoundarySamples;
 use crate::boundary::adhesion::boundary_adhesion;
-use crate::config::SphConfig;
+use crate::config::{PressureStart, SphConfig};
 use crate::density::{FluidView, StepView};
 use crate::dfsph::state::SolverState;
 use crate::dfsph::{
@@ -61,7 +61,10 @@ pub fn pressure_pass(
     let with_walls = walls.is_some();
     let r = solve_density(
         &input,
-        Start::WarmWhere(&st.density_gate),
+        match config.pressure_start {
+            PressureStart::HalfWhereCompressed => Start::WarmWhere(&st.density_gate),
+            PressureStart::Cold => Start::Cold,
+        },
         &mut p.velocity,
         SolverBuffers {
             kappa: &mut p.kappa,

@@ -84,6 +84,25 @@ pub struct SceneExport {
     pub format: SceneExportFormat,
 }
 
+/// Where each step's density solve starts, [`crate::PressureStart`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ScenePressureStart {
+    /// Half of the last step's stiffness where compressed (SPlisHSPlasH's warm start).
+    #[default]
+    HalfWhereCompressed,
+    /// Zero stiffness at every step's start.
+    Cold,
+}
+
+impl From<ScenePressureStart> for crate::PressureStart {
+    fn from(s: ScenePressureStart) -> Self {
+        match s {
+            ScenePressureStart::HalfWhereCompressed => Self::HalfWhereCompressed,
+            ScenePressureStart::Cold => Self::Cold,
+        }
+    }
+}
+
 /// Shape of the smoothing kernel, [`crate::KernelShape`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SceneKernel {
@@ -155,6 +174,9 @@ pub struct SceneSolver {
     /// Smoothing kernel ([`crate::SphConfig::kernel`]): `CubicSpline` (default) or
     /// `WendlandC2`.
     pub kernel: Option<SceneKernel>,
+    /// Where each step's density solve starts ([`crate::SphConfig::pressure_start`]):
+    /// `HalfWhereCompressed` (default) or `Cold`.
+    pub pressure_start: Option<ScenePressureStart>,
     /// Largest time step (s).
     #[serde(deserialize_with = "positive_opt")]
     pub max_dt: Option<f32>,
