@@ -112,7 +112,7 @@ fn cross_poiseuille_matches_reference() {
 /// [`cross_poiseuille_matches_reference`] at 40 particles across, implicit viscosity at the
 /// default largest step (5 ms), t = 3.5 s. The largest layer error stays within 2.5 % of the
 /// reference maximum (measured 1.80 %) and the cross-stream velocity's RMS within 6e-3 of it
-/// (measured 3.0e-3). With the default warm start the same run reads 4.06 % and 3.1e-2, and
+/// (measured 3.0e-3). With the default warm start the same run reads 4.07 % and 3.1e-2, and
 /// +17.7 % by t = 7 s: the warm start's κ, kept where the start error is positive, feeds noise
 /// that raises the measured shear rate and lowers ν (`docs/quiet_rest.md`, eighth session).
 #[test]
