@@ -51,20 +51,24 @@ pub fn pressure_pass(
         max_correction: config.max_density_correction,
     };
     // The warm start's "compressed now" estimate: the start error at the velocities of the
-    // divergence solve (or of the step's start) plus gravity, without the viscous change.
-    let dt = time_step.dt;
-    st.density_gate
-        .par_iter_mut()
-        .zip(st.start_rate.par_iter())
-        .for_each(|(g, &r)| *g += dt * r);
+    // divergence solve (or of the step's start) plus gravity, without the viscous change. A
+    // cold start needs none.
+    let start = match config.pressure_start {
+        PressureStart::HalfWhereCompressed => {
+            let dt = time_step.dt;
+            st.density_gate
+                .par_iter_mut()
+                .zip(st.start_rate.par_iter())
+                .for_each(|(g, &r)| *g += dt * r);
+            Start::WarmWhere(&st.density_gate)
+        }
+        PressureStart::Cold => Start::Cold,
+    };
     let walls = (config.wall_constraints && st.walls.any()).then(|| st.walls.density_solve());
     let with_walls = walls.is_some();
     let r = solve_density(
         &input,
-        match config.pressure_start {
-            PressureStart::HalfWhereCompressed => Start::WarmWhere(&st.density_gate),
-            PressureStart::Cold => Start::Cold,
-        },
+        start,
         &mut p.velocity,
         SolverBuffers {
             kappa: &mut p.kappa,
