@@ -78,6 +78,27 @@ pub enum PressureStart {
     Cold,
 }
 
+/// The discrete Laplacian of the viscous term (eq. 11's ∇·(μ∇v) part).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Reflect)]
+pub enum ViscousLaplacian {
+    /// Morris et al.'s (1997) pairwise form, cᵢⱼ(vᵢ − vⱼ) with
+    /// cᵢⱼ ∝ |xᵢⱼ·∇Wᵢⱼ|/(|xᵢⱼ|² + 0.01h²). Default. Its factor on ∇²v depends on how the
+    /// neighbours are arranged: about 0.99 on the particle lattice, 0.977 where a layer has slid
+    /// half a spacing past the next, so a slow shear flow, whose layers keep sliding, feels a
+    /// viscosity that changes along the run.
+    #[default]
+    Morris,
+    /// Morris's form with each pair's coefficient scaled by xᵢⱼᵀC̄xᵢⱼ/|xᵢⱼ|², C̄ = ½(Cᵢ + Cⱼ)
+    /// (Cᵢ for a wall sample), Cᵢ the symmetric tensor that makes the sum exact for quadratic
+    /// fields in particle i's neighbourhood (fluid and wall); Morris's form where the
+    /// neighbourhood is too sparse or one-sided (free surfaces). Applied in the explicit and
+    /// the implicit viscous step, the friction pass's wall drag and the viscous loads on
+    /// bodies alike. Keeps a sheared Cross channel steady where Morris's form creeps (with
+    /// [`PressureStart::Cold`]). Costs one more pass over the neighbours per step (a 6 × 6
+    /// solve per particle). Heat conduction keeps Morris's form.
+    TensorCorrected,
+}
+
 /// Global settings of the fluid solver. Insert it before adding [`crate::SphPlugin`]
 /// (or let the plugin insert the default). SI units throughout.
 #[derive(Resource, Clone, Debug, PartialEq, Reflect)]
@@ -153,6 +174,8 @@ pub struct SphConfig {
     pub kernel: KernelShape,
     /// Where each step's density solve starts; default [`PressureStart::HalfWhereCompressed`].
     pub pressure_start: PressureStart,
+    /// The viscous term's discrete Laplacian; default [`ViscousLaplacian::Morris`].
+    pub viscous_laplacian: ViscousLaplacian,
     /// Iteration bounds of both solvers.
     pub min_pressure_iterations: u32,
     /// Most iterations of the density solve; default 100.
@@ -198,6 +221,7 @@ impl Default for SphConfig {
             wall_constraints: false,
             kernel: KernelShape::CubicSpline,
             pressure_start: PressureStart::HalfWhereCompressed,
+            viscous_laplacian: ViscousLaplacian::Morris,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,
             max_divergence_iterations: 100,

@@ -43,7 +43,7 @@
 //! - the plugin and its schedule: [`SphPlugin`], [`SphSystems`], [`SphFrameSystems`],
 //!   [`SphSubstep`], [`SphTimeStep`], [`SphThreadPool`] ([`plugin`], [`schedule`]);
 //! - configuration: [`SphConfig`], [`Domain`], [`KernelShape`], [`PressureStart`],
-//!   [`ViscositySolver`] ([`config`]);
+//!   [`ViscositySolver`], [`ViscousLaplacian`] ([`config`]);
 //! - fluid: [`FluidBlock`], [`FluidEmitter`], [`FluidSink`], [`FluidMaterial`] and its models,
 //!   and the particle storage [`FluidParticles`] (read through slices, changed in place;
 //!   [`fluid`]);
@@ -102,7 +102,9 @@ pub mod snapshot;
 pub mod testing;
 
 pub use boundary::{BoundarySamples, BoundarySampling, BoundaryShape, SphBoundary, StaticBoundary};
-pub use config::{ConfigCheck, Domain, PressureStart, SphConfig, ViscositySolver};
+pub use config::{
+    ConfigCheck, Domain, PressureStart, SphConfig, ViscositySolver, ViscousLaplacian,
+};
 pub use coupling::FluidForces;
 pub use diagnostics::{FluidError, FluidEscaped, FluidSpawned, SphDiagnostics, StepStats};
 pub use error::SphError;
@@ -130,6 +132,6 @@ pub mod prelude {
         FluidSpawned, KernelShape, KinematicMotion, Motion, PressureStart, Probe, ProbeRecorder,
         SceneError, SceneFile, SinkCount, SnapshotError, SphBoundary, SphConfig, SphDiagnostics,
         SphError, SphFrameSystems, SphPlugin, SphSubstep, SphSystems, StaticBoundary, ThermalModel,
-        ViscositySolver,
+        ViscositySolver, ViscousLaplacian,
     };
 }

@@ -32,6 +32,9 @@ pub struct SolverState {
     /// Per particle, this step: the velocity gradient ∇v (column j = ∂v/∂x_j) of the
     /// strain-rate pass, read by the viscous term's (∇v)ᵀ part.
     pub(crate) velocity_gradient: Vec<Mat3>,
+    /// Per particle, this step: the Laplacian correction tensor of the strain-rate pass
+    /// ([`crate::ViscousLaplacian::TensorCorrected`]); empty with Morris's form.
+    pub(crate) laplacian_correction: Vec<Mat3>,
     /// The friction pass's wall contact of each particle.
     pub(crate) friction_contact: Vec<crate::boundary::friction::WallContact>,
     /// The wall grip of the next step, written by the friction pass.

@@ -6,7 +6,7 @@ use std::time::Instant;
 use bevy::prelude::*;
 
 use crate::boundary::BoundarySamples;
-use crate::config::SphConfig;
+use crate::config::{SphConfig, ViscousLaplacian};
 use crate::density::{FluidView, StepView};
 use crate::dfsph::state::SolverState;
 use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
@@ -14,7 +14,8 @@ use crate::fluid::FluidParticles;
 use crate::non_pressure::heat::{conduct_heat, diffusivities, heat_substeps};
 use crate::non_pressure::viscosity::{
     ImplicitOutput, ImplicitSolve, Rheology, ViscousState, WallGrip, friction_wall_drag,
-    implicit_viscosity, strain_rate, viscous_acceleration, viscous_wall_loads,
+    implicit_viscosity, laplacian_correction, strain_rate, viscous_acceleration,
+    viscous_wall_loads,
 };
 use crate::schedule::SphTimeStep;
 
@@ -72,8 +73,10 @@ pub fn heat_pass(
     diag.seconds.heat += t0.elapsed().as_secs_f64();
 }
 
-/// [`crate::SphSystems::Viscosity`], first half: shear rate and ν (eq. 10, 3, 4).
+/// [`crate::SphSystems::Viscosity`], first half: shear rate and ν (eq. 10, 3, 4), and with
+/// [`ViscousLaplacian::TensorCorrected`] the Laplacian correction tensors.
 pub fn strain_rate_pass(
+    config: Res<SphConfig>,
     mut particles: ResMut<FluidParticles>,
     boundary: Res<BoundarySamples>,
     mut state: ResMut<SolverState>,
@@ -85,18 +88,26 @@ pub fn strain_rate_pass(
     let rho0 = p.rest_density();
     let st = &mut *state;
     st.velocity_gradient.resize(p.len(), Mat3::ZERO);
+    let step = StepView {
+        lists: &st.lists,
+        geo: &geo,
+        dt: 0.0, // not read
+        rest_density: rho0,
+    };
+    let fluid = FluidView {
+        x: &p.position,
+        v: &p.velocity,
+        density: &p.density,
+    };
+    if config.viscous_laplacian == ViscousLaplacian::TensorCorrected {
+        st.laplacian_correction.resize(p.len(), Mat3::IDENTITY);
+        laplacian_correction(step, fluid, &boundary, &mut st.laplacian_correction);
+    } else {
+        st.laplacian_correction.clear();
+    }
     strain_rate(
-        StepView {
-            lists: &st.lists,
-            geo: &geo,
-            dt: 0.0, // not read
-            rest_density: rho0,
-        },
-        FluidView {
-            x: &p.position,
-            v: &p.velocity,
-            density: &p.density,
-        },
+        step,
+        fluid,
         Rheology {
             material: &p.material,
             materials: &p.materials,
@@ -143,6 +154,15 @@ pub fn viscosity_pass(
         density: &p.density,
         viscosity: &p.viscosity,
         gradient: &st.velocity_gradient,
+        // Left from an earlier step only if the strain-rate pass did not run (an inviscid
+        // fluid, whose coefficients are zero); its length is checked all the same.
+        correction: if config.viscous_laplacian == ViscousLaplacian::TensorCorrected
+            && st.laplacian_correction.len() == p.len()
+        {
+            &st.laplacian_correction
+        } else {
+            &[]
+        },
     };
     let step = StepView {
         lists: &st.lists,

@@ -103,6 +103,25 @@ impl From<ScenePressureStart> for crate::PressureStart {
     }
 }
 
+/// The viscous term's discrete Laplacian, [`crate::ViscousLaplacian`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SceneViscousLaplacian {
+    /// Morris et al.'s pairwise form.
+    #[default]
+    Morris,
+    /// Morris's form with the per-particle tensor correction.
+    TensorCorrected,
+}
+
+impl From<SceneViscousLaplacian> for crate::ViscousLaplacian {
+    fn from(s: SceneViscousLaplacian) -> Self {
+        match s {
+            SceneViscousLaplacian::Morris => Self::Morris,
+            SceneViscousLaplacian::TensorCorrected => Self::TensorCorrected,
+        }
+    }
+}
+
 /// Shape of the smoothing kernel, [`crate::KernelShape`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SceneKernel {
@@ -177,6 +196,9 @@ pub struct SceneSolver {
     /// Where each step's density solve starts ([`crate::SphConfig::pressure_start`]):
     /// `HalfWhereCompressed` (default) or `Cold`.
     pub pressure_start: Option<ScenePressureStart>,
+    /// The viscous term's Laplacian ([`crate::SphConfig::viscous_laplacian`]): `Morris`
+    /// (default) or `TensorCorrected`.
+    pub viscous_laplacian: Option<SceneViscousLaplacian>,
     /// Largest time step (s).
     #[serde(deserialize_with = "positive_opt")]
     pub max_dt: Option<f32>,

@@ -117,6 +117,7 @@ impl SceneFile {
             wall_constraints: s.wall_constraints.unwrap_or(d.wall_constraints),
             kernel: s.kernel.map_or(d.kernel, Into::into),
             pressure_start: s.pressure_start.map_or(d.pressure_start, Into::into),
+            viscous_laplacian: s.viscous_laplacian.map_or(d.viscous_laplacian, Into::into),
             max_dt: s.max_dt.unwrap_or(d.max_dt),
             max_substeps: s.max_substeps.unwrap_or(d.max_substeps),
             viscous_dt_factor: s.viscous_dt_factor.unwrap_or(d.viscous_dt_factor),

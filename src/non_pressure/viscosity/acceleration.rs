@@ -5,6 +5,7 @@ use crate::coupling::BodyLoads;
 use crate::density::{StepGeometry, StepView};
 use crate::neighbours::{ByNeighbour, NeighbourLists};
 
+use super::laplacian::pair_factor;
 use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
 
 /// Predicted velocity v* = v + dt·(g + (1/ρ)∇·φ) (eq. 25), written to `v_star`.
@@ -51,7 +52,7 @@ pub fn viscous_acceleration(
     v_star: &mut [Vec3],
 ) {
     let StepView { lists, geo, dt, .. } = step;
-    let wall = WallTerm::new(geo, samples, geo.spacing);
+    let wall = WallTerm::new(geo, samples, geo.spacing, state.correction);
     let mass = step.particle_mass();
     let ViscousState {
         position: x,
@@ -59,15 +60,17 @@ pub fn viscous_acceleration(
         density,
         viscosity: nu,
         gradient,
+        correction,
     } = state;
     let (xj, vj, rho_j, nu_j, grad_j) = state.by_neighbour(lists);
+    let correction_j = state.correction_by_neighbour(lists);
     lists.par_map(v_star, |i, nb| {
         let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
         // Morris's sum and the (∇v)ᵀ sum kept apart (the implicit solve sums them the same way).
         let (mut morris, mut transposed) = (Vec3::ZERO, Vec3::ZERO);
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
             let d = geo.periodic.delta(xi, xj.get(j));
-            let c = fluid_coefficient(
+            let mut c = fluid_coefficient(
                 d,
                 g,
                 (rho_i, nui),
@@ -75,13 +78,16 @@ pub fn viscous_acceleration(
                 mass,
                 wall.eta2,
             );
+            if let Some(cj) = &correction_j {
+                c *= pair_factor((correction[i] + cj.get(j)) * 0.5, d);
+            }
             morris += (vi - vj.get(j)) * c;
             transposed += transposed_times(gi + grad_j.get(j), d) * (0.5 * c);
         }
         let mut acc = -morris - transposed;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            acc += wall.acceleration(b, g, xi, vi, gi, nui) * grip.factor(i, b);
+            acc += wall.acceleration(i, b, g, xi, vi, gi, nui) * grip.factor(i, b);
         }
         vi + dt * (gravity + acc)
     });
@@ -100,6 +106,9 @@ pub struct ViscousState<'a> {
     pub viscosity: &'a [f32],
     /// Velocity gradients ∇v (1/s) of [`super::strain_rate`].
     pub gradient: &'a [Mat3],
+    /// Laplacian correction tensors Cᵢ of [`super::laplacian_correction`]
+    /// ([`crate::ViscousLaplacian::TensorCorrected`]); empty: Morris's form.
+    pub correction: &'a [Mat3],
 }
 
 /// A [`ViscousState`] read at neighbour indices: (x, v, ρ, ν, ∇v), each checked once against
@@ -123,6 +132,14 @@ impl<'a> ViscousState<'a> {
             lists.fluid_view(self.gradient),
         )
     }
+
+    /// The correction tensors at neighbour indices, `None` without a correction.
+    pub(super) fn correction_by_neighbour(
+        &self,
+        lists: &NeighbourLists,
+    ) -> Option<ByNeighbour<'a, Mat3>> {
+        (!self.correction.is_empty()).then(|| lists.fluid_view(self.correction))
+    }
 }
 
 /// The wall term of [`viscous_acceleration`] between fluid particles and the samples: what
@@ -134,26 +151,43 @@ pub(super) struct WallTerm<'a> {
     d_floor: f32,
     /// η² = 0.01h² (m²).
     pub(super) eta2: f32,
+    /// Laplacian correction tensor per particle (empty: Morris's form); it scales the wall
+    /// pair's Morris part, not its (∇v)ᵀ part.
+    correction: &'a [Mat3],
 }
 
 impl<'a> WallTerm<'a> {
-    pub(super) fn new(geo: &'a StepGeometry, samples: &'a BoundarySamples, spacing: f32) -> Self {
+    pub(super) fn new(
+        geo: &'a StepGeometry,
+        samples: &'a BoundarySamples,
+        spacing: f32,
+        correction: &'a [Mat3],
+    ) -> Self {
         let h = geo.kernel.support();
         Self {
             geo,
             samples,
             d_floor: 0.25 * spacing,
             eta2: 0.01 * h * h,
+            correction,
         }
     }
 
-    /// xᵢ − x_k and the coefficients (with and without the mirror factor) of sample `b`
-    /// (kernel gradient factor `g`) for a particle at `xi` of viscosity `nu`.
+    /// xᵢ − x_k and the coefficients (with and without the mirror factor and the Laplacian
+    /// correction) of sample `b` (kernel gradient factor `g`) for particle `i` at `xi` of
+    /// viscosity `nu`.
     #[inline(always)]
-    pub(super) fn coefficients(&self, b: usize, g: f32, xi: Vec3, nu: f32) -> (Vec3, f32, f32) {
+    pub(super) fn coefficients(
+        &self,
+        i: usize,
+        b: usize,
+        g: f32,
+        xi: Vec3,
+        nu: f32,
+    ) -> (Vec3, f32, f32) {
         let s = self.samples;
         let d = self.geo.periodic.delta(xi, s.position[b]);
-        let (c, plain) = wall_coefficients(
+        let (mut c, plain) = wall_coefficients(
             d,
             g,
             nu,
@@ -162,14 +196,27 @@ impl<'a> WallTerm<'a> {
             self.d_floor,
             self.eta2,
         );
+        if !self.correction.is_empty() {
+            c *= pair_factor(self.correction[i], d);
+        }
         (d, c, plain)
     }
 
-    /// Acceleration of a particle at `xi` with velocity `vi`, velocity gradient `gi` and
+    /// Acceleration of particle `i` at `xi` with velocity `vi`, velocity gradient `gi` and
     /// viscosity `nu` from sample `b`: −c_ik β(vᵢ − v_k) − c_ik (∇vᵢ)ᵀ·x_ik.
     #[inline(always)]
-    fn acceleration(&self, b: usize, g: f32, xi: Vec3, vi: Vec3, gi: Mat3, nu: f32) -> Vec3 {
-        let (d, c, plain) = self.coefficients(b, g, xi, nu);
+    #[allow(clippy::too_many_arguments)]
+    fn acceleration(
+        &self,
+        i: usize,
+        b: usize,
+        g: f32,
+        xi: Vec3,
+        vi: Vec3,
+        gi: Mat3,
+        nu: f32,
+    ) -> Vec3 {
+        let (d, c, plain) = self.coefficients(i, b, g, xi, nu);
         -(vi - self.samples.velocity[b]) * c - transposed_times(gi, d) * plain
     }
 }
@@ -190,14 +237,15 @@ pub fn viscous_wall_loads(
         velocity: v,
         viscosity: nu,
         gradient,
+        correction,
         ..
     } = state;
-    let wall = WallTerm::new(geo, samples, geo.spacing);
+    let wall = WallTerm::new(geo, samples, geo.spacing, correction);
     let mass = step.particle_mass();
     loads.add_pairs(lists, samples, |i, nb, sink| {
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            let a = wall.acceleration(b, g, x[i], v[i], gradient[i], nu[i]);
+            let a = wall.acceleration(i, b, g, x[i], v[i], gradient[i], nu[i]);
             sink.add(b, a * (-mass * grip.factor(i, b)));
         }
     });
@@ -220,15 +268,17 @@ pub fn friction_wall_drag(
         velocity: v,
         viscosity: nu,
         gradient,
+        correction,
         ..
     } = state;
-    let wall = WallTerm::new(geo, samples, geo.spacing);
+    let wall = WallTerm::new(geo, samples, geo.spacing, correction);
     lists.par_map(out, |i, nb| {
         let mut dv = Vec3::ZERO;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
             if samples.friction_of(b) > 0.0 {
-                dv += grip.factor(i, b) * wall.acceleration(b, g, x[i], v[i], gradient[i], nu[i]);
+                dv +=
+                    grip.factor(i, b) * wall.acceleration(i, b, g, x[i], v[i], gradient[i], nu[i]);
             }
         }
         dv * dt

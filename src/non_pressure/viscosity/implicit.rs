@@ -6,6 +6,7 @@ use crate::neighbours::{CHUNK, NeighbourLists, PairValues, ordered_sum, ordered_
 
 use super::acceleration::{ViscousState, WallTerm};
 use super::coarse::{CoarseCorrection, sum};
+use super::laplacian::pair_factor;
 use super::{LAG_STABILISATION, WallGrip, fluid_coefficient, transposed_times};
 use crate::boundary::BoundarySamples;
 
@@ -143,10 +144,11 @@ pub fn implicit_viscosity(
         density,
         viscosity: nu,
         gradient,
+        correction,
     } = state;
     let n = v.len();
     warm.resize(n, Vec3::ZERO);
-    let walls = WallTerm::new(geo, samples, spacing);
+    let walls = WallTerm::new(geo, samples, spacing, correction);
     let eta2 = walls.eta2;
     let mass = rest_density * geo.fluid_volume;
     let sigma = LAG_STABILISATION;
@@ -161,6 +163,7 @@ pub fn implicit_viscosity(
     // products of the iterations.
     let s = &mut *s;
     let (xj, vj, rho_j, nu_j, grad_j) = state.by_neighbour(lists);
+    let correction_j = state.correction_by_neighbour(lists);
     lists.par_map2_pairs(
         &mut s.diagonal,
         &mut s.b,
@@ -171,8 +174,11 @@ pub fn implicit_viscosity(
             let (mut morris, mut transposed) = (Vec3::ZERO, Vec3::ZERO);
             for ((&j, &g), slot) in nb.fluid.iter().zip(nb.fluid_g).zip(cs) {
                 let d = geo.periodic.delta(xi, xj.get(j));
-                let c =
+                let mut c =
                     fluid_coefficient(d, g, (rho_i, nui), (rho_j.get(j), nu_j.get(j)), mass, eta2);
+                if let Some(cj) = &correction_j {
+                    c *= pair_factor((correction[i] + cj.get(j)) * 0.5, d);
+                }
                 morris += (vi - vj.get(j)) * c;
                 transposed += transposed_times(gi + grad_j.get(j), d) * (0.5 * c);
                 let c = scale * c;
@@ -183,7 +189,7 @@ pub fn implicit_viscosity(
             let mut wall = Vec3::ZERO;
             for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
                 let b = b as usize;
-                let (d, c, plain) = walls.coefficients(b, g, xi, nui);
+                let (d, c, plain) = walls.coefficients(i, b, g, xi, nui);
                 let grip = grip.factor(i, b);
                 lagged -= transposed_times(gi, d) * (plain * grip);
                 let c = c * grip;

@@ -7,17 +7,20 @@
 //! | [`strain_rate`] also | the velocity gradient ∇v per particle, for the (∇v)ᵀ part of the stress |
 //! | [`viscous_acceleration`] | (1/ρ)∇·φ with φ = μ(∇v + ∇vᵀ), μ = ρν(M) (eq. 2, 11; Morris et al. 1997 pairwise form plus the transposed gradient), plus gravity, explicit step |
 //! | [`implicit_viscosity`] | the same operator: its ∇·(μ∇v) part backward Euler (conjugate gradients with the pair coefficients kept for the solve), its (∇v)ᵀ part from the step's start, stabilised (stiff fluids) |
+//! | [`laplacian_correction`] | the per-particle tensor that makes Morris's pairwise Laplacian exact for quadratic fields ([`crate::ViscousLaplacian::TensorCorrected`]) |
 //! | [`CoarseCorrection`] | two-level preconditioner of stiff implicit solves (aggregates of z-ordered particles, dense coarse Cholesky) |
 
 mod acceleration;
 mod coarse;
 mod implicit;
+mod laplacian;
 mod strain_rate;
 
 pub use acceleration::{
     ViscousState, friction_wall_drag, viscous_acceleration, viscous_wall_loads,
 };
 pub use implicit::{ImplicitOutput, ImplicitScratch, ImplicitSolve, implicit_viscosity};
+pub use laplacian::laplacian_correction;
 pub use strain_rate::{Rheology, strain_rate};
 
 use crate::boundary::BoundarySamples;
