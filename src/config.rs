@@ -174,6 +174,17 @@ pub struct SphConfig {
     pub kernel: KernelShape,
     /// Where each step's density solve starts; default [`PressureStart::HalfWhereCompressed`].
     pub pressure_start: PressureStart,
+    /// Relaxation ω of the density solve's Jacobi update (eq. 29's stiffness increment
+    /// δκᵢ = ω·αᵢ(ρ*ᵢ/ρ0 − 1)/dt²), 0 < ω ≤ 1; default 1, Bender & Koschier's update.
+    /// With ω = 1 the update overshoots on the particle-scale modes of the density error
+    /// (the solve then stalls short of a tight tolerance, and the iterations a step must
+    /// run, `min_pressure_iterations`, drive those modes): a slow shear flow, whose
+    /// sliding lattice layers make such errors far below the tolerance, grows cross-stream
+    /// noise and with it the measured shear rate of a shear-thinning fluid. ω = ½ (IISPH's
+    /// value) damps them and keeps such a flow quiet; it roughly doubles the iterations where
+    /// the solve has much to do (dam break: 9.1 against 4.5 per step,
+    /// `docs/quiet_rest.md`, ninth session).
+    pub pressure_relaxation: f32,
     /// The viscous term's discrete Laplacian; default [`ViscousLaplacian::Morris`].
     pub viscous_laplacian: ViscousLaplacian,
     /// Iteration bounds of both solvers.
@@ -221,6 +232,7 @@ impl Default for SphConfig {
             wall_constraints: false,
             kernel: KernelShape::CubicSpline,
             pressure_start: PressureStart::HalfWhereCompressed,
+            pressure_relaxation: 1.0,
             viscous_laplacian: ViscousLaplacian::Morris,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,
@@ -321,6 +333,14 @@ impl SphConfig {
         positive("divergence_tolerance", self.divergence_tolerance)?;
         positive("max_error_factor", self.max_error_factor)?;
         positive("max_density_correction", self.max_density_correction)?;
+        positive("pressure_relaxation", self.pressure_relaxation)?;
+        if self.pressure_relaxation > 1.0 {
+            return Err(SphError::param(
+                "pressure_relaxation",
+                self.pressure_relaxation as f64,
+                "must be <= 1",
+            ));
+        }
         if self.max_error_factor < 1.0 {
             return Err(SphError::param(
                 "max_error_factor",

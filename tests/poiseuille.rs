@@ -135,7 +135,20 @@ fn a_cold_pressure_start_keeps_a_sheared_cross_channel_quiet() {
         c.pressure_start = PressureStart::Cold;
     });
     run_until(&mut app, 3.5);
-    let p = particles(&app);
+    let (worst, cross) = channel_errors(&app, model, across);
+    println!(
+        "largest layer error {:.2} % of u_max, cross-stream RMS {cross:.2e} of u_max",
+        worst * 100.0
+    );
+    assert!(worst < 0.025, "largest layer error {worst}");
+    assert!(cross < 6.0e-3, "cross-stream RMS {cross} of u_max");
+    assert_clean(&app);
+}
+
+/// The Cross channel's largest layer error and cross-stream velocity RMS, both relative to the
+/// reference's u_max, at `across` particles across.
+fn channel_errors(app: &bevy::prelude::App, model: CrossModel, across: u32) -> (f64, f64) {
+    let p = particles(app);
     let dx = L / across as f32;
     let u_ref_max = cross_reference(model, 0.5 * L as f64);
     let mut worst = 0.0f64;
@@ -150,12 +163,64 @@ fn a_cold_pressure_start_keeps_a_sheared_cross_channel_quiet() {
         .map(|v| (v.y as f64).powi(2) + (v.z as f64).powi(2))
         .sum::<f64>()
         / p.len() as f64;
-    let cross = cross.sqrt() / u_ref_max;
-    println!(
-        "largest layer error {:.2} % of u_max, cross-stream RMS {cross:.2e} of u_max",
-        worst * 100.0
+    (worst, cross.sqrt() / u_ref_max)
+}
+
+/// Issue 16 item 6: a sheared Cross channel converges with the resolution and stays steady
+/// over 10 s with the relaxed density solve (`pressure_relaxation` ½), the tensor-corrected
+/// Laplacian and a cold pressure start. The channel and fluid of
+/// [`a_cold_pressure_start_keeps_a_sheared_cross_channel_quiet`], implicit viscosity at the
+/// default largest step, at 20 and 40 particles across. At t = 10 s the largest layer error is
+/// within 1.2 % of the reference maximum at 20 across (measured 0.70 %) and smaller at 40
+/// (0.41 %); it moves by less than 0.5 % of u_max between t = 5 and 10 s (measured 0.30 and
+/// 0.18 %), and the cross-stream RMS stays within 4e-3 of u_max (1.4e-3, 7.3e-4). With
+/// Morris's Laplacian the 30-across channel creeps to 2.9 %, with the unrelaxed update it
+/// grows cross-stream noise (3.5e-2 at 10 s), `docs/quiet_rest.md`, ninth session.
+#[test]
+fn a_sheared_cross_channel_converges_with_the_relaxed_solve_and_the_corrected_laplacian() {
+    let model = CrossModel {
+        nu0: 2.0e-6,
+        nu_inf: 2.0e-7,
+        i: 10.0,
+        n: 0.5,
+    };
+    let material = FluidMaterial {
+        rest_density: 1000.0,
+        rheology: model,
+        thermal: None,
+    };
+    let mut at_end = Vec::new();
+    for across in [20, 40] {
+        let mut app = channel_app_with(material, L, across, F, |c| {
+            c.viscosity_solver = ViscositySolver::Implicit;
+            c.max_dt = SphConfig::default().max_dt;
+            c.pressure_start = PressureStart::Cold;
+            c.pressure_relaxation = 0.5;
+            c.viscous_laplacian = ViscousLaplacian::TensorCorrected;
+        });
+        run_until(&mut app, 5.0);
+        let (half, _) = channel_errors(&app, model, across);
+        run_until(&mut app, 10.0);
+        let (worst, cross) = channel_errors(&app, model, across);
+        println!(
+            "{across} across: largest layer error {:.2} % of u_max at 5 s, {:.2} % at 10 s, cross-stream RMS {cross:.2e}",
+            half * 100.0,
+            worst * 100.0
+        );
+        assert!(
+            worst < 0.012,
+            "{across} across: largest layer error {worst}"
+        );
+        assert!(
+            (worst - half).abs() < 0.005,
+            "{across} across: the error moved from {half} to {worst} between 5 and 10 s"
+        );
+        assert!(cross < 4.0e-3, "{across} across: cross-stream RMS {cross}");
+        assert_clean(&app);
+        at_end.push(worst);
+    }
+    assert!(
+        at_end[1] < at_end[0],
+        "the error does not fall with the resolution: {at_end:?} at 20 and 40 across"
     );
-    assert!(worst < 0.025, "largest layer error {worst}");
-    assert!(cross < 6.0e-3, "cross-stream RMS {cross} of u_max");
-    assert_clean(&app);
 }

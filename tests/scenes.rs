@@ -433,7 +433,8 @@ fn experiment_1_runs_at_the_velocity_cfl_step() {
 
 /// A scene's `solver.kernel` picks the smoothing kernel (`SphConfig::kernel`): the cubic
 /// B-spline when absent, Wendland C2 when asked, and an unknown name is an error that says so;
-/// `solver.pressure_start` likewise picks `SphConfig::pressure_start`.
+/// `solver.pressure_start`, `solver.viscous_laplacian` and `solver.pressure_relaxation`
+/// likewise pick their `SphConfig` fields (a relaxation outside (0, 1] is refused).
 #[test]
 fn a_scene_chooses_its_kernel() {
     let text = |solver: &str| {
@@ -461,6 +462,25 @@ fn a_scene_chooses_its_kernel() {
     assert_eq!(start("pressure_start: Cold").unwrap(), PressureStart::Cold);
     let e = start("pressure_start: Warm").unwrap_err().to_string();
     assert!(e.contains("Warm"), "{e}");
+    let laplacian =
+        |solver: &str| SceneFile::parse(&text(solver)).map(|s| s.config(None).viscous_laplacian);
+    assert_eq!(laplacian("").unwrap(), ViscousLaplacian::Morris);
+    assert_eq!(
+        laplacian("viscous_laplacian: TensorCorrected").unwrap(),
+        ViscousLaplacian::TensorCorrected
+    );
+    let relaxation =
+        |solver: &str| SceneFile::parse(&text(solver)).map(|s| s.config(None).pressure_relaxation);
+    assert_eq!(relaxation("").unwrap(), 1.0);
+    assert_eq!(relaxation("pressure_relaxation: 0.5").unwrap(), 0.5);
+    let e = relaxation("pressure_relaxation: 0.0")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("pressure_relaxation"), "{e}");
+    let e = relaxation("pressure_relaxation: 1.5")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("pressure_relaxation"), "{e}");
 }
 
 /// Shells that do not leak: 3 m of honey (Cross, ν0 = 2 m²/s) at rest in the honey example's

@@ -67,7 +67,7 @@ fn a_non_finite_value_does_not_spread() {
 
 #[test]
 fn stiff_case_parameters_are_validated() {
-    let cases: [(&str, SphConfig); 3] = [
+    let cases: [(&str, SphConfig); 5] = [
         (
             "viscosity_tolerance",
             SphConfig {
@@ -86,6 +86,20 @@ fn stiff_case_parameters_are_validated() {
             "max_density_correction",
             SphConfig {
                 max_density_correction: -0.1,
+                ..default()
+            },
+        ),
+        (
+            "pressure_relaxation",
+            SphConfig {
+                pressure_relaxation: 0.0,
+                ..default()
+            },
+        ),
+        (
+            "pressure_relaxation",
+            SphConfig {
+                pressure_relaxation: 1.5,
                 ..default()
             },
         ),

@@ -37,6 +37,9 @@ pub struct SolverInput<'a> {
     pub max_iterations: u32,
     /// Density solve: largest existing compression ρ/ρ0 − 1 one step removes (fraction).
     pub max_correction: f32,
+    /// Relaxation ω of the Jacobi update, δκᵢ = ω·αᵢ·errorᵢ/dt² (density) or /dt
+    /// (divergence); 1 is Bender & Koschier's update.
+    pub relaxation: f32,
 }
 
 /// Outcome of one solve.
@@ -417,7 +420,7 @@ fn density_solve<I: Image>(
             density_start_error(inp, i) + dt * density_rate(img, inp, i, nb, v)
         },
         counted: |_: Neighbours<'_>| true,
-        to_kappa: 1.0 / (dt * dt),
+        to_kappa: inp.relaxation / (dt * dt),
         error_scale: 1.0,
         existing: true,
     };
@@ -459,7 +462,7 @@ fn divergence_solve<I: Image>(
     let res = Residual {
         error: |i, nb: Neighbours<'_>, v: &[Vec3]| density_rate(img, inp, i, nb, v),
         counted: |nb: Neighbours<'_>| nb.fluid.len() + nb.boundary.len() >= 20,
-        to_kappa: 1.0 / dt,
+        to_kappa: inp.relaxation / dt,
         error_scale: dt,
         existing: false,
     };

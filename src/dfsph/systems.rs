@@ -49,6 +49,7 @@ pub fn pressure_pass(
         min_iterations: config.min_pressure_iterations,
         max_iterations: config.max_pressure_iterations,
         max_correction: config.max_density_correction,
+        relaxation: config.pressure_relaxation,
     };
     // The warm start's "compressed now" estimate: the start error at the velocities of the
     // divergence solve (or of the step's start) plus gravity, without the viscous change. A
@@ -167,6 +168,7 @@ pub fn divergence_pass(
         min_iterations: 1,
         max_iterations: config.max_divergence_iterations,
         max_correction: config.max_density_correction,
+        relaxation: 1.0,
     };
     // No warm start: the density pass gave the start errors, so one iteration (the
     // usual count) costs two sweeps instead of five. Measured in the dam break: 1.01

@@ -113,6 +113,7 @@ pub fn relax_overlaps(
             min_iterations: 1,
             max_iterations: 20,
             max_correction: 0.05,
+            relaxation: 1.0,
         };
         solve_density(
             &input,

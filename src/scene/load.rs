@@ -180,6 +180,17 @@ pub(crate) fn positive_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Er
     Ok(v)
 }
 
+/// `deserialize_with`: an optional number in (0, 1].
+pub(crate) fn fraction_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
+    let v = Option::<f32>::deserialize(d)?;
+    if let Some(v) = v {
+        require(v > 0.0 && v <= 1.0, || {
+            format!("must be > 0 and <= 1, got {v}")
+        })?;
+    }
+    Ok(v)
+}
+
 /// `deserialize_with`: an optional finite number > 0.
 pub(crate) fn positive_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
     let v = Option::<f32>::deserialize(d)?;

@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::probes::Probe;
 use load::{
-    checked, checked_list, checked_opt, finite3, non_negative, positive, positive_f64,
-    positive_opt, unit_interval,
+    checked, checked_list, checked_opt, finite3, fraction_opt, non_negative, positive,
+    positive_f64, positive_opt, unit_interval,
 };
 
 /// A whole scene.
@@ -196,6 +196,10 @@ pub struct SceneSolver {
     /// Where each step's density solve starts ([`crate::SphConfig::pressure_start`]):
     /// `HalfWhereCompressed` (default) or `Cold`.
     pub pressure_start: Option<ScenePressureStart>,
+    /// Relaxation ω of the density solve's update ([`crate::SphConfig::pressure_relaxation`]),
+    /// 0 < ω ≤ 1.
+    #[serde(deserialize_with = "fraction_opt")]
+    pub pressure_relaxation: Option<f32>,
     /// The viscous term's Laplacian ([`crate::SphConfig::viscous_laplacian`]): `Morris`
     /// (default) or `TensorCorrected`.
     pub viscous_laplacian: Option<SceneViscousLaplacian>,

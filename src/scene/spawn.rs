@@ -118,6 +118,7 @@ impl SceneFile {
             kernel: s.kernel.map_or(d.kernel, Into::into),
             pressure_start: s.pressure_start.map_or(d.pressure_start, Into::into),
             viscous_laplacian: s.viscous_laplacian.map_or(d.viscous_laplacian, Into::into),
+            pressure_relaxation: s.pressure_relaxation.unwrap_or(d.pressure_relaxation),
             max_dt: s.max_dt.unwrap_or(d.max_dt),
             max_substeps: s.max_substeps.unwrap_or(d.max_substeps),
             viscous_dt_factor: s.viscous_dt_factor.unwrap_or(d.viscous_dt_factor),

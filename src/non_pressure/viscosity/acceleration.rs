@@ -19,7 +19,10 @@ use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
 /// with the pair coefficient cᵢⱼ of [`super::fluid_coefficient`], the wall coefficient and
 /// mirror factor β of [`super::wall_coefficients`] (the transposed part of a wall pair without
 /// β: it is a gradient, not a difference across the wall) and ∇v the renormalised velocity
-/// gradient of [`super::strain_rate`]. Expanded for smooth fields, −Σⱼ cᵢⱼvᵢⱼ is ∇·(μ∇v) and
+/// gradient of [`super::strain_rate`]; with the correction tensors of
+/// [`super::laplacian_correction`] in `state` ([`crate::ViscousLaplacian::TensorCorrected`])
+/// cᵢⱼ is scaled by xᵢⱼᵀ½(Cᵢ + Cⱼ)xᵢⱼ/|xᵢⱼ|² and a wall pair's Morris part by
+/// x_ikᵀCᵢx_ik/|x_ik|², which makes the sum exact for quadratic fields. Expanded for smooth fields, −Σⱼ cᵢⱼvᵢⱼ is ∇·(μ∇v) and
 /// the transposed sum is ∇·(μ∇vᵀ) = (∇v)ᵀ·∇μ + μ∇(∇·v): together the divergence of the whole
 /// stress. Morris's term alone drops (∇v)ᵀ·∇μ, which in a rotating flow of a shear-thinning
 /// fluid is a spurious force of the size of μ′ω. The μ∇(∇·v) part is zero for the

@@ -75,7 +75,8 @@ pub struct ImplicitOutput<'a> {
 /// pairwise form) with the per-particle Cross viscosity νᵢ frozen at the start of the step
 /// (linearised per step, eq. 4 evaluated by [`super::strain_rate`]):
 /// (L v)ᵢ = Σⱼ cᵢⱼ(vᵢ − vⱼ) + Σ_k c_ik vᵢ with cᵢⱼ = m(μᵢ + μⱼ)/(ρᵢρⱼ)·|xᵢⱼ·∇Wᵢⱼ|/(|xᵢⱼ|² + 0.01h²)
-/// (symmetric, ≥ 0) and the wall coefficient c_ik = 2νᵢV_kβ|x·∇W|/(|x|² + 0.01h²) of a boundary
+/// (symmetric, ≥ 0; scaled by the Laplacian correction where `state` carries one, as in
+/// [`super::viscous_acceleration`]) and the wall coefficient c_ik = 2νᵢV_kβ|x·∇W|/(|x|² + 0.01h²) of a boundary
 /// sample moving with v_k (known, so it goes to the right-hand side). The matrix is symmetric
 /// and diagonally dominant, hence positive definite: preconditioned conjugate gradients on
 /// the three velocity components at once (Jacobi; plus the coarse correction of
