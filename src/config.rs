@@ -174,16 +174,22 @@ pub struct SphConfig {
     pub kernel: KernelShape,
     /// Where each step's density solve starts; default [`PressureStart::HalfWhereCompressed`].
     pub pressure_start: PressureStart,
-    /// Relaxation ω of the density solve's Jacobi update (eq. 29's stiffness increment
-    /// δκᵢ = ω·αᵢ(ρ*ᵢ/ρ0 − 1)/dt²), 0 < ω ≤ 1; default 1, Bender & Koschier's update.
-    /// With ω = 1 the update overshoots on the particle-scale modes of the density error
-    /// (the solve then stalls short of a tight tolerance, and the iterations a step must
-    /// run, `min_pressure_iterations`, drive those modes): a slow shear flow, whose
-    /// sliding lattice layers make such errors far below the tolerance, grows cross-stream
-    /// noise and with it the measured shear rate of a shear-thinning fluid. ω = ½ (IISPH's
-    /// value) damps them and keeps such a flow quiet; it roughly doubles the iterations where
-    /// the solve has much to do (dam break: 9.1 against 4.5 per step,
-    /// `docs/quiet_rest.md`, ninth session).
+    /// Relaxation ω, 0 < ω ≤ 1, of the density solve's iterations that run with the mean
+    /// error already within `density_tolerance` (those `min_pressure_iterations` or
+    /// `max_error_factor` ask for): their stiffness update (eq. 29's Jacobi step
+    /// δκᵢ = αᵢ(ρ*ᵢ/ρ0 − 1)/dt²) is taken ω times. Iterations above the tolerance always take
+    /// the whole update. Default ½ (IISPH's relaxation); 1 is Bender & Koschier's solve.
+    ///
+    /// Why: on the particle lattice (cubic B-spline, h = 2Δ) the solve's operator, relative
+    /// to its Jacobi diagonal αᵢ, reaches 2.82 for density-error modes 3–6 Δ long, so the
+    /// whole update amplifies them up to 1.8 times per iteration (Jacobi needs ω·2.82 < 2,
+    /// ω < 0.71; `docs/experiments/jacobi_symbol.py`). In a slow shear flow the sliding
+    /// lattice layers make such errors far below the tolerance, every step's mandatory
+    /// iterations drive them, and the cross-stream noise grows and raises the measured shear
+    /// rate of a shear-thinning fluid (a Cross channel ran up to 18 % fast; 0.75 still let it
+    /// grow, ½ keeps it at 1e-3). Costs nothing measurable where the solve has much to do
+    /// (dam break: 4.42 iterations per step against 4.47); `docs/quiet_rest.md`, ninth
+    /// session.
     pub pressure_relaxation: f32,
     /// The viscous term's discrete Laplacian; default [`ViscousLaplacian::Morris`].
     pub viscous_laplacian: ViscousLaplacian,
@@ -232,7 +238,7 @@ impl Default for SphConfig {
             wall_constraints: false,
             kernel: KernelShape::CubicSpline,
             pressure_start: PressureStart::HalfWhereCompressed,
-            pressure_relaxation: 1.0,
+            pressure_relaxation: 0.5,
             viscous_laplacian: ViscousLaplacian::Morris,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,

@@ -108,15 +108,18 @@ fn cross_poiseuille_matches_reference() {
     check_shear_thinning(model, 1.5, 0.02);
 }
 
-/// A slow shear flow stays quiet with [`PressureStart::Cold`]: the Cross channel of
+/// A slow shear flow stays quiet with the default solver: the Cross channel of
 /// [`cross_poiseuille_matches_reference`] at 40 particles across, implicit viscosity at the
-/// default largest step (5 ms), t = 3.5 s. The largest layer error stays within 2.5 % of the
-/// reference maximum (measured 1.80 %) and the cross-stream velocity's RMS within 6e-3 of it
-/// (measured 3.0e-3). With the default warm start the same run reads 4.07 % and 3.1e-2, and
-/// +17.7 % by t = 7 s: the warm start's κ, kept where the start error is positive, feeds noise
-/// that raises the measured shear rate and lowers ν (`docs/quiet_rest.md`, eighth session).
+/// default largest step (5 ms), t = 3.5 s, with either pressure start. The largest layer error
+/// stays within 2.5 % of the reference maximum and the cross-stream velocity's RMS within 6e-3
+/// of it (measured: the warm start 1.80 % and 2.7e-3, the cold start 1.80 % and 2.2e-3).
+/// With the whole Jacobi update in every iteration (`pressure_relaxation` 1) the warm start
+/// read 4.07 % and 3.1e-2, and +17.7 % by t = 7 s: the update amplifies particle-scale
+/// density-error modes, the sliding layers feed them, and the noise raises the measured shear
+/// rate and lowers ν (`docs/quiet_rest.md`, eighth and ninth sessions). The error left is
+/// Morris's Laplacian ([`a_sheared_cross_channel_converges_with_the_corrected_laplacian`]).
 #[test]
-fn a_cold_pressure_start_keeps_a_sheared_cross_channel_quiet() {
+fn the_default_solve_keeps_a_sheared_cross_channel_quiet() {
     let model = CrossModel {
         nu0: 2.0e-6,
         nu_inf: 2.0e-7,
@@ -129,20 +132,25 @@ fn a_cold_pressure_start_keeps_a_sheared_cross_channel_quiet() {
         rheology: model,
         thermal: None,
     };
-    let mut app = channel_app_with(material, L, across, F, |c| {
-        c.viscosity_solver = ViscositySolver::Implicit;
-        c.max_dt = SphConfig::default().max_dt;
-        c.pressure_start = PressureStart::Cold;
-    });
-    run_until(&mut app, 3.5);
-    let (worst, cross) = channel_errors(&app, model, across);
-    println!(
-        "largest layer error {:.2} % of u_max, cross-stream RMS {cross:.2e} of u_max",
-        worst * 100.0
-    );
-    assert!(worst < 0.025, "largest layer error {worst}");
-    assert!(cross < 6.0e-3, "cross-stream RMS {cross} of u_max");
-    assert_clean(&app);
+    for start in [PressureStart::HalfWhereCompressed, PressureStart::Cold] {
+        let mut app = channel_app_with(material, L, across, F, |c| {
+            c.viscosity_solver = ViscositySolver::Implicit;
+            c.max_dt = SphConfig::default().max_dt;
+            c.pressure_start = start;
+        });
+        run_until(&mut app, 3.5);
+        let (worst, cross) = channel_errors(&app, model, across);
+        println!(
+            "{start:?}: largest layer error {:.2} % of u_max, cross-stream RMS {cross:.2e} of u_max",
+            worst * 100.0
+        );
+        assert!(worst < 0.025, "{start:?}: largest layer error {worst}");
+        assert!(
+            cross < 6.0e-3,
+            "{start:?}: cross-stream RMS {cross} of u_max"
+        );
+        assert_clean(&app);
+    }
 }
 
 /// The Cross channel's largest layer error and cross-stream velocity RMS, both relative to the
@@ -167,9 +175,9 @@ fn channel_errors(app: &bevy::prelude::App, model: CrossModel, across: u32) -> (
 }
 
 /// Issue 16 item 6: a sheared Cross channel converges with the resolution and stays steady
-/// over 10 s with the relaxed density solve (`pressure_relaxation` ½), the tensor-corrected
-/// Laplacian and a cold pressure start. The channel and fluid of
-/// [`a_cold_pressure_start_keeps_a_sheared_cross_channel_quiet`], implicit viscosity at the
+/// over 10 s with the tensor-corrected Laplacian and a cold pressure start (and the default
+/// relaxed density solve). The channel and fluid of
+/// [`the_default_solve_keeps_a_sheared_cross_channel_quiet`], implicit viscosity at the
 /// default largest step, at 20 and 40 particles across. At t = 10 s the largest layer error is
 /// within 1.2 % of the reference maximum at 20 across (measured 0.70 %) and smaller at 40
 /// (0.41 %); it moves by less than 0.5 % of u_max between t = 5 and 10 s (measured 0.30 and
@@ -177,7 +185,7 @@ fn channel_errors(app: &bevy::prelude::App, model: CrossModel, across: u32) -> (
 /// Morris's Laplacian the 30-across channel creeps to 2.9 %, with the unrelaxed update it
 /// grows cross-stream noise (3.5e-2 at 10 s), `docs/quiet_rest.md`, ninth session.
 #[test]
-fn a_sheared_cross_channel_converges_with_the_relaxed_solve_and_the_corrected_laplacian() {
+fn a_sheared_cross_channel_converges_with_the_corrected_laplacian() {
     let model = CrossModel {
         nu0: 2.0e-6,
         nu_inf: 2.0e-7,
@@ -195,7 +203,6 @@ fn a_sheared_cross_channel_converges_with_the_relaxed_solve_and_the_corrected_la
             c.viscosity_solver = ViscositySolver::Implicit;
             c.max_dt = SphConfig::default().max_dt;
             c.pressure_start = PressureStart::Cold;
-            c.pressure_relaxation = 0.5;
             c.viscous_laplacian = ViscousLaplacian::TensorCorrected;
         });
         run_until(&mut app, 5.0);

@@ -37,8 +37,9 @@ pub struct SolverInput<'a> {
     pub max_iterations: u32,
     /// Density solve: largest existing compression ρ/ρ0 − 1 one step removes (fraction).
     pub max_correction: f32,
-    /// Relaxation ω of the Jacobi update, δκᵢ = ω·αᵢ·errorᵢ/dt² (density) or /dt
-    /// (divergence); 1 is Bender & Koschier's update.
+    /// Relaxation ω of the iterations that run with the mean error already within
+    /// `tolerance` (for `min_iterations` or `max_tolerance`): their update is ω times the
+    /// Jacobi one. 1: Bender & Koschier's update throughout.
     pub relaxation: f32,
 }
 
@@ -88,14 +89,14 @@ fn density_rate<I: Image>(
     rate
 }
 
-/// v_new = v − dt[Σⱼ V(κᵢ+κⱼ)∇Wᵢⱼ + Σ_k (V_kκᵢ + Vκ_k)∇W_ik], eq. 29 with the wall term
+/// v_new = v − s·dt[Σⱼ V(κᵢ+κⱼ)∇Wᵢⱼ + Σ_k (V_kκᵢ + Vκ_k)∇W_ik] (`scale` s), eq. 29 with the wall term
 /// of [`crate::dfsph::walls`] (κ_k = 0 for samples that are no constraint, and all of them
 /// when `kappa_b` is `None`: Akinci's mirrored term alone).
 fn apply_stiffness<I: Image>(
     img: I,
     inp: &SolverInput<'_>,
-    kappa: &[f32],
-    kappa_b: Option<&[f32]>,
+    (kappa, kappa_b): (&[f32], Option<&[f32]>),
+    scale: f32,
     v: &[Vec3],
     v_new: &mut [Vec3],
 ) {
@@ -127,7 +128,7 @@ fn apply_stiffness<I: Image>(
             }
             None => {}
         }
-        v[i] - inp.dt * dv
+        v[i] - (inp.dt * scale) * dv
     });
 }
 
@@ -279,7 +280,8 @@ where
             if let Some(w) = walls.as_mut() {
                 w.scale(0.5);
             }
-            apply_stiffness(img, inp, kappa, walls.as_ref().map(|w| &*w.kappa), v, v_tmp);
+            let kappas = (&*kappa, walls.as_ref().map(|w| &*w.kappa));
+            apply_stiffness(img, inp, kappas, 1.0, v, v_tmp);
             std::mem::swap(v, v_tmp);
         }
     }
@@ -334,17 +336,27 @@ where
             };
             break;
         }
-        apply_stiffness(img, inp, delta, walls.as_ref().map(|w| &*w.delta), v, v_tmp);
+        // Once the mean error is within the tolerance, the iterations still run (for the
+        // fewest iterations or the worst particle) take ω times the Jacobi update: the full
+        // update overshoots on particle-scale modes of the error (see
+        // `SphConfig::pressure_relaxation`).
+        let omega = if result.avg_error <= inp.tolerance {
+            inp.relaxation
+        } else {
+            1.0
+        };
+        let deltas = (&*delta, walls.as_ref().map(|w| &*w.delta));
+        apply_stiffness(img, inp, deltas, omega, v, v_tmp);
         std::mem::swap(v, v_tmp);
         kappa
             .par_iter_mut()
             .zip(delta.par_iter())
-            .for_each(|(k, d)| *k += d);
+            .for_each(|(k, d)| *k += omega * d);
         if let Some(w) = walls.as_mut() {
             let pairs = w.pairs;
             for s in 0..pairs.len() {
                 let k = pairs.sample(s);
-                w.kappa[k] += w.delta[k];
+                w.kappa[k] += omega * w.delta[k];
             }
         }
         result.iterations += 1;
@@ -420,7 +432,7 @@ fn density_solve<I: Image>(
             density_start_error(inp, i) + dt * density_rate(img, inp, i, nb, v)
         },
         counted: |_: Neighbours<'_>| true,
-        to_kappa: inp.relaxation / (dt * dt),
+        to_kappa: 1.0 / (dt * dt),
         error_scale: 1.0,
         existing: true,
     };
@@ -462,7 +474,7 @@ fn divergence_solve<I: Image>(
     let res = Residual {
         error: |i, nb: Neighbours<'_>, v: &[Vec3]| density_rate(img, inp, i, nb, v),
         counted: |nb: Neighbours<'_>| nb.fluid.len() + nb.boundary.len() >= 20,
-        to_kappa: inp.relaxation / dt,
+        to_kappa: 1.0 / dt,
         error_scale: dt,
         existing: false,
     };

@@ -196,8 +196,8 @@ pub struct SceneSolver {
     /// Where each step's density solve starts ([`crate::SphConfig::pressure_start`]):
     /// `HalfWhereCompressed` (default) or `Cold`.
     pub pressure_start: Option<ScenePressureStart>,
-    /// Relaxation ω of the density solve's update ([`crate::SphConfig::pressure_relaxation`]),
-    /// 0 < ω ≤ 1.
+    /// Relaxation ω of the density solve's iterations within the tolerance
+    /// ([`crate::SphConfig::pressure_relaxation`]), 0 < ω ≤ 1; default 0.5.
     #[serde(deserialize_with = "fraction_opt")]
     pub pressure_relaxation: Option<f32>,
     /// The viscous term's Laplacian ([`crate::SphConfig::viscous_laplacian`]): `Morris`
