@@ -5,7 +5,7 @@
 //! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
 //! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
 //! [--walls] [--wendland] [--depth M] [--settle S]
-//! [--start-tolerance F] [--max-iterations N]`
+//! [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -27,7 +27,9 @@
 //! - `--settle S`: every velocity is halved after each frame of the first S seconds (a damped
 //!   settling of the start), and the figures "after 0.5 s" are taken from S + 0.5 s on;
 //! - `--start-tolerance F`: θ of both solvers for the first 0.25 s (then `--tolerance`'s);
-//! - `--max-iterations N`: both solvers' iteration cap (default 100).
+//! - `--max-iterations N`: both solvers' iteration cap (default 100);
+//! - `--relaxation W`: `SphConfig::pressure_relaxation` (default ½), `--cold`:
+//!   `PressureStart::Cold`.
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's and the centre of mass's largest drift, and the mean
@@ -60,6 +62,8 @@ struct Options {
     settle: f64,
     start_tolerance: Option<f32>,
     max_iterations: u32,
+    relaxation: f32,
+    cold: bool,
 }
 
 fn options() -> Options {
@@ -80,6 +84,8 @@ fn options() -> Options {
         settle: 0.0,
         start_tolerance: None,
         max_iterations: SphConfig::default().max_pressure_iterations,
+        relaxation: SphConfig::default().pressure_relaxation,
+        cold: false,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -99,18 +105,20 @@ fn options() -> Options {
             "--width" => o.width = value(i) as f32,
             "--settle" => o.settle = value(i),
             "--max-iterations" => o.max_iterations = value(i) as u32,
+            "--relaxation" => o.relaxation = value(i) as f32,
             "--start-tolerance" => o.start_tolerance = Some(value(i) as f32),
             "--depth" => o.depth = value(i).min(TANK_HEIGHT as f64) as f32,
             "--tolerance" => o.tolerance = value(i) as f32,
             "--max-error-factor" => o.max_error_factor = value(i) as f32,
             flag @ ("--honey" | "--trace" | "--periodic" | "--layers" | "--walls"
-            | "--wendland") => {
+            | "--wendland" | "--cold") => {
                 let slot = match flag {
                     "--honey" => &mut o.honey,
                     "--trace" => &mut o.trace,
                     "--periodic" => &mut o.periodic,
                     "--walls" => &mut o.walls,
                     "--wendland" => &mut o.wendland,
+                    "--cold" => &mut o.cold,
                     _ => &mut o.layers,
                 };
                 *slot = true;
@@ -119,7 +127,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold]"
                 );
                 std::process::exit(0);
             }
@@ -186,6 +194,12 @@ fn main() {
         wall_constraints: o.walls,
         max_pressure_iterations: o.max_iterations,
         max_divergence_iterations: o.max_iterations,
+        pressure_relaxation: o.relaxation,
+        pressure_start: if o.cold {
+            PressureStart::Cold
+        } else {
+            PressureStart::HalfWhereCompressed
+        },
         kernel: if o.wendland {
             KernelShape::WendlandC2
         } else {

@@ -178,18 +178,19 @@ pub struct SphConfig {
     /// error already within `density_tolerance` (those `min_pressure_iterations` or
     /// `max_error_factor` ask for): their stiffness update (eq. 29's Jacobi step
     /// δκᵢ = αᵢ(ρ*ᵢ/ρ0 − 1)/dt²) is taken ω times. Iterations above the tolerance always take
-    /// the whole update. Default ½ (IISPH's relaxation); 1 is Bender & Koschier's solve.
+    /// the whole update. Default 1 (Bender & Koschier's solve); ½ for slow shear flows.
     ///
-    /// Why: on the particle lattice (cubic B-spline, h = 2Δ) the solve's operator, relative
-    /// to its Jacobi diagonal αᵢ, reaches 2.82 for density-error modes 3–6 Δ long, so the
-    /// whole update amplifies them up to 1.8 times per iteration (Jacobi needs ω·2.82 < 2,
-    /// ω < 0.71; `docs/experiments/jacobi_symbol.py`). In a slow shear flow the sliding
-    /// lattice layers make such errors far below the tolerance, every step's mandatory
+    /// Why ½ there: on the particle lattice (cubic B-spline, h = 2Δ) the solve's operator,
+    /// relative to its Jacobi diagonal αᵢ, reaches 2.82 for density-error modes 3–6 Δ long,
+    /// so the whole update amplifies them up to 1.8 times per iteration (Jacobi needs
+    /// ω·2.82 < 2, ω < 0.71; `docs/experiments/jacobi_symbol.py`). In a slow shear flow the
+    /// sliding lattice layers make such errors far below the tolerance, every step's mandatory
     /// iterations drive them, and the cross-stream noise grows and raises the measured shear
     /// rate of a shear-thinning fluid (a Cross channel ran up to 18 % fast; 0.75 still let it
-    /// grow, ½ keeps it at 1e-3). Costs nothing measurable where the solve has much to do
-    /// (dam break: 4.42 iterations per step against 4.47); `docs/quiet_rest.md`, ninth
-    /// session.
+    /// grow, ½ keeps it at 1e-3). Why not by default: at rest under gravity the warm start
+    /// keeps ½κ and the relaxed mandatory iterations rebuild only part of the rest, so the
+    /// stored pressure runs low; a tank's load read 8.9 % over the weight and a plate's 7.3 %
+    /// under it (`docs/quiet_rest.md`, ninth session).
     pub pressure_relaxation: f32,
     /// The viscous term's discrete Laplacian; default [`ViscousLaplacian::Morris`].
     pub viscous_laplacian: ViscousLaplacian,
@@ -238,7 +239,7 @@ impl Default for SphConfig {
             wall_constraints: false,
             kernel: KernelShape::CubicSpline,
             pressure_start: PressureStart::HalfWhereCompressed,
-            pressure_relaxation: 0.5,
+            pressure_relaxation: 1.0,
             viscous_laplacian: ViscousLaplacian::Morris,
             min_pressure_iterations: 2,
             max_pressure_iterations: 100,

@@ -108,18 +108,19 @@ fn cross_poiseuille_matches_reference() {
     check_shear_thinning(model, 1.5, 0.02);
 }
 
-/// A slow shear flow stays quiet with the default solver: the Cross channel of
-/// [`cross_poiseuille_matches_reference`] at 40 particles across, implicit viscosity at the
-/// default largest step (5 ms), t = 3.5 s, with either pressure start. The largest layer error
+/// A slow shear flow stays quiet with the relaxed density solve (`pressure_relaxation` ½):
+/// the Cross channel of [`cross_poiseuille_matches_reference`] at 40 particles across,
+/// implicit viscosity at the default largest step (5 ms), t = 3.5 s, with either pressure
+/// start. The largest layer error
 /// stays within 2.5 % of the reference maximum and the cross-stream velocity's RMS within 6e-3
 /// of it (measured: the warm start 1.80 % and 2.7e-3, the cold start 1.80 % and 2.2e-3).
-/// With the whole Jacobi update in every iteration (`pressure_relaxation` 1) the warm start
+/// With the whole Jacobi update in every iteration (`pressure_relaxation` 1, the default) the warm start
 /// read 4.07 % and 3.1e-2, and +17.7 % by t = 7 s: the update amplifies particle-scale
 /// density-error modes, the sliding layers feed them, and the noise raises the measured shear
 /// rate and lowers ν (`docs/quiet_rest.md`, eighth and ninth sessions). The error left is
 /// Morris's Laplacian ([`a_sheared_cross_channel_converges_with_the_corrected_laplacian`]).
 #[test]
-fn the_default_solve_keeps_a_sheared_cross_channel_quiet() {
+fn the_relaxed_solve_keeps_a_sheared_cross_channel_quiet() {
     let model = CrossModel {
         nu0: 2.0e-6,
         nu_inf: 2.0e-7,
@@ -137,6 +138,7 @@ fn the_default_solve_keeps_a_sheared_cross_channel_quiet() {
             c.viscosity_solver = ViscositySolver::Implicit;
             c.max_dt = SphConfig::default().max_dt;
             c.pressure_start = start;
+            c.pressure_relaxation = 0.5;
         });
         run_until(&mut app, 3.5);
         let (worst, cross) = channel_errors(&app, model, across);
@@ -175,9 +177,9 @@ fn channel_errors(app: &bevy::prelude::App, model: CrossModel, across: u32) -> (
 }
 
 /// Issue 16 item 6: a sheared Cross channel converges with the resolution and stays steady
-/// over 10 s with the tensor-corrected Laplacian and a cold pressure start (and the default
-/// relaxed density solve). The channel and fluid of
-/// [`the_default_solve_keeps_a_sheared_cross_channel_quiet`], implicit viscosity at the
+/// over 10 s with the tensor-corrected Laplacian, a cold pressure start and the relaxed
+/// density solve (`pressure_relaxation` ½). The channel and fluid of
+/// [`the_relaxed_solve_keeps_a_sheared_cross_channel_quiet`], implicit viscosity at the
 /// default largest step, at 20 and 40 particles across. At t = 10 s the largest layer error is
 /// within 1.2 % of the reference maximum at 20 across (measured 0.70 %) and smaller at 40
 /// (0.41 %); it moves by less than 0.5 % of u_max between t = 5 and 10 s (measured 0.30 and
@@ -203,6 +205,7 @@ fn a_sheared_cross_channel_converges_with_the_corrected_laplacian() {
             c.viscosity_solver = ViscositySolver::Implicit;
             c.max_dt = SphConfig::default().max_dt;
             c.pressure_start = PressureStart::Cold;
+            c.pressure_relaxation = 0.5;
             c.viscous_laplacian = ViscousLaplacian::TensorCorrected;
         });
         run_until(&mut app, 5.0);

@@ -471,8 +471,8 @@ fn a_scene_chooses_its_kernel() {
     );
     let relaxation =
         |solver: &str| SceneFile::parse(&text(solver)).map(|s| s.config(None).pressure_relaxation);
-    assert_eq!(relaxation("").unwrap(), 0.5);
-    assert_eq!(relaxation("pressure_relaxation: 1.0").unwrap(), 1.0);
+    assert_eq!(relaxation("").unwrap(), 1.0);
+    assert_eq!(relaxation("pressure_relaxation: 0.5").unwrap(), 0.5);
     let e = relaxation("pressure_relaxation: 0.0")
         .unwrap_err()
         .to_string();

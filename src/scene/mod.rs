@@ -197,7 +197,7 @@ pub struct SceneSolver {
     /// `HalfWhereCompressed` (default) or `Cold`.
     pub pressure_start: Option<ScenePressureStart>,
     /// Relaxation ω of the density solve's iterations within the tolerance
-    /// ([`crate::SphConfig::pressure_relaxation`]), 0 < ω ≤ 1; default 0.5.
+    /// ([`crate::SphConfig::pressure_relaxation`]), 0 < ω ≤ 1; default 1.
     #[serde(deserialize_with = "fraction_opt")]
     pub pressure_relaxation: Option<f32>,
     /// The viscous term's Laplacian ([`crate::SphConfig::viscous_laplacian`]): `Morris`
