@@ -76,6 +76,9 @@ pub fn laplacian_correction(
 #[derive(Default)]
 struct FourthMoments([f32; 21]);
 
+// Dense 6 × 6 algebra reads best with indices; the negated comparisons are meant to be true
+// for NaN (a NaN moment or pivot keeps Morris's form).
+#[allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 impl FourthMoments {
     #[inline(always)]
     fn add(&mut self, d: Vec3, phi: f32) {
