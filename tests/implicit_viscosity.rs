@@ -114,17 +114,8 @@ fn implicit_poiseuille_at_large_steps_reaches_steady_state() {
 /// profile within 2 % of the 1D reference maximum at t = 1.5 s.
 #[test]
 fn implicit_cross_poiseuille_matches_reference() {
-    let model = CrossModel {
-        nu0: 2.0e-6,
-        nu_inf: 2.0e-7,
-        i: 10.0,
-        n: 0.5,
-    };
-    let material = FluidMaterial {
-        rest_density: 1000.0,
-        rheology: model,
-        thermal: None,
-    };
+    let model = SUITE_CROSS;
+    let material = suite_cross_material();
     let mut app = channel_app_with(material, L, ACROSS, F, |c| {
         c.viscosity_solver = ViscositySolver::Implicit
     });

@@ -99,12 +99,7 @@ fn power_law_poiseuille_matches_reference() {
 /// of the reference maximum at t = 1.5 s.
 #[test]
 fn cross_poiseuille_matches_reference() {
-    let model = CrossModel {
-        nu0: 2.0e-6,
-        nu_inf: 2.0e-7,
-        i: 10.0,
-        n: 0.5,
-    };
+    let model = SUITE_CROSS;
     check_shear_thinning(model, 1.5, 0.02);
 }
 
@@ -121,18 +116,9 @@ fn cross_poiseuille_matches_reference() {
 /// Morris's Laplacian ([`a_sheared_cross_channel_converges_with_the_corrected_laplacian`]).
 #[test]
 fn the_relaxed_solve_keeps_a_sheared_cross_channel_quiet() {
-    let model = CrossModel {
-        nu0: 2.0e-6,
-        nu_inf: 2.0e-7,
-        i: 10.0,
-        n: 0.5,
-    };
+    let model = SUITE_CROSS;
     let across = 40;
-    let material = FluidMaterial {
-        rest_density: 1000.0,
-        rheology: model,
-        thermal: None,
-    };
+    let material = suite_cross_material();
     for start in [PressureStart::HalfWhereCompressed, PressureStart::Cold] {
         let mut app = channel_app_with(material, L, across, F, |c| {
             c.viscosity_solver = ViscositySolver::Implicit;
@@ -188,17 +174,8 @@ fn channel_errors(app: &bevy::prelude::App, model: CrossModel, across: u32) -> (
 /// grows cross-stream noise (3.5e-2 at 10 s), `docs/quiet_rest.md`, ninth session.
 #[test]
 fn a_sheared_cross_channel_converges_with_the_corrected_laplacian() {
-    let model = CrossModel {
-        nu0: 2.0e-6,
-        nu_inf: 2.0e-7,
-        i: 10.0,
-        n: 0.5,
-    };
-    let material = FluidMaterial {
-        rest_density: 1000.0,
-        rheology: model,
-        thermal: None,
-    };
+    let model = SUITE_CROSS;
+    let material = suite_cross_material();
     let mut at_end = Vec::new();
     for across in [20, 40] {
         let mut app = channel_app_with(material, L, across, F, |c| {

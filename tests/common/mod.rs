@@ -10,6 +10,23 @@ pub use bevy_viscous_sph::testing::{
     FRAME, headless_app as build_app, headless_app_with_rapier as build_app_with_rapier,
 };
 
+/// The channel suite's Cross fluid: ν0 = 2e-6, ν∞ = 2e-7 m²/s, I = 10 s, n = 0.5.
+pub const SUITE_CROSS: CrossModel = CrossModel {
+    nu0: 2.0e-6,
+    nu_inf: 2.0e-7,
+    i: 10.0,
+    n: 0.5,
+};
+
+/// [`SUITE_CROSS`] at ρ0 = 1000 kg/m³, without a thermal model.
+pub fn suite_cross_material() -> FluidMaterial {
+    FluidMaterial {
+        rest_density: 1000.0,
+        rheology: SUITE_CROSS,
+        thermal: None,
+    }
+}
+
 /// Updates until the fluid has simulated at least `seconds` in total
 /// ([`bevy_viscous_sph::testing::run_until`]); panics if it stops advancing.
 pub fn run_until(app: &mut App, seconds: f64) {
