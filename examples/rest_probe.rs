@@ -5,7 +5,7 @@
 //! `cargo run --release --example rest_probe -- [--spacing M] [--dt S] [--seconds S]
 //! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
 //! [--walls] [--wendland] [--depth M] [--settle S]
-//! [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold]`
+//! [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -29,7 +29,7 @@
 //! - `--start-tolerance F`: θ of both solvers for the first 0.25 s (then `--tolerance`'s);
 //! - `--max-iterations N`: both solvers' iteration cap (default 100);
 //! - `--relaxation W`: `SphConfig::pressure_relaxation` (default ½), `--cold`:
-//!   `PressureStart::Cold`.
+//!   `PressureStart::Cold`, `--force-balance`: `PressureStart::ForceBalance`.
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's and the centre of mass's largest drift, and the mean
@@ -64,6 +64,7 @@ struct Options {
     max_iterations: u32,
     relaxation: f32,
     cold: bool,
+    force_balance: bool,
 }
 
 fn options() -> Options {
@@ -86,6 +87,7 @@ fn options() -> Options {
         max_iterations: SphConfig::default().max_pressure_iterations,
         relaxation: SphConfig::default().pressure_relaxation,
         cold: false,
+        force_balance: false,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -111,7 +113,7 @@ fn options() -> Options {
             "--tolerance" => o.tolerance = value(i) as f32,
             "--max-error-factor" => o.max_error_factor = value(i) as f32,
             flag @ ("--honey" | "--trace" | "--periodic" | "--layers" | "--walls"
-            | "--wendland" | "--cold") => {
+            | "--wendland" | "--cold" | "--force-balance") => {
                 let slot = match flag {
                     "--honey" => &mut o.honey,
                     "--trace" => &mut o.trace,
@@ -119,6 +121,7 @@ fn options() -> Options {
                     "--walls" => &mut o.walls,
                     "--wendland" => &mut o.wendland,
                     "--cold" => &mut o.cold,
+                    "--force-balance" => &mut o.force_balance,
                     _ => &mut o.layers,
                 };
                 *slot = true;
@@ -127,7 +130,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance]"
                 );
                 std::process::exit(0);
             }
@@ -197,6 +200,8 @@ fn main() {
         pressure_relaxation: o.relaxation,
         pressure_start: if o.cold {
             PressureStart::Cold
+        } else if o.force_balance {
+            PressureStart::ForceBalance
         } else {
             PressureStart::HalfWhereCompressed
         },

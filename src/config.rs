@@ -76,6 +76,15 @@ pub enum PressureStart {
     /// slide, and with it the measured shear rate of a Cross fluid. Costs more iterations where
     /// the pressure is large (see `docs/quiet_rest.md`, eighth session, for both).
     Cold,
+    /// Starts from the stiffness κᶠ that balances the non-pressure forces (gravity,
+    /// viscosity: in a resting liquid the hydrostatic pressure), carried whole from step to
+    /// step, and solves only what is left, the existing compression and divergence, from zero.
+    /// κᶠ is refined once per step by a relaxed, projected Jacobi step of its own system
+    /// (the forces and κᶠ together compress nothing) that reuses the solve's first sweep, so
+    /// it costs no extra sweep. Unlike a warm start of the whole κ it carries nothing that
+    /// removed last step's compression, which would act again (the density error would be
+    /// integrated), and κᶠ does not depend on the time step.
+    ForceBalance,
 }
 
 /// The discrete Laplacian of the viscous term (eq. 11's ∇·(μ∇v) part).

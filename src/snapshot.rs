@@ -161,6 +161,13 @@ pub struct FluidSnapshot {
     /// κ_k of the wall constraints per boundary sample (empty without them).
     #[serde(default)]
     wall_kappa: Vec<f32>,
+    /// The carried force-balance stiffness per particle ([`crate::PressureStart::ForceBalance`];
+    /// empty: zero).
+    #[serde(default)]
+    kappa_force: Vec<f32>,
+    /// The same per boundary sample of the wall constraints (empty: zero).
+    #[serde(default)]
+    wall_kappa_force: Vec<f32>,
 }
 
 fn arrays(v: &[Vec3]) -> Vec<[f32; 3]> {
@@ -207,6 +214,8 @@ impl FluidSnapshot {
             wall_grip: p.wall_grip.clone(),
             viscous_change: arrays(&p.viscous_change),
             wall_kappa: state.walls.stiffness().to_vec(),
+            kappa_force: p.kappa_force.clone(),
+            wall_kappa_force: state.walls.force_stiffness().to_vec(),
         })
     }
 
@@ -248,7 +257,10 @@ impl FluidSnapshot {
             ("wall_grip", self.wall_grip.len()),
             ("viscous_change", self.viscous_change.len()),
         ];
-        for (field, found) in lengths {
+        // Older snapshots have no carried force-balance stiffness: empty reads as zero.
+        let optional = [("kappa_force", self.kappa_force.len())];
+        let optional = optional.into_iter().filter(|(_, found)| *found != 0);
+        for (field, found) in lengths.into_iter().chain(optional) {
             if found != n {
                 return Err(SnapshotError::Length {
                     field,
@@ -296,6 +308,8 @@ impl FluidSnapshot {
             ("kappa_v", &self.kappa_v),
             ("wall_grip", &self.wall_grip),
             ("wall_kappa", &self.wall_kappa),
+            ("kappa_force", &self.kappa_force),
+            ("wall_kappa_force", &self.wall_kappa_force),
         ];
         for (field, values) in floats {
             if let Some(index) = values.iter().position(|v| !v.is_finite()) {
@@ -361,6 +375,11 @@ impl FluidSnapshot {
                 factor: vec![0.0; n],
                 kappa: self.kappa.clone(),
                 kappa_v: self.kappa_v.clone(),
+                kappa_force: if self.kappa_force.is_empty() {
+                    vec![0.0; n]
+                } else {
+                    self.kappa_force.clone()
+                },
                 wall_grip: self.wall_grip.clone(),
                 scratch: vec![0.0; n],
                 accel: vec![Vec3::ZERO; n],
@@ -377,6 +396,9 @@ impl FluidSnapshot {
             state.max_speed = self.max_speed;
             state.steps_since_sort = self.steps_since_sort;
             state.walls.restore_stiffness(self.wall_kappa.clone());
+            state
+                .walls
+                .restore_force_stiffness(self.wall_kappa_force.clone());
         }
         {
             let mut diag = world.resource_mut::<SphDiagnostics>();

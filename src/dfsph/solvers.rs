@@ -145,7 +145,20 @@ pub enum Start<'a> {
     /// the start: SPlisHSPlasH's warm start (which keeps ½κ where the start error, found by
     /// a sweep, is positive) without that sweep. Wall constraints keep ½κ_k.
     WarmWhere(&'a [f32]),
+    /// The density solve starts from the carried force-balance stiffness κᶠ
+    /// ([`SolverBuffers::force`], and the wall constraints' own), whole and everywhere, and
+    /// refines κᶠ by one projected Jacobi step from the solve's first sweep. The slice holds
+    /// each particle's density rate before the step's non-pressure forces (1/s): what the
+    /// first sweep's rate less it leaves is the compression the non-pressure forces and κᶠ
+    /// together cause per unit time ([`crate::PressureStart::ForceBalance`]).
+    ForceBalance(&'a [f32]),
 }
+
+/// Relaxation of the force-balance update of [`Start::ForceBalance`]: the Jacobi step of the
+/// density solve's operator overshoots on modes 3–6 spacings long (its symbol relative to the
+/// diagonal reaches 2.82 on the cubic lattice, `docs/experiments/jacobi_symbol.py`), so a
+/// stiffness that is iterated across steps without a restart needs ω < 2/2.82.
+pub const FORCE_BALANCE_RELAXATION: f32 = 0.5;
 
 /// Per-particle buffers of a solve: the stiffness κ (kept between steps for a warm start),
 /// its increment, the raw errors (in: the start errors for [`Start::ColdGiven`]; out: the
@@ -164,6 +177,9 @@ pub struct SolverBuffers<'a> {
     pub walls: Option<WallSolve<'a>>,
     /// Per active wall sample: the increment of the iteration (scratch).
     pub wall_scratch: &'a mut Vec<f32>,
+    /// The carried force-balance stiffness κᶠ per particle (m²/s²), read and refined by
+    /// [`Start::ForceBalance`]; `None` with the other starts.
+    pub force: Option<&'a mut [f32]>,
 }
 
 /// What a solve drives to zero: `error(i, nb, v)` gives a particle's raw error and
@@ -256,6 +272,7 @@ where
         v_tmp,
         mut walls,
         wall_scratch,
+        mut force,
     } = buf;
     let n = v.len();
     assert!(kappa.len() == n && delta.len() == n && errors.len() == n);
@@ -284,7 +301,28 @@ where
             apply_stiffness(img, inp, kappas, 1.0, v, v_tmp);
             std::mem::swap(v, v_tmp);
         }
+        Start::ForceBalance(start_rate) => {
+            assert_eq!(start_rate.len(), n, "one start rate per particle");
+            let carried = force
+                .as_deref()
+                .expect("a force-balance start needs the carried stiffness");
+            assert_eq!(carried.len(), n, "one carried stiffness per particle");
+            kappa.copy_from_slice(carried);
+            if let Some(w) = walls.as_mut() {
+                for s in 0..w.pairs.len() {
+                    let k = w.pairs.sample(s);
+                    w.kappa[k] = w.force[k];
+                }
+            }
+            let kappas = (&*kappa, walls.as_ref().map(|w| &*w.kappa));
+            apply_stiffness(img, inp, kappas, 1.0, v, v_tmp);
+            std::mem::swap(v, v_tmp);
+        }
     }
+    let mut refine = match start {
+        Start::ForceBalance(start_rate) => Some(start_rate),
+        _ => None,
+    };
     let mut result = SolverResult::default();
     loop {
         let increment = |i: usize, nb: Neighbours<'_>, e: f32| {
@@ -317,6 +355,9 @@ where
             max = max.max(wm);
             count += wc;
             wall_uncapped = uncapped;
+        }
+        if let (Some(start_rate), Some(carried)) = (refine.take(), force.as_deref_mut()) {
+            refine_force_balance(inp, (start_rate, &*errors), v, carried, walls.as_mut());
         }
         result.avg_error = if count > 0 {
             (sum / count as f64) as f32
@@ -362,6 +403,42 @@ where
         result.iterations += 1;
     }
     result
+}
+
+/// One projected Jacobi step, relaxed by [`FORCE_BALANCE_RELAXATION`], of the carried
+/// force-balance stiffness κᶠ (`carried`, and the wall constraints' `force`) on the system
+/// "the non-pressure forces together with κᶠ compress nothing":
+/// κᶠᵢ ← max(κᶠᵢ + ω αᵢ rᵢ, 0), rᵢ = (Dρᵢ/Dt/ρ0 at `v` − the start rate)/dt (1/s²).
+/// `v` is the velocity of the solve's first sweep (start velocities plus dt times the
+/// non-pressure forces and κᶠ's push) and `errors` that sweep's raw errors, whose rate part
+/// is recovered by removing the existing compression. Wall samples use their inverse
+/// diagonal 1/S_k and the rates recorded before the forces.
+fn refine_force_balance(
+    inp: &SolverInput<'_>,
+    (start_rate, errors): (&[f32], &[f32]),
+    v: &[Vec3],
+    carried: &mut [f32],
+    walls: Option<&mut WallSolve<'_>>,
+) {
+    let (dt, omega) = (inp.dt, FORCE_BALANCE_RELAXATION);
+    carried.par_iter_mut().enumerate().for_each(|(i, k)| {
+        let rate = (errors[i] - density_start_error(inp, i)) / dt;
+        let r = (rate - start_rate[i]) / dt;
+        *k = (*k + omega * inp.factor[i] * r).max(0.0);
+    });
+    if let Some(w) = walls {
+        let pairs = w.pairs;
+        let vol = inp.geo.fluid_volume;
+        for s in 0..pairs.len() {
+            let k = pairs.sample(s);
+            if !pairs.takes_part(s) {
+                w.force[k] = 0.0;
+                continue;
+            }
+            let r = (pairs.rate(s, v, inp.vb[k], vol) - w.start_rate[k]) / dt;
+            w.force[k] = (w.force[k] + omega * r / pairs.diag(s)).max(0.0);
+        }
+    }
 }
 
 /// The density solve's final (mean, max) error with the whole existing compression: each

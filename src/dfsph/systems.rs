@@ -64,7 +64,9 @@ pub fn pressure_pass(
             Start::WarmWhere(&st.density_gate)
         }
         PressureStart::Cold => Start::Cold,
+        PressureStart::ForceBalance => Start::ForceBalance(&st.start_rate),
     };
+    let force_balance = matches!(config.pressure_start, PressureStart::ForceBalance);
     let walls = (config.wall_constraints && st.walls.any()).then(|| st.walls.density_solve());
     let with_walls = walls.is_some();
     let r = solve_density(
@@ -78,6 +80,7 @@ pub fn pressure_pass(
             v_tmp: &mut st.v_tmp,
             walls,
             wall_scratch: &mut st.wall_scratch,
+            force: force_balance.then_some(&mut p.kappa_force[..]),
         },
     );
     if with_walls {
@@ -145,6 +148,8 @@ pub fn divergence_pass(
     mut diag: ResMut<SphDiagnostics>,
 ) {
     if !config.divergence_solver {
+        let st = &mut *state;
+        record_wall_start_rates(&config, &particles.velocity, &boundary, st);
         return;
     }
     let t0 = Instant::now();
@@ -186,10 +191,29 @@ pub fn divergence_pass(
             v_tmp: &mut st.v_tmp,
             walls: (config.wall_constraints && st.walls.any()).then(|| st.walls.divergence_solve()),
             wall_scratch: &mut st.wall_scratch,
+            force: None,
         },
     );
+    record_wall_start_rates(&config, &p.velocity, &boundary, st);
     st.pending.divergence_iterations = r.iterations;
     debug_assert_finite("divergence solve", "velocity", &p.velocity);
     diag.seconds.divergence_solve += t0.elapsed().as_secs_f64();
     diag.passes.divergence_solve += 1;
+}
+
+/// With [`PressureStart::ForceBalance`] and wall constraints: each constraint sample's density
+/// rate at the velocities the non-pressure forces start from, for the force-balance update.
+fn record_wall_start_rates(
+    config: &SphConfig,
+    v: &[Vec3],
+    boundary: &BoundarySamples,
+    st: &mut SolverState,
+) {
+    if config.pressure_start == PressureStart::ForceBalance
+        && config.wall_constraints
+        && st.walls.any()
+    {
+        let vol = st.geometry().fluid_volume;
+        st.walls.record_start_rates(v, &boundary.velocity, vol);
+    }
 }

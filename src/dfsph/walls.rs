@@ -49,6 +49,12 @@ pub struct WallConstraints {
     pub(crate) kappa_v: Vec<f32>,
     /// Per sample: the increment of the current iteration; 0 outside the active set.
     pub(crate) delta: Vec<f32>,
+    /// Per sample: the carried force-balance stiffness of
+    /// [`crate::PressureStart::ForceBalance`] (m²/s²); 0 outside the active set.
+    pub(crate) kappa_force: Vec<f32>,
+    /// Per sample: Dρ_k/Dt/ρ0 at the velocities before the step's non-pressure forces (1/s),
+    /// recorded by [`Self::record_start_rates`] for the force-balance update.
+    pub(crate) start_rate: Vec<f32>,
     /// Samples with fluid in their support this step (sample indices), and last step's.
     active: Vec<u32>,
     last_active: Vec<u32>,
@@ -65,6 +71,8 @@ pub struct WallConstraints {
     count: Vec<u32>,
     /// κ_k of a restored snapshot, applied once the layout is computed.
     restored: Option<Vec<f32>>,
+    /// The carried force-balance κ_k of a restored snapshot, likewise.
+    restored_force: Option<Vec<f32>>,
 }
 
 /// What a solve needs of the wall constraints: the pairs (read-only) and the stiffnesses of
@@ -75,6 +83,10 @@ pub struct WallSolve<'a> {
     pub(crate) kappa: &'a mut [f32],
     /// Increment per sample.
     pub(crate) delta: &'a mut [f32],
+    /// The carried force-balance κ_k per sample (m²/s², [`crate::PressureStart::ForceBalance`]).
+    pub(crate) force: &'a mut [f32],
+    /// Dρ_k/Dt/ρ0 per sample before the step's non-pressure forces (1/s).
+    pub(crate) start_rate: &'a [f32],
 }
 
 /// The active samples of a step and their fluid neighbours.
@@ -110,6 +122,40 @@ impl WallConstraints {
     /// the sample count matches, ignored otherwise.
     pub fn restore_stiffness(&mut self, kappa: Vec<f32>) {
         self.restored = Some(kappa);
+    }
+
+    /// The carried force-balance κ_k per sample ([`crate::PressureStart::ForceBalance`];
+    /// empty before the first step with constraints).
+    pub fn force_stiffness(&self) -> &[f32] {
+        &self.kappa_force
+    }
+
+    /// Sets the carried force-balance κ_k per sample from a snapshot, as
+    /// [`Self::restore_stiffness`].
+    pub fn restore_force_stiffness(&mut self, kappa: Vec<f32>) {
+        self.restored_force = Some(kappa);
+    }
+
+    /// Records each active sample's density rate at the fluid velocities `v` (the samples'
+    /// own `vb`, fluid volume `vol`): the rates before the step's non-pressure forces, which
+    /// the force-balance update of [`crate::PressureStart::ForceBalance`] subtracts.
+    pub fn record_start_rates(&mut self, v: &[Vec3], vb: &[Vec3], vol: f32) {
+        let pairs = WallPairs {
+            active: &self.active,
+            excess: &self.excess,
+            diag: &self.diag,
+            offset: &self.offset,
+            fluid: &self.fluid,
+            grad: &self.grad,
+        };
+        for s in 0..pairs.len() {
+            let k = pairs.sample(s);
+            self.start_rate[k] = if pairs.takes_part(s) {
+                pairs.rate(s, v, vb[k], vol)
+            } else {
+                0.0
+            };
+        }
     }
 
     /// Each active sample's existing density error ρ_k/ρ0 − 1 of this step (sample index,
@@ -175,7 +221,13 @@ impl WallConstraints {
                 *share = (1.0 - psi) as f32;
             });
         self.constraints = self.share.iter().filter(|s| !s.is_nan()).count();
-        for v in [&mut self.kappa, &mut self.kappa_v, &mut self.delta] {
+        for v in [
+            &mut self.kappa,
+            &mut self.kappa_v,
+            &mut self.delta,
+            &mut self.kappa_force,
+            &mut self.start_rate,
+        ] {
             v.clear();
             v.resize(n, 0.0);
         }
@@ -188,6 +240,11 @@ impl WallConstraints {
 
     /// A restored κ_k, if its length fits; the samples holding one count as last step's set.
     fn apply_restored(&mut self) {
+        if let Some(force) = self.restored_force.take()
+            && force.len() == self.kappa_force.len()
+        {
+            self.kappa_force = force;
+        }
         let Some(kappa) = self.restored.take() else {
             return;
         };
@@ -274,6 +331,7 @@ impl WallConstraints {
                 self.kappa[b as usize] = 0.0;
                 self.kappa_v[b as usize] = 0.0;
                 self.delta[b as usize] = 0.0;
+                self.kappa_force[b as usize] = 0.0;
             }
         }
         for (s, &b) in self.active.iter().enumerate() {
@@ -282,6 +340,7 @@ impl WallConstraints {
                 self.diag[s] = 0.0;
                 self.kappa[b as usize] = 0.0;
                 self.kappa_v[b as usize] = 0.0;
+                self.kappa_force[b as usize] = 0.0;
             }
         }
     }
@@ -313,6 +372,8 @@ impl WallConstraints {
             },
             kappa,
             delta: &mut self.delta,
+            force: &mut self.kappa_force,
+            start_rate: &self.start_rate,
         }
     }
 }

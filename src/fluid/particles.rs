@@ -44,6 +44,9 @@ pub struct FluidParticles {
     pub(crate) kappa: Vec<f32>,
     /// Divergence-solver stiffness κᵛᵢ (m²/s²), kept for the warm start.
     pub(crate) kappa_v: Vec<f32>,
+    /// The part of κᵢ that balances the non-pressure forces (m²/s²), carried whole from step to
+    /// step by [`crate::PressureStart::ForceBalance`]; zero with the other starts.
+    pub(crate) kappa_force: Vec<f32>,
     /// Grip on Coulomb-friction walls (1: held by static friction, 0: sliding), see
     /// [`crate::non_pressure::viscosity::WallGrip`].
     pub(crate) wall_grip: Vec<f32>,
@@ -144,6 +147,7 @@ impl FluidParticles {
         self.factor.clear();
         self.kappa.clear();
         self.kappa_v.clear();
+        self.kappa_force.clear();
         self.wall_grip.clear();
         self.scratch.clear();
         self.accel.clear();
@@ -274,6 +278,7 @@ impl FluidParticles {
         self.factor.push(0.0);
         self.kappa.push(0.0);
         self.kappa_v.push(0.0);
+        self.kappa_force.push(0.0);
         self.wall_grip.push(1.0);
         self.scratch.push(0.0);
         self.accel.push(Vec3::ZERO);
@@ -299,6 +304,7 @@ impl FluidParticles {
         apply(&mut self.factor, perm, &mut tmp.f);
         apply(&mut self.kappa, perm, &mut tmp.f);
         apply(&mut self.kappa_v, perm, &mut tmp.f);
+        apply(&mut self.kappa_force, perm, &mut tmp.f);
         apply(&mut self.wall_grip, perm, &mut tmp.f);
         apply(&mut self.viscous_change, perm, &mut tmp.v3);
         apply(&mut self.material, perm, &mut tmp.u);
@@ -382,6 +388,7 @@ impl FluidParticles {
         filt(&mut self.factor, keep);
         filt(&mut self.kappa, keep);
         filt(&mut self.kappa_v, keep);
+        filt(&mut self.kappa_force, keep);
         filt(&mut self.wall_grip, keep);
         filt(&mut self.viscous_change, keep);
         filt(&mut self.scratch, keep);
@@ -443,13 +450,14 @@ mod tests {
                 p.factor.len(),
                 p.kappa.len(),
                 p.kappa_v.len(),
+                p.kappa_force.len(),
                 p.wall_grip.len(),
                 p.scratch.len(),
                 p.accel.len(),
                 p.viscous_change.len(),
             ]
         };
-        assert_eq!(lengths(&p), [2; 15]);
+        assert_eq!(lengths(&p), [2; 16]);
         assert_eq!(p.densities()[1], 1000.0);
         assert_eq!(p.temperatures()[0], DEFAULT_TEMPERATURE);
         p.velocities_mut()[1] = Vec3::Z;
@@ -459,7 +467,7 @@ mod tests {
         assert_eq!(p.positions()[0], Vec3::splat(0.5));
         assert_eq!(p.temperatures()[1], 300.0);
         p.clear();
-        assert_eq!(lengths(&p), [0; 15]);
+        assert_eq!(lengths(&p), [0; 16]);
         assert_eq!(p.materials().len(), 1, "materials stay registered");
     }
 }

@@ -126,6 +126,7 @@ pub fn relax_overlaps(
                 v_tmp: &mut tmp,
                 walls: None,
                 wall_scratch: &mut Vec::new(),
+                force: None,
             },
         );
         // No move brings a particle nearer than Δ/2 to a static wall's surface: the pressure
@@ -163,6 +164,7 @@ pub fn relax_overlaps(
     // The solver's own state starts clean.
     particles.kappa.fill(0.0);
     particles.kappa_v.fill(0.0);
+    particles.kappa_force.fill(0.0);
     particles.viscous_change.fill(Vec3::ZERO);
     state.steps_since_sort = 0;
     out

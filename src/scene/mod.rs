@@ -92,6 +92,8 @@ pub enum ScenePressureStart {
     HalfWhereCompressed,
     /// Zero stiffness at every step's start.
     Cold,
+    /// The carried stiffness that balances the non-pressure forces.
+    ForceBalance,
 }
 
 impl From<ScenePressureStart> for crate::PressureStart {
@@ -99,6 +101,7 @@ impl From<ScenePressureStart> for crate::PressureStart {
         match s {
             ScenePressureStart::HalfWhereCompressed => Self::HalfWhereCompressed,
             ScenePressureStart::Cold => Self::Cold,
+            ScenePressureStart::ForceBalance => Self::ForceBalance,
         }
     }
 }
