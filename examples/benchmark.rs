@@ -70,6 +70,12 @@ fn run_ours(spacing: f32, seconds: f64, bodies: bool) -> Row {
     {
         config.density_tolerance = t;
     }
+    // BENCH_PRESSURE_START=cold|force-balance measures another start of the density solve.
+    match std::env::var("BENCH_PRESSURE_START").as_deref() {
+        Ok("cold") => config.pressure_start = PressureStart::Cold,
+        Ok("force-balance") => config.pressure_start = PressureStart::ForceBalance,
+        _ => {}
+    }
     let mut app = common::headless_app(config);
     app.world_mut().spawn(boundary);
     app.world_mut().spawn(column);

@@ -349,3 +349,91 @@ fn the_reported_pressure_is_hydrostatic_at_the_cfl_step_and_at_a_fixed_step() {
         assert!(high.abs() <= 0.08, "{case}: p(0.7) {:+.2} %", high * 100.0);
     }
 }
+
+/// Water (ν = 1e-6 m²/s) 1 m deep at rest in the closed 1 × 1.5 × 1 m tank of lattice walls
+/// (periodic along x and z when `periodic`: a floor and a lid only), wall constraints on,
+/// Wendland C2, the CFL step (`max_dt` 1 s), density solve started as `start`, for `seconds`:
+/// the largest median speed of a frame and the largest speed after 0.5 s (m/s), the tank's
+/// load against the weight, and the centre of mass's largest drift (m).
+fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) -> [f32; 4] {
+    let tank = Vec3::new(1.0, 1.5, 1.0);
+    let config = SphConfig {
+        spacing: dx,
+        domain: Domain::new(Vec3::ZERO, tank).with_periodic(periodic, false, periodic),
+        max_dt: 1.0,
+        max_substeps: 100_000,
+        wall_constraints: true,
+        kernel: KernelShape::WendlandC2,
+        pressure_start: start,
+        ..default()
+    };
+    let volume = config.particle_volume();
+    let (mut app, walls) = water_tank(config, tank, 1.0);
+    let centre = |p: &FluidParticles| mean_height(p) as f32;
+    let centre0 = centre(&particles(&app));
+    let (mut max_median, mut max_speed, mut load, mut frames, mut drift) =
+        (0.0f32, 0.0f32, 0.0f32, 0, 0.0f32);
+    while diagnostics(&app).simulated_seconds < seconds - 1e-9 {
+        app.update();
+        if diagnostics(&app).simulated_seconds < 0.5 {
+            continue;
+        }
+        let p = particles(&app);
+        let (median, largest) = median_and_largest_speed(&p);
+        max_median = max_median.max(median);
+        max_speed = max_speed.max(largest);
+        drift = drift.max((centre(&p) - centre0).abs());
+        load += -app.world().get::<FluidForces>(walls).unwrap().force.y;
+        frames += 1;
+    }
+    let weight = particles(&app).len() as f32 * volume * 1000.0 * 9.81;
+    assert_clean(&app);
+    [
+        max_median,
+        max_speed,
+        (load / frames as f32 - weight) / weight,
+        drift,
+    ]
+}
+
+/// Issue 16, cause E (`docs/quiet_rest.md`, tenth session): with the ½ warm start each step
+/// rebuilds half of the hydrostatic pressure in two or three iterations, and the water falls
+/// until its compression carries the rest, which rings undamped. With
+/// `PressureStart::ForceBalance` the pressure that balances gravity is carried whole (and
+/// settled when the block is added), so rest is a fixed point of the step. Measured (Δ = 0.1 m,
+/// CFL step, 3 s, after 0.5 s): median 1.71 mm/s and largest 12.8 mm/s against 33.9 and
+/// 307 mm/s with the ½ warm start; a floor only (periodic along x and z) 0.01 and
+/// 0.05 mm/s; Δ = 0.05 m 0.61 and 6.0 mm/s. The loads are the weight within 0.01 %.
+/// Asserted: at Δ = 0.1 m median ≤ 3 mm/s and largest ≤ 25 mm/s against a median ≥ 15 mm/s
+/// with the ½ warm start; the floor only ≤ 0.1 and 1 mm/s; Δ = 0.05 m ≤ 1 and 10 mm/s (issue
+/// 16 item 1's bounds); loads within 0.5 %, the centre of mass within 1 mm.
+#[test]
+fn water_rests_when_the_force_balance_is_carried() {
+    let carried = resting_water(PressureStart::ForceBalance, 0.1, false, 3.0);
+    let half = resting_water(PressureStart::HalfWhereCompressed, 0.1, false, 3.0);
+    let floor = resting_water(PressureStart::ForceBalance, 0.1, true, 3.0);
+    let fine = resting_water(PressureStart::ForceBalance, 0.05, false, 3.0);
+    let show = |name: &str, r: [f32; 4]| {
+        println!(
+            "{name}: median ≤ {:.2} mm/s, largest {:.2} mm/s, tank load {:+.3} %, centre of mass drift {:.2} mm",
+            r[0] * 1e3,
+            r[1] * 1e3,
+            r[2] * 100.0,
+            r[3] * 1e3
+        );
+    };
+    show("force balance, Δ = 0.1 m", carried);
+    show("½ warm start, Δ = 0.1 m", half);
+    show("force balance, floor only", floor);
+    show("force balance, Δ = 0.05 m", fine);
+    assert!(carried[0] <= 3.0e-3 && carried[1] <= 25.0e-3, "{carried:?}");
+    assert!(half[0] >= 15.0e-3, "the ½ warm start rests too: {half:?}");
+    assert!(floor[0] <= 0.1e-3 && floor[1] <= 1.0e-3, "{floor:?}");
+    assert!(fine[0] <= 1.0e-3 && fine[1] <= 10.0e-3, "{fine:?}");
+    for r in [carried, half, floor, fine] {
+        assert!(r[2].abs() <= 5.0e-3, "tank load {}", r[2]);
+    }
+    for r in [carried, floor, fine] {
+        assert!(r[3] <= 1.0e-3, "centre of mass drift {}", r[3]);
+    }
+}

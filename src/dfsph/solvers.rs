@@ -160,6 +160,10 @@ pub enum Start<'a> {
 /// stiffness that is iterated across steps without a restart needs ω < 2/2.82.
 pub const FORCE_BALANCE_RELAXATION: f32 = 0.5;
 
+/// The share of last step's κ above the carried κᶠ that [`Start::ForceBalance`] starts
+/// from (SPlisHSPlasH's ½ of the whole κ).
+const TRANSIENT_CARRY: f32 = 0.5;
+
 /// Per-particle buffers of a solve: the stiffness κ (kept between steps for a warm start),
 /// its increment, the raw errors (in: the start errors for [`Start::ColdGiven`]; out: the
 /// errors at the end, before clamping to ≥ 0 and before leaving out the free surface), and
@@ -307,11 +311,17 @@ where
                 .as_deref()
                 .expect("a force-balance start needs the carried stiffness");
             assert_eq!(carried.len(), n, "one carried stiffness per particle");
-            kappa.copy_from_slice(carried);
+            // κ = κᶠ + ½ max(κ_last − κᶠ, 0): what last step added to κᶠ (to remove
+            // compression and divergence) is carried at half, as SPlisHSPlasH carries the
+            // whole κ; κᶠ is carried whole.
+            kappa
+                .par_iter_mut()
+                .zip(carried.par_iter())
+                .for_each(|(k, &f)| *k = f + TRANSIENT_CARRY * (*k - f).max(0.0));
             if let Some(w) = walls.as_mut() {
                 for s in 0..w.pairs.len() {
                     let k = w.pairs.sample(s);
-                    w.kappa[k] = w.force[k];
+                    w.kappa[k] = w.force[k] + TRANSIENT_CARRY * (w.kappa[k] - w.force[k]).max(0.0);
                 }
             }
             let kappas = (&*kappa, walls.as_ref().map(|w| &*w.kappa));
@@ -556,4 +566,120 @@ fn divergence_solve<I: Image>(
         existing: false,
     };
     iterate(img, inp, start, res, v, buf)
+}
+
+/// How far [`settle_force_balance`] reduces the mean compression its first sweep finds.
+const SETTLE_REDUCTION: f32 = 1.0e-3;
+
+/// Converges the carried force-balance stiffness κᶠ of [`Start::ForceBalance`] with the
+/// particles held where they are: relaxed projected Jacobi steps (as in the per-step
+/// refinement) on "the non-pressure forces together with κᶠ compress nothing", each step an
+/// update sweep and a rate sweep, until the mean compression they leave per step,
+/// dt²·|rᵢ| (only rᵢ > 0 where κᶠᵢ = 0), is within the solve's tolerance or `max_iterations`
+/// ran. `v` holds the start velocities plus dt times the non-pressure forces (the density
+/// solve's input, left unchanged), `start_rate` the density rates before those forces.
+/// Used when particles are added, so that a new block starts with its hydrostatic pressure
+/// instead of building it over hundreds of steps. Returns the iterations run and the mean
+/// compression left.
+#[allow(clippy::too_many_arguments)]
+pub fn settle_force_balance(
+    inp: &SolverInput<'_>,
+    start_rate: &[f32],
+    v: &[Vec3],
+    force: &mut [f32],
+    mut walls: Option<&mut WallSolve<'_>>,
+    v_tmp: &mut Vec<Vec3>,
+    next: &mut [f32],
+    max_iterations: u32,
+) -> (u32, f32) {
+    if inp.geo.periodic.is_periodic() {
+        settle(
+            inp.geo.periodic,
+            inp,
+            start_rate,
+            v,
+            force,
+            walls.as_deref_mut(),
+            v_tmp,
+            next,
+            max_iterations,
+        )
+    } else {
+        settle(
+            Open,
+            inp,
+            start_rate,
+            v,
+            force,
+            walls.as_deref_mut(),
+            v_tmp,
+            next,
+            max_iterations,
+        )
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn settle<I: Image>(
+    img: I,
+    inp: &SolverInput<'_>,
+    start_rate: &[f32],
+    v: &[Vec3],
+    force: &mut [f32],
+    mut walls: Option<&mut WallSolve<'_>>,
+    v_tmp: &mut Vec<Vec3>,
+    next: &mut [f32],
+    max_iterations: u32,
+) -> (u32, f32) {
+    let n = v.len();
+    assert!(force.len() == n && next.len() == n && start_rate.len() == n);
+    v_tmp.resize(n, Vec3::ZERO);
+    let (dt, omega) = (inp.dt, FORCE_BALANCE_RELAXATION);
+    let vol = inp.geo.fluid_volume;
+    let (mut mean, mut first) = (0.0f32, 0.0f32);
+    for it in 0..max_iterations {
+        let kappas = (&*force, walls.as_ref().map(|w| &*w.force));
+        apply_stiffness(img, inp, kappas, 1.0, v, v_tmp);
+        let pushed = &*v_tmp;
+        let forces = &*force;
+        let (mut sum, _) = inp.lists.par_map_stats(next, |i, nb| {
+            let r = (density_rate(img, inp, i, nb, pushed) - start_rate[i]) / dt;
+            let k = (forces[i] + omega * inp.factor[i] * r).max(0.0);
+            let left = if forces[i] > 0.0 { r.abs() } else { r.max(0.0) };
+            (k, dt * dt * left)
+        });
+        let mut count = n;
+        if let Some(w) = walls.as_mut() {
+            let pairs = w.pairs;
+            for s in 0..pairs.len() {
+                let k = pairs.sample(s);
+                if !pairs.takes_part(s) {
+                    w.force[k] = 0.0;
+                    continue;
+                }
+                let r = (pairs.rate(s, pushed, inp.vb[k], vol) - w.start_rate[k]) / dt;
+                let left = if w.force[k] > 0.0 {
+                    r.abs()
+                } else {
+                    r.max(0.0)
+                };
+                sum += (dt * dt * left) as f64;
+                count += 1;
+                w.force[k] = (w.force[k] + omega * r / pairs.diag(s)).max(0.0);
+            }
+        }
+        force.copy_from_slice(next);
+        mean = if count > 0 {
+            (sum / count as f64) as f32
+        } else {
+            0.0
+        };
+        if it == 0 {
+            first = mean;
+        }
+        if mean <= SETTLE_REDUCTION * first {
+            return (it + 1, mean);
+        }
+    }
+    (max_iterations, mean)
 }

@@ -64,6 +64,9 @@ pub struct SolverState {
     /// κ_k + κᵛ_k per sample of the last solve (m²/s²), for the reaction and the friction.
     pub(crate) wall_kappa: Vec<f32>,
     pub(crate) wall_scratch: Vec<f32>,
+    /// The particle count the carried force balance was last settled for
+    /// ([`crate::PressureStart::ForceBalance`]).
+    pub(crate) force_balance_count: usize,
 }
 
 impl SolverState {

@@ -12,9 +12,12 @@ use crate::config::{PressureStart, SphConfig};
 use crate::density::{FluidView, StepView};
 use crate::dfsph::state::SolverState;
 use crate::dfsph::{
-    SolverBuffers, SolverInput, Start, pressure_reaction, pressures, solve_density,
-    solve_divergence,
+    SolverBuffers, SolverInput, Start, pressure_reaction, pressures, settle_force_balance,
+    solve_density, solve_divergence,
 };
+
+/// Most iterations of the force-balance settling when particles are added.
+const SETTLE_ITERATIONS: u32 = 2000;
 use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
 use crate::fluid::FluidParticles;
 use crate::schedule::SphTimeStep;
@@ -67,6 +70,27 @@ pub fn pressure_pass(
         PressureStart::ForceBalance => Start::ForceBalance(&st.start_rate),
     };
     let force_balance = matches!(config.pressure_start, PressureStart::ForceBalance);
+    if force_balance && st.force_balance_count != p.len() {
+        // Particles were added (or removed): converge the carried force balance with the
+        // particles held, so that a new block starts with its pressure.
+        let mut walls =
+            (config.wall_constraints && st.walls.any()).then(|| st.walls.density_solve());
+        let (iterations, left) = settle_force_balance(
+            &input,
+            &st.start_rate,
+            &p.velocity,
+            &mut p.kappa_force,
+            walls.as_mut(),
+            &mut st.v_tmp,
+            &mut p.scratch,
+            SETTLE_ITERATIONS,
+        );
+        debug!(
+            "settled the force balance of {} particles: {iterations} iterations, {left:.2e} left",
+            p.len()
+        );
+        st.force_balance_count = p.len();
+    }
     let walls = (config.wall_constraints && st.walls.any()).then(|| st.walls.density_solve());
     let with_walls = walls.is_some();
     let r = solve_density(
