@@ -394,6 +394,12 @@ impl FluidSnapshot {
             // them and restart the sort phase.
             state.ensure(&config);
             state.max_speed = self.max_speed;
+            // A snapshot with the carried force balance needs no settling when resumed.
+            state.force_balance_count = if self.kappa_force.is_empty() {
+                usize::MAX
+            } else {
+                self.len()
+            };
             state.steps_since_sort = self.steps_since_sort;
             state.walls.restore_stiffness(self.wall_kappa.clone());
             state

@@ -46,17 +46,17 @@ fn empty_tank(material: FluidMaterial) -> App {
 /// `frames` frames, and does the same from the checkpoint in a new app; returns both runs'
 /// particles and the number of steps the resumed part took.
 fn resume(material: FluidMaterial, frames: usize) -> (FluidParticles, FluidParticles, u64, u64) {
-    resume_with(material, frames, false)
+    resume_with(material, frames, |_| {})
 }
 
-/// [`resume`] with `SphConfig::wall_constraints` set as `walls` in both apps.
+/// [`resume`] with `configure` applied to the `SphConfig` of both apps.
 fn resume_with(
     material: FluidMaterial,
     frames: usize,
-    walls: bool,
+    configure: impl Fn(&mut SphConfig),
 ) -> (FluidParticles, FluidParticles, u64, u64) {
     let mut a = small_dam_break(material, 0.0);
-    a.world_mut().resource_mut::<SphConfig>().wall_constraints = walls;
+    configure(&mut a.world_mut().resource_mut::<SphConfig>());
     start(&mut a);
     run_until(&mut a, 0.4);
     let text = FluidSnapshot::capture(a.world())
@@ -71,7 +71,7 @@ fn resume_with(
 
     let snapshot = FluidSnapshot::from_ron(&text).expect("read back");
     let mut b = empty_tank(material);
-    b.world_mut().resource_mut::<SphConfig>().wall_constraints = walls;
+    configure(&mut b.world_mut().resource_mut::<SphConfig>());
     b.update();
     snapshot.restore(b.world_mut()).expect("restore");
     assert_eq!(diagnostics(&b).steps, steps_before);
@@ -119,8 +119,20 @@ fn a_water_run_resumes_bit_identically() {
 /// solve's warm start) are in the snapshot too, so the resumed run is the same bit for bit.
 #[test]
 fn a_run_with_wall_constraints_resumes_bit_identically() {
-    let (a, b, steps, _) = resume_with(FluidMaterial::water(), 12, true);
+    let (a, b, steps, _) = resume_with(FluidMaterial::water(), 12, |c| c.wall_constraints = true);
     assert_identical("wall constraints", &a, &b, steps);
+}
+
+/// With `PressureStart::ForceBalance` and the wall constraints: the carried force balance of
+/// the particles and of the wall samples is in the snapshot, and a resumed run does not
+/// settle it again, so it is the same bit for bit.
+#[test]
+fn a_force_balance_run_resumes_bit_identically() {
+    let (a, b, steps, _) = resume_with(FluidMaterial::water(), 12, |c| {
+        c.wall_constraints = true;
+        c.pressure_start = PressureStart::ForceBalance;
+    });
+    assert_identical("force balance", &a, &b, steps);
 }
 
 /// A shear-thinning fluid stiff enough for the implicit viscosity solve (its warm start is

@@ -146,12 +146,19 @@ pub enum Start<'a> {
     /// a sweep, is positive) without that sweep. Wall constraints keep ½κ_k.
     WarmWhere(&'a [f32]),
     /// The density solve starts from the carried force-balance stiffness κᶠ
-    /// ([`SolverBuffers::force`], and the wall constraints' own), whole and everywhere, and
-    /// refines κᶠ by one projected Jacobi step from the solve's first sweep. The slice holds
-    /// each particle's density rate before the step's non-pressure forces (1/s): what the
-    /// first sweep's rate less it leaves is the compression the non-pressure forces and κᶠ
-    /// together cause per unit time ([`crate::PressureStart::ForceBalance`]).
-    ForceBalance(&'a [f32]),
+    /// ([`SolverBuffers::force`], and the wall constraints' own), whole and everywhere, plus
+    /// half of what the last step's κ had above it where `estimate` (as for
+    /// [`Start::WarmWhere`]) is positive, and refines κᶠ by one projected Jacobi step from the
+    /// solve's first sweep. `start_rate` holds each particle's density rate before the
+    /// step's non-pressure forces (1/s): what the first sweep's rate less it leaves is the
+    /// compression the non-pressure forces and κᶠ together cause per unit time
+    /// ([`crate::PressureStart::ForceBalance`]).
+    ForceBalance {
+        /// Density rate per particle before the non-pressure forces (1/s).
+        start_rate: &'a [f32],
+        /// The caller's estimate of each particle's error at the start (fraction).
+        estimate: &'a [f32],
+    },
 }
 
 /// Relaxation of the force-balance update of [`Start::ForceBalance`]: the Jacobi step of the
@@ -305,19 +312,26 @@ where
             apply_stiffness(img, inp, kappas, 1.0, v, v_tmp);
             std::mem::swap(v, v_tmp);
         }
-        Start::ForceBalance(start_rate) => {
+        Start::ForceBalance {
+            start_rate,
+            estimate,
+        } => {
             assert_eq!(start_rate.len(), n, "one start rate per particle");
+            assert_eq!(estimate.len(), n, "one warm-start estimate per particle");
             let carried = force
                 .as_deref()
                 .expect("a force-balance start needs the carried stiffness");
             assert_eq!(carried.len(), n, "one carried stiffness per particle");
-            // κ = κᶠ + ½ max(κ_last − κᶠ, 0): what last step added to κᶠ (to remove
-            // compression and divergence) is carried at half, as SPlisHSPlasH carries the
-            // whole κ; κᶠ is carried whole.
+            // κ = κᶠ + ½ max(κ_last − κᶠ, 0) where compressed now: what last step added to
+            // κᶠ (to remove compression and divergence) is carried as SPlisHSPlasH carries
+            // the whole κ; κᶠ is carried whole.
             kappa
                 .par_iter_mut()
-                .zip(carried.par_iter())
-                .for_each(|(k, &f)| *k = f + TRANSIENT_CARRY * (*k - f).max(0.0));
+                .zip(carried.par_iter().zip(estimate.par_iter()))
+                .for_each(|(k, (&f, &e))| {
+                    let above = if e > 0.0 { (*k - f).max(0.0) } else { 0.0 };
+                    *k = f + TRANSIENT_CARRY * above;
+                });
             if let Some(w) = walls.as_mut() {
                 for s in 0..w.pairs.len() {
                     let k = w.pairs.sample(s);
@@ -330,7 +344,7 @@ where
         }
     }
     let mut refine = match start {
-        Start::ForceBalance(start_rate) => Some(start_rate),
+        Start::ForceBalance { start_rate, .. } => Some(start_rate),
         _ => None,
     };
     let mut result = SolverResult::default();

@@ -58,16 +58,22 @@ pub fn pressure_pass(
     // divergence solve (or of the step's start) plus gravity, without the viscous change. A
     // cold start needs none.
     let start = match config.pressure_start {
-        PressureStart::HalfWhereCompressed => {
+        PressureStart::HalfWhereCompressed | PressureStart::ForceBalance => {
             let dt = time_step.dt;
             st.density_gate
                 .par_iter_mut()
                 .zip(st.start_rate.par_iter())
                 .for_each(|(g, &r)| *g += dt * r);
-            Start::WarmWhere(&st.density_gate)
+            if config.pressure_start == PressureStart::ForceBalance {
+                Start::ForceBalance {
+                    start_rate: &st.start_rate,
+                    estimate: &st.density_gate,
+                }
+            } else {
+                Start::WarmWhere(&st.density_gate)
+            }
         }
         PressureStart::Cold => Start::Cold,
-        PressureStart::ForceBalance => Start::ForceBalance(&st.start_rate),
     };
     let force_balance = matches!(config.pressure_start, PressureStart::ForceBalance);
     if force_balance && st.force_balance_count != p.len() {
