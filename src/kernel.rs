@@ -106,6 +106,19 @@ impl Kernel {
         }
     }
 
+    /// The symmetric pressure force's gradient moment on the cubic lattice of spacing `dx`:
+    /// c = −Σⱼ V (W′(r)/r) y², V the rest volume [`Self::particle_volume`]. The force
+    /// −Σⱼ V(κᵢ + κⱼ)∇Wᵢⱼ of a linear κ is c times its gradient there (1 is exact): 1.020 for
+    /// the cubic B-spline and 0.950 for Wendland C2 at h = 2Δ.
+    pub fn lattice_gradient_moment(&self, dx: f32) -> f32 {
+        let volume = self.particle_volume(dx) as f64;
+        let sum: f64 = self
+            .lattice_offsets(dx)
+            .map(|d| -(self.grad_scale(d.length()) as f64) * (d.y as f64).powi(2))
+            .sum();
+        (volume * sum) as f32
+    }
+
     /// 1/Σ_k W over the cubic lattice of spacing `dx` around a point of it, self included
     /// (m³): eq. 14's volume of a sample inside a full lattice.
     pub fn lattice_volume(&self, dx: f32) -> f32 {
@@ -321,6 +334,18 @@ mod tests {
     /// The lattice sums the particle volumes are chosen from: 1.0000 for the cubic B-spline
     /// (so V = Δ³), 1.034 for Wendland C2 (so V = 0.967Δ³), and with the chosen volume a full
     /// lattice reads 1 for both.
+    #[test]
+    fn the_lattice_gradient_moments_are_the_measured_ones() {
+        let dx = 0.05;
+        for (shape, moment) in [
+            (KernelShape::CubicSpline, 1.020),
+            (KernelShape::WendlandC2, 0.950),
+        ] {
+            let c = Kernel::new(shape, 2.0 * dx).lattice_gradient_moment(dx);
+            assert!((c - moment).abs() < 1.5e-3, "{shape:?}: c = {c}");
+        }
+    }
+
     #[test]
     fn particle_volume_makes_the_lattice_read_the_rest_density() {
         let dx = 0.05;

@@ -354,8 +354,10 @@ fn the_reported_pressure_is_hydrostatic_at_the_cfl_step_and_at_a_fixed_step() {
 /// (periodic along x and z when `periodic`: a floor and a lid only), wall constraints on,
 /// Wendland C2, the CFL step (`max_dt` 1 s), density solve started as `start`, for `seconds`:
 /// the largest median speed of a frame and the largest speed after 0.5 s (m/s), the tank's
-/// load against the weight, and the centre of mass's largest drift (m).
-fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) -> [f32; 4] {
+/// load against the weight, the centre of mass's largest drift (m), and the mean reported
+/// pressure over the last second of the particles within 0.75Δ of y = 0.3 and 0.7 m (at
+/// least 2Δ from side walls) against their ρ0·g·(depth − y) (fractions).
+fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) -> [f32; 6] {
     let tank = Vec3::new(1.0, 1.5, 1.0);
     let config = SphConfig {
         spacing: dx,
@@ -373,12 +375,36 @@ fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) ->
     let centre0 = centre(&particles(&app));
     let (mut max_median, mut max_speed, mut load, mut frames, mut drift) =
         (0.0f32, 0.0f32, 0.0f32, 0, 0.0f32);
+    let (side_min, side_max) = if periodic {
+        (-1.0e9, 1.0e9)
+    } else {
+        (2.0 * dx, tank.x - 2.0 * dx)
+    };
+    let slab = |p: &FluidParticles, y: f32| {
+        let (reported, expected, n) = bevy_viscous_sph::testing::slab_pressure(
+            p,
+            (
+                Vec3::new(side_min, y - 0.75 * dx, side_min),
+                Vec3::new(side_max, y + 0.75 * dx, side_max),
+            ),
+            1.0,
+            9.81,
+        );
+        assert!(n > 0, "no particle within 0.75Δ of y = {y}");
+        (reported, expected)
+    };
+    let (mut low, mut high) = ((0.0, 0.0), (0.0, 0.0));
     while diagnostics(&app).simulated_seconds < seconds - 1e-9 {
         app.update();
         if diagnostics(&app).simulated_seconds < 0.5 {
             continue;
         }
         let p = particles(&app);
+        if diagnostics(&app).simulated_seconds > seconds - 1.0 {
+            let (l, h) = (slab(&p, 0.3), slab(&p, 0.7));
+            low = (low.0 + l.0, low.1 + l.1);
+            high = (high.0 + h.0, high.1 + h.1);
+        }
         let (median, largest) = median_and_largest_speed(&p);
         max_median = max_median.max(median);
         max_speed = max_speed.max(largest);
@@ -393,6 +419,8 @@ fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) ->
         max_speed,
         (load / frames as f32 - weight) / weight,
         drift,
+        (low.0 / low.1 - 1.0) as f32,
+        (high.0 / high.1 - 1.0) as f32,
     ]
 }
 
@@ -403,23 +431,27 @@ fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) ->
 /// settled when the block is added), so rest is a fixed point of the step. Measured (Δ = 0.1 m,
 /// CFL step, 3 s, after 0.5 s): median 1.71 mm/s and largest 12.8 mm/s against 33.9 and
 /// 307 mm/s with the ½ warm start; a floor only (periodic along x and z) 0.01 and
-/// 0.05 mm/s; Δ = 0.05 m 0.61 and 6.0 mm/s. The loads are the weight within 0.01 %.
+/// 0.05 mm/s; Δ = 0.05 m 0.61 and 6.0 mm/s. The loads are the weight within 0.01 %, and the
+/// reported pressure (with the gradient moment, `dfsph::pressures`) ρ0·g·depth within 0.5 %.
 /// Asserted: at Δ = 0.1 m median ≤ 3 mm/s and largest ≤ 25 mm/s against a median ≥ 15 mm/s
 /// with the ½ warm start; the floor only ≤ 0.1 and 1 mm/s; Δ = 0.05 m ≤ 1 and 10 mm/s (issue
-/// 16 item 1's bounds); loads within 0.5 %, the centre of mass within 1 mm.
+/// 16 item 1's bounds); loads within 0.5 %, the centre of mass within 1 mm, the pressure
+/// within 1 % (item 3).
 #[test]
 fn water_rests_when_the_force_balance_is_carried() {
     let carried = resting_water(PressureStart::ForceBalance, 0.1, false, 3.0);
     let half = resting_water(PressureStart::HalfWhereCompressed, 0.1, false, 3.0);
     let floor = resting_water(PressureStart::ForceBalance, 0.1, true, 3.0);
     let fine = resting_water(PressureStart::ForceBalance, 0.05, false, 3.0);
-    let show = |name: &str, r: [f32; 4]| {
+    let show = |name: &str, r: [f32; 6]| {
         println!(
-            "{name}: median ≤ {:.2} mm/s, largest {:.2} mm/s, tank load {:+.3} %, centre of mass drift {:.2} mm",
+            "{name}: median ≤ {:.2} mm/s, largest {:.2} mm/s, tank load {:+.3} %, centre of mass drift {:.2} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
             r[0] * 1e3,
             r[1] * 1e3,
             r[2] * 100.0,
-            r[3] * 1e3
+            r[3] * 1e3,
+            r[4] * 100.0,
+            r[5] * 100.0
         );
     };
     show("force balance, Δ = 0.1 m", carried);
@@ -435,5 +467,7 @@ fn water_rests_when_the_force_balance_is_carried() {
     }
     for r in [carried, floor, fine] {
         assert!(r[3] <= 1.0e-3, "centre of mass drift {}", r[3]);
+        // Issue 16 item 3: the reported pressure is ρ0·g·depth within 1 %.
+        assert!(r[4].abs() <= 0.01 && r[5].abs() <= 0.01, "pressure {r:?}");
     }
 }

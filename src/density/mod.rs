@@ -19,6 +19,10 @@ pub struct StepGeometry {
     pub fluid_volume: f32,
     /// Smallest denominator of the DFSPH factor (1/m²), see [`density_and_factor`].
     pub min_factor_denominator: f32,
+    /// The reported pressure's factor: the particle arrangement's gradient moment (with
+    /// Wendland C2 the lattice's, [`crate::kernel::Kernel::lattice_gradient_moment`]; 1 with
+    /// the cubic B-spline).
+    pub pressure_moment: f32,
     /// Particle spacing Δ (m).
     pub spacing: f32,
 }
@@ -65,8 +69,23 @@ impl StepGeometry {
             periodic,
             fluid_volume,
             min_factor_denominator: min_factor_denominator(&kernel, spacing),
+            pressure_moment: pressure_moment(&kernel, spacing),
             spacing,
         }
+    }
+}
+
+/// The reported pressure's factor: the lattice gradient moment
+/// ([`crate::kernel::Kernel::lattice_gradient_moment`]) with Wendland C2, whose pressurised
+/// cubic lattice is a rest state, so that resting particles stay on it (measured: water at
+/// rest reads ρ0·g·depth within 0.5 % with it, 5.3 % high without); 1 with the cubic
+/// B-spline, whose lattice buckles under pressure into a packing with another moment
+/// (measured on the viscous column of `tests/hydrostatic.rs`: the slope 2.7 % high without the
+/// lattice's 1.020, 4.7 % with it).
+fn pressure_moment(kernel: &Kernel, dx: f32) -> f32 {
+    match kernel.shape() {
+        crate::kernel::KernelShape::WendlandC2 => kernel.lattice_gradient_moment(dx),
+        crate::kernel::KernelShape::CubicSpline => 1.0,
     }
 }
 

@@ -52,17 +52,24 @@ pub fn pressure_reaction(
     });
 }
 
-/// Pressures pᵢ = (κᵢ + κᵛᵢ)ρᵢ²/ρ0 (Pa) into `out`: both solvers apply
-/// Δv = −dt Σ V(κᵢ + κⱼ)∇W in one step, so the pressure is their sum.
+/// Pressures pᵢ = c(κᵢ + κᵛᵢ)ρᵢ²/ρ0 (Pa) into `out`: both solvers apply
+/// Δv = −dt Σ V(κᵢ + κⱼ)∇W in one step, so the pressure is their sum. `c` is the gradient
+/// moment of the particle arrangement ([`crate::density::StepGeometry::pressure_moment`]:
+/// with Wendland C2 the kernel's [`crate::kernel::Kernel::lattice_gradient_moment`]). On the
+/// rest lattice that force is c times the gradient of κ, so the κ that holds a resting liquid
+/// is ρ0·g·depth/(cρ), and the pressure it stands for is c times κρ². (The solves are
+/// incompressible: scaling the gradient by 1/c would change κ by c and nothing else, so the
+/// moment is accounted for in the readout.)
 pub fn pressures(
-    kappa: &[f32],
-    kappa_v: &[f32],
+    (kappa, kappa_v): (&[f32], &[f32]),
     density: &[f32],
     rest_density: f32,
+    c: f32,
     out: &mut [f32],
 ) {
+    let scale = c / rest_density;
     out.par_iter_mut()
         .zip(kappa.par_iter().zip(kappa_v.par_iter()))
         .zip(density.par_iter())
-        .for_each(|((pr, (k, kv)), rho)| *pr = (k + kv) * rho * rho / rest_density);
+        .for_each(|((pr, (k, kv)), rho)| *pr = (k + kv) * rho * rho * scale);
 }

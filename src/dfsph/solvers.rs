@@ -322,23 +322,9 @@ where
                 .as_deref()
                 .expect("a force-balance start needs the carried stiffness");
             assert_eq!(carried.len(), n, "one carried stiffness per particle");
-            // κ = κᶠ + ½ max(κ_last − κᶠ, 0) where compressed now: what last step added to
-            // κᶠ (to remove compression and divergence) is carried as SPlisHSPlasH carries
-            // the whole κ; κᶠ is carried whole.
-            kappa
-                .par_iter_mut()
-                .zip(carried.par_iter().zip(estimate.par_iter()))
-                .for_each(|(k, (&f, &e))| {
-                    let above = if e > 0.0 { (*k - f).max(0.0) } else { 0.0 };
-                    *k = f + TRANSIENT_CARRY * above;
-                });
-            if let Some(w) = walls.as_mut() {
-                for s in 0..w.pairs.len() {
-                    let k = w.pairs.sample(s);
-                    w.kappa[k] = w.force[k] + TRANSIENT_CARRY * (w.kappa[k] - w.force[k]).max(0.0);
-                }
-            }
-            let kappas = (&*kappa, walls.as_ref().map(|w| &*w.kappa));
+            // κᶠ first, whole: the first sweep then sees the forces and κᶠ alone, which is
+            // what refines κᶠ. `kappa` still holds the last step's κ, for the carry below.
+            let kappas = (carried, walls.as_ref().map(|w| &*w.force));
             apply_stiffness(img, inp, kappas, 1.0, v, v_tmp);
             std::mem::swap(v, v_tmp);
         }
@@ -381,7 +367,21 @@ where
             wall_uncapped = uncapped;
         }
         if let (Some(start_rate), Some(carried)) = (refine.take(), force.as_deref_mut()) {
+            let Start::ForceBalance { estimate, .. } = start else {
+                unreachable!("refined only after a force-balance start")
+            };
+            // The carry: ½ max(κ_last − κᶠ, 0) where compressed now, what the last step added
+            // to κᶠ to remove compression and divergence (SPlisHSPlasH carries ½ of the whole
+            // κ), into `delta` (this sweep's increments are not used: the errors are swept
+            // again after the carry).
+            let any = carry_above_force(kappa, carried, estimate, delta, walls.as_mut());
             refine_force_balance(inp, (start_rate, &*errors), v, carried, walls.as_mut());
+            if any {
+                let deltas = (&*delta, walls.as_ref().map(|w| &*w.delta));
+                apply_stiffness(img, inp, deltas, 1.0, v, v_tmp);
+                std::mem::swap(v, v_tmp);
+                continue;
+            }
         }
         result.avg_error = if count > 0 {
             (sum / count as f64) as f32
@@ -427,6 +427,44 @@ where
         result.iterations += 1;
     }
     result
+}
+
+/// The transient carry of [`Start::ForceBalance`]: per particle
+/// δ = ½max(κ_last − κᶠ, 0) where `estimate` > 0 (0 elsewhere), into `delta`, and κ = κᶠ + δ
+/// into `kappa` (which holds κ_last on entry); the same for the wall constraints' samples
+/// (ungated, as [`Start::WarmWhere`] keeps ½κ_k). Returns whether any δ is non-zero.
+fn carry_above_force(
+    kappa: &mut [f32],
+    carried: &[f32],
+    estimate: &[f32],
+    delta: &mut [f32],
+    walls: Option<&mut WallSolve<'_>>,
+) -> bool {
+    let any = kappa
+        .par_iter_mut()
+        .zip(delta.par_iter_mut())
+        .zip(carried.par_iter().zip(estimate.par_iter()))
+        .map(|((k, d), (&f, &e))| {
+            *d = if e > 0.0 {
+                TRANSIENT_CARRY * (*k - f).max(0.0)
+            } else {
+                0.0
+            };
+            *k = f + *d;
+            *d > 0.0
+        })
+        .reduce(|| false, |a, b| a || b);
+    let mut walls_any = false;
+    if let Some(w) = walls {
+        for s in 0..w.pairs.len() {
+            let k = w.pairs.sample(s);
+            let d = TRANSIENT_CARRY * (w.kappa[k] - w.force[k]).max(0.0);
+            w.delta[k] = d;
+            w.kappa[k] = w.force[k] + d;
+            walls_any |= d > 0.0;
+        }
+    }
+    any || walls_any
 }
 
 /// One projected Jacobi step, relaxed by [`FORCE_BALANCE_RELAXATION`], of the carried

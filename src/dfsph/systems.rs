@@ -154,7 +154,13 @@ pub fn pressure_pass(
         std::mem::swap(&mut p.velocity, &mut st.v_tmp);
         diag.passes.adhesion += 1;
     }
-    pressures(&p.kappa, &p.kappa_v, &p.density, rho0, &mut p.pressure);
+    pressures(
+        (&p.kappa, &p.kappa_v),
+        &p.density,
+        rho0,
+        geo.pressure_moment,
+        &mut p.pressure,
+    );
     debug_assert_finite("pressure", "velocity", &p.velocity);
     debug_assert_finite("pressure", "pressure", &p.pressure);
     st.pending.pressure_iterations = r.iterations;
