@@ -460,6 +460,10 @@ fn a_scene_chooses_its_kernel() {
         |solver: &str| SceneFile::parse(&text(solver)).map(|s| s.config(None).pressure_start);
     assert_eq!(start("").unwrap(), PressureStart::HalfWhereCompressed);
     assert_eq!(start("pressure_start: Cold").unwrap(), PressureStart::Cold);
+    assert_eq!(
+        start("pressure_start: ForceBalance").unwrap(),
+        PressureStart::ForceBalance
+    );
     let e = start("pressure_start: Warm").unwrap_err().to_string();
     assert!(e.contains("Warm"), "{e}");
     let laplacian =

@@ -34,7 +34,8 @@ pub struct FluidParticles {
     pub(crate) shear_rate: Vec<f32>,
     /// Temperature T (K); changes only for materials with a [`super::ThermalModel`].
     pub(crate) temperature: Vec<f32>,
-    /// Pressure p (Pa) of the last step, p = (κ + κᵛ)ρ²/ρ0 from both DFSPH solvers (diagnostic).
+    /// Pressure p (Pa) of the last step, p = c(κ + κᵛ)ρ²/ρ0 from both DFSPH solvers, c the
+    /// gradient moment ([`crate::dfsph::pressures`]) (diagnostic).
     pub(crate) pressure: Vec<f32>,
     /// Index into [`Self::materials`].
     pub(crate) material: Vec<u16>,
@@ -101,7 +102,9 @@ impl FluidParticles {
         &self.temperature
     }
 
-    /// Pressures p (Pa) of the last step, p = (κ + κᵛ)ρ²/ρ0 from both DFSPH solvers.
+    /// Pressures p (Pa) of the last step, p = c(κ + κᵛ)ρ²/ρ0 from both DFSPH solvers, c the
+    /// particle arrangement's gradient moment: 0.950 with Wendland C2 (its rest lattice's),
+    /// 1 with the cubic B-spline ([`crate::dfsph::pressures`]).
     pub fn pressures(&self) -> &[f32] {
         &self.pressure
     }
