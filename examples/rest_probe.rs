@@ -28,7 +28,7 @@
 //!   settling of the start), and the figures "after 0.5 s" are taken from S + 0.5 s on;
 //! - `--start-tolerance F`: θ of both solvers for the first 0.25 s (then `--tolerance`'s);
 //! - `--max-iterations N`: both solvers' iteration cap (default 100);
-//! - `--relaxation W`: `SphConfig::pressure_relaxation` (default ½), `--cold`:
+//! - `--relaxation W`: `SphConfig::pressure_relaxation` (default the config's, 1), `--cold`:
 //!   `PressureStart::Cold`, `--force-balance`: `PressureStart::ForceBalance`.
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
