@@ -226,27 +226,8 @@ fn full_tank_at_rest(kernel: KernelShape) -> (f32, f32, f32) {
         kernel,
         ..default()
     };
-    let volume = config.particle_volume();
-    let (mut app, walls) = water_tank(config, tank, tank.y);
-    let (mut max_median, mut max_speed, mut load, mut frames) = (0.0f32, 0.0f32, 0.0f32, 0);
-    while diagnostics(&app).simulated_seconds < 1.5 - 1e-9 {
-        app.update();
-        if diagnostics(&app).simulated_seconds < 0.5 {
-            continue;
-        }
-        let (median, largest) = median_and_largest_speed(&particles(&app));
-        max_median = max_median.max(median);
-        max_speed = max_speed.max(largest);
-        load += -app.world().get::<FluidForces>(walls).unwrap().force.y;
-        frames += 1;
-    }
-    let weight = particles(&app).len() as f32 * volume * 1000.0 * 9.81;
-    assert_clean(&app);
-    (
-        max_median,
-        max_speed,
-        (load / frames as f32 - weight) / weight,
-    )
+    let [median, largest, load, ..] = rest_measures(config, tank, tank.y, 1.5);
+    (median, largest, load)
 }
 
 /// Issue 16, cause B (`docs/quiet_rest.md`): the cubic start lattice under pressure is a rest
@@ -353,10 +334,7 @@ fn the_reported_pressure_is_hydrostatic_at_the_cfl_step_and_at_a_fixed_step() {
 /// Water (ν = 1e-6 m²/s) 1 m deep at rest in the closed 1 × 1.5 × 1 m tank of lattice walls
 /// (periodic along x and z when `periodic`: a floor and a lid only), wall constraints on,
 /// Wendland C2, the CFL step (`max_dt` 1 s), density solve started as `start`, for `seconds`:
-/// the largest median speed of a frame and the largest speed after 0.5 s (m/s), the tank's
-/// load against the weight, the centre of mass's largest drift (m), and the mean reported
-/// pressure over the last second of the particles within 0.75Δ of y = 0.3 and 0.7 m (at
-/// least 2Δ from side walls) against their ρ0·g·(depth − y) (fractions).
+/// [`rest_measures`].
 fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) -> [f32; 6] {
     let tank = Vec3::new(1.0, 1.5, 1.0);
     let config = SphConfig {
@@ -369,8 +347,19 @@ fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) ->
         pressure_start: start,
         ..default()
     };
-    let volume = config.particle_volume();
-    let (mut app, walls) = water_tank(config, tank, 1.0);
+    rest_measures(config, tank, 1.0, seconds)
+}
+
+/// Water `depth` deep (m) at rest in a closed tank of lattice walls from the origin to `tank`
+/// (the domain of `config`, periodic or not), run for `seconds`: the largest median speed of
+/// a frame and the largest speed after 0.5 s (m/s), the tank's load against the weight, the
+/// centre of mass's largest drift (m), and the mean reported pressure over the last second of
+/// the particles within 0.75Δ of y = 0.3 and 0.7 m (at least 2Δ from side walls) against
+/// their ρ0·g·(depth − y) (fractions).
+fn rest_measures(config: SphConfig, tank: Vec3, depth: f32, seconds: f64) -> [f32; 6] {
+    let (dx, volume) = (config.spacing, config.particle_volume());
+    let periodic = config.domain.periodic[0];
+    let (mut app, walls) = water_tank(config, tank, depth);
     let centre = |p: &FluidParticles| mean_height(p) as f32;
     let centre0 = centre(&particles(&app));
     let (mut max_median, mut max_speed, mut load, mut frames, mut drift) =
@@ -387,7 +376,7 @@ fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) ->
                 Vec3::new(side_min, y - 0.75 * dx, side_min),
                 Vec3::new(side_max, y + 0.75 * dx, side_max),
             ),
-            1.0,
+            depth,
             9.81,
         );
         assert!(n > 0, "no particle within 0.75Δ of y = {y}");

@@ -30,5 +30,6 @@ pub mod walls;
 pub use readout::{pressure_reaction, pressures};
 
 pub use solvers::{
-    SolverBuffers, SolverInput, Start, settle_force_balance, solve_density, solve_divergence,
+    SettleBuffers, SolverBuffers, SolverInput, Start, settle_force_balance, solve_density,
+    solve_divergence,
 };

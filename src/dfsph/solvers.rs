@@ -633,56 +633,45 @@ const SETTLE_REDUCTION: f32 = 1.0e-3;
 /// Used when particles are added, so that a new block starts with its hydrostatic pressure
 /// instead of building it over hundreds of steps. Returns the iterations run and the mean
 /// compression left.
-#[allow(clippy::too_many_arguments)]
 pub fn settle_force_balance(
     inp: &SolverInput<'_>,
-    start_rate: &[f32],
-    v: &[Vec3],
-    force: &mut [f32],
-    walls: Option<&mut WallSolve<'_>>,
-    v_tmp: &mut Vec<Vec3>,
-    next: &mut [f32],
+    (start_rate, v): (&[f32], &[Vec3]),
+    buf: SettleBuffers<'_, '_>,
     max_iterations: u32,
 ) -> (u32, f32) {
     if inp.geo.periodic.is_periodic() {
-        settle(
-            inp.geo.periodic,
-            inp,
-            start_rate,
-            v,
-            force,
-            walls,
-            v_tmp,
-            next,
-            max_iterations,
-        )
+        settle(inp.geo.periodic, inp, (start_rate, v), buf, max_iterations)
     } else {
-        settle(
-            Open,
-            inp,
-            start_rate,
-            v,
-            force,
-            walls,
-            v_tmp,
-            next,
-            max_iterations,
-        )
+        settle(Open, inp, (start_rate, v), buf, max_iterations)
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// What [`settle_force_balance`] writes: the carried κᶠ per particle (m²/s²), the wall
+/// constraints with theirs, a velocity buffer and a per-particle scratch.
+pub struct SettleBuffers<'a, 'w> {
+    /// κᶠ per particle (m²/s²), refined in place.
+    pub force: &'a mut [f32],
+    /// The wall constraints of the step, if any sample is one.
+    pub walls: Option<&'a mut WallSolve<'w>>,
+    /// Scratch velocities (m/s).
+    pub v_tmp: &'a mut Vec<Vec3>,
+    /// Scratch, one per particle.
+    pub next: &'a mut [f32],
+}
+
 fn settle<I: Image>(
     img: I,
     inp: &SolverInput<'_>,
-    start_rate: &[f32],
-    v: &[Vec3],
-    force: &mut [f32],
-    mut walls: Option<&mut WallSolve<'_>>,
-    v_tmp: &mut Vec<Vec3>,
-    next: &mut [f32],
+    (start_rate, v): (&[f32], &[Vec3]),
+    buf: SettleBuffers<'_, '_>,
     max_iterations: u32,
 ) -> (u32, f32) {
+    let SettleBuffers {
+        force,
+        mut walls,
+        v_tmp,
+        next,
+    } = buf;
     let n = v.len();
     assert!(force.len() == n && next.len() == n && start_rate.len() == n);
     v_tmp.resize(n, Vec3::ZERO);

@@ -12,8 +12,8 @@ use crate::config::{PressureStart, SphConfig};
 use crate::density::{FluidView, StepView};
 use crate::dfsph::state::SolverState;
 use crate::dfsph::{
-    SolverBuffers, SolverInput, Start, pressure_reaction, pressures, settle_force_balance,
-    solve_density, solve_divergence,
+    SettleBuffers, SolverBuffers, SolverInput, Start, pressure_reaction, pressures,
+    settle_force_balance, solve_density, solve_divergence,
 };
 
 /// Most iterations of the force-balance settling when particles are added.
@@ -83,12 +83,13 @@ pub fn pressure_pass(
             (config.wall_constraints && st.walls.any()).then(|| st.walls.density_solve());
         let (iterations, left) = settle_force_balance(
             &input,
-            &st.start_rate,
-            &p.velocity,
-            &mut p.kappa_force,
-            walls.as_mut(),
-            &mut st.v_tmp,
-            &mut p.scratch,
+            (&st.start_rate, &p.velocity),
+            SettleBuffers {
+                force: &mut p.kappa_force,
+                walls: walls.as_mut(),
+                v_tmp: &mut st.v_tmp,
+                next: &mut p.scratch,
+            },
             SETTLE_ITERATIONS,
         );
         debug!(

@@ -100,6 +100,21 @@ pub struct WallPairs<'a> {
     grad: &'a [Vec3],
 }
 
+/// The [`WallPairs`] view of a [`WallConstraints`], borrowing only its pair fields (so that
+/// the stiffnesses can be borrowed mutably beside it).
+macro_rules! wall_pairs {
+    ($w:expr) => {
+        WallPairs {
+            active: &$w.active,
+            excess: &$w.excess,
+            diag: &$w.diag,
+            offset: &$w.offset,
+            fluid: &$w.fluid,
+            grad: &$w.grad,
+        }
+    };
+}
+
 impl WallConstraints {
     /// Whether any sample is a constraint.
     pub fn any(&self) -> bool {
@@ -140,14 +155,7 @@ impl WallConstraints {
     /// own `vb`, fluid volume `vol`): the rates before the step's non-pressure forces, which
     /// the force-balance update of [`crate::PressureStart::ForceBalance`] subtracts.
     pub fn record_start_rates(&mut self, v: &[Vec3], vb: &[Vec3], vol: f32) {
-        let pairs = WallPairs {
-            active: &self.active,
-            excess: &self.excess,
-            diag: &self.diag,
-            offset: &self.offset,
-            fluid: &self.fluid,
-            grad: &self.grad,
-        };
+        let pairs = wall_pairs!(self);
         for s in 0..pairs.len() {
             let k = pairs.sample(s);
             self.start_rate[k] = if pairs.takes_part(s) {
@@ -362,14 +370,7 @@ impl WallConstraints {
             &mut self.kappa
         };
         WallSolve {
-            pairs: WallPairs {
-                active: &self.active,
-                excess: &self.excess,
-                diag: &self.diag,
-                offset: &self.offset,
-                fluid: &self.fluid,
-                grad: &self.grad,
-            },
+            pairs: wall_pairs!(self),
             kappa,
             delta: &mut self.delta,
             force: &mut self.kappa_force,
