@@ -78,17 +78,18 @@ pub enum PressureStart {
     Cold,
     /// Starts from the stiffness κᶠ that balances the non-pressure forces (gravity,
     /// viscosity: in a resting liquid the hydrostatic pressure), carried whole from step to
-    /// step, plus half of what the last step's κ had above κᶠ where the particle is compressed
-    /// now (the part that removed compression and divergence, carried as
-    /// [`Self::HalfWhereCompressed`] carries the whole κ). κᶠ is refined once per step by a
-    /// projected Jacobi step of its own system (the non-pressure forces and κᶠ together
-    /// compress nothing), relaxed by ½, from the solve's first sweep, so it costs no extra
-    /// sweep; when particles are added it is settled with the particles held (up to 2 000
-    /// sweeps, once). κᶠ does not depend on the time step. With
-    /// [`crate::KernelShape::WendlandC2`] and `wall_constraints` a resting tank stays at rest
-    /// (water 1 m deep, Δ = 0.05 m: median 0.6 mm/s), where the ½ warm start rebuilds half
-    /// of the hydrostatic pressure every step and the water rings; the dam break needs fewer
-    /// iterations (3.5 against 4.5). See `docs/quiet_rest.md`, tenth session.
+    /// step. After the first sweep it adds half of what the last step's κ had above κᶠ where
+    /// the particle is compressed now (the part that removed compression and divergence,
+    /// carried as [`Self::HalfWhereCompressed`] carries the whole κ; nothing when the last
+    /// solve needed only its fewest iterations), and sweeps again. κᶠ is refined once per
+    /// step by a projected Jacobi step of its own system (the non-pressure forces and κᶠ
+    /// together compress nothing), relaxed by ½, from the solve's first sweep; when particles
+    /// are added it is settled with the particles held (up to 2 000 sweeps, once). κᶠ does
+    /// not depend on the time step. With [`crate::KernelShape::WendlandC2`] and
+    /// `wall_constraints` a resting tank stays at rest (water 1 m deep, Δ = 0.05 m: median
+    /// 0.6 mm/s), where the ½ warm start rebuilds half of the hydrostatic pressure every step
+    /// and the water rings; the dam break needs about as many sweeps (4.1 iterations and the
+    /// carry's sweep, against 4.5 iterations). See `docs/quiet_rest.md`, tenth session.
     ForceBalance,
 }
 

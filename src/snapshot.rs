@@ -168,6 +168,9 @@ pub struct FluidSnapshot {
     /// The same per boundary sample of the wall constraints (empty: zero).
     #[serde(default)]
     wall_kappa_force: Vec<f32>,
+    /// Iterations of the last density solve (whether the force-balance start carries).
+    #[serde(default)]
+    last_density_iterations: u32,
 }
 
 fn arrays(v: &[Vec3]) -> Vec<[f32; 3]> {
@@ -216,6 +219,7 @@ impl FluidSnapshot {
             wall_kappa: state.walls.stiffness().to_vec(),
             kappa_force: p.kappa_force.clone(),
             wall_kappa_force: state.walls.force_stiffness().to_vec(),
+            last_density_iterations: state.last_density_iterations,
         })
     }
 
@@ -394,6 +398,7 @@ impl FluidSnapshot {
             // them and restart the sort phase.
             state.ensure(&config);
             state.max_speed = self.max_speed;
+            state.last_density_iterations = self.last_density_iterations;
             // A snapshot with the carried force balance needs no settling when resumed.
             state.force_balance_count = if self.kappa_force.is_empty() {
                 usize::MAX

@@ -158,6 +158,9 @@ pub enum Start<'a> {
         start_rate: &'a [f32],
         /// The caller's estimate of each particle's error at the start (fraction).
         estimate: &'a [f32],
+        /// Whether the transient is carried at all (the plugin carries it when the last
+        /// solve ran more than its fewest iterations).
+        carry: bool,
     },
 }
 
@@ -315,6 +318,7 @@ where
         Start::ForceBalance {
             start_rate,
             estimate,
+            ..
         } => {
             assert_eq!(start_rate.len(), n, "one start rate per particle");
             assert_eq!(estimate.len(), n, "one warm-start estimate per particle");
@@ -367,14 +371,18 @@ where
             wall_uncapped = uncapped;
         }
         if let (Some(start_rate), Some(carried)) = (refine.take(), force.as_deref_mut()) {
-            let Start::ForceBalance { estimate, .. } = start else {
+            let Start::ForceBalance {
+                estimate, carry, ..
+            } = start
+            else {
                 unreachable!("refined only after a force-balance start")
             };
             // The carry: ½ max(κ_last − κᶠ, 0) where compressed now, what the last step added
             // to κᶠ to remove compression and divergence (SPlisHSPlasH carries ½ of the whole
             // κ), into `delta` (this sweep's increments are not used: the errors are swept
             // again after the carry).
-            let any = carry_above_force(kappa, carried, estimate, delta, walls.as_mut());
+            let share = if carry { TRANSIENT_CARRY } else { 0.0 };
+            let any = carry_above_force(kappa, (carried, share), estimate, delta, walls.as_mut());
             refine_force_balance(inp, (start_rate, &*errors), v, carried, walls.as_mut());
             if any {
                 let deltas = (&*delta, walls.as_ref().map(|w| &*w.delta));
@@ -435,7 +443,7 @@ where
 /// (ungated, as [`Start::WarmWhere`] keeps ½κ_k). Returns whether any δ is non-zero.
 fn carry_above_force(
     kappa: &mut [f32],
-    carried: &[f32],
+    (carried, share): (&[f32], f32),
     estimate: &[f32],
     delta: &mut [f32],
     walls: Option<&mut WallSolve<'_>>,
@@ -446,7 +454,7 @@ fn carry_above_force(
         .zip(carried.par_iter().zip(estimate.par_iter()))
         .map(|((k, d), (&f, &e))| {
             *d = if e > 0.0 {
-                TRANSIENT_CARRY * (*k - f).max(0.0)
+                share * (*k - f).max(0.0)
             } else {
                 0.0
             };
@@ -458,7 +466,7 @@ fn carry_above_force(
     if let Some(w) = walls {
         for s in 0..w.pairs.len() {
             let k = w.pairs.sample(s);
-            let d = TRANSIENT_CARRY * (w.kappa[k] - w.force[k]).max(0.0);
+            let d = share * (w.kappa[k] - w.force[k]).max(0.0);
             w.delta[k] = d;
             w.kappa[k] = w.force[k] + d;
             walls_any |= d > 0.0;

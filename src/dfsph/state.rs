@@ -67,6 +67,8 @@ pub struct SolverState {
     /// The particle count the carried force balance was last settled for
     /// ([`crate::PressureStart::ForceBalance`]).
     pub(crate) force_balance_count: usize,
+    /// Iterations of the last density solve.
+    pub(crate) last_density_iterations: u32,
 }
 
 impl SolverState {

@@ -68,6 +68,9 @@ pub fn pressure_pass(
                 Start::ForceBalance {
                     start_rate: &st.start_rate,
                     estimate: &st.density_gate,
+                    // A solve that needed no more than its fewest iterations left no
+                    // transient worth carrying.
+                    carry: st.last_density_iterations > config.min_pressure_iterations,
                 }
             } else {
                 Start::WarmWhere(&st.density_gate)
@@ -165,6 +168,7 @@ pub fn pressure_pass(
     debug_assert_finite("pressure", "velocity", &p.velocity);
     debug_assert_finite("pressure", "pressure", &p.pressure);
     st.pending.pressure_iterations = r.iterations;
+    st.last_density_iterations = r.iterations;
     st.pending.avg_density_error = r.avg_error;
     st.pending.max_density_error = r.max_error;
     st.pending.avg_density_error_uncapped = r.avg_error_uncapped;
