@@ -146,13 +146,13 @@ pub enum Start<'a> {
     /// a sweep, is positive) without that sweep. Wall constraints keep ½κ_k.
     WarmWhere(&'a [f32]),
     /// The density solve starts from the carried force-balance stiffness κᶠ
-    /// ([`SolverBuffers::force`], and the wall constraints' own), whole and everywhere, plus
-    /// half of what the last step's κ had above it where `estimate` (as for
-    /// [`Start::WarmWhere`]) is positive, and refines κᶠ by one projected Jacobi step from the
-    /// solve's first sweep. `start_rate` holds each particle's density rate before the
-    /// step's non-pressure forces (1/s): what the first sweep's rate less it leaves is the
-    /// compression the non-pressure forces and κᶠ together cause per unit time
-    /// ([`crate::PressureStart::ForceBalance`]).
+    /// ([`SolverBuffers::force`], and the wall constraints' own), whole and everywhere, and
+    /// refines κᶠ by one projected Jacobi step from the solve's first sweep. With `carry`,
+    /// it then adds half of what the last step's κ had above κᶠ where `estimate` (as for
+    /// [`Start::WarmWhere`]) is positive and sweeps the errors again. `start_rate` holds each
+    /// particle's density rate before the step's non-pressure forces (1/s): what the first
+    /// sweep's rate less it leaves is the compression the non-pressure forces and κᶠ
+    /// together cause per unit time ([`crate::PressureStart::ForceBalance`]).
     ForceBalance {
         /// Density rate per particle before the non-pressure forces (1/s).
         start_rate: &'a [f32],
@@ -377,19 +377,27 @@ where
             else {
                 unreachable!("refined only after a force-balance start")
             };
-            // The carry: ½ max(κ_last − κᶠ, 0) where compressed now, what the last step added
-            // to κᶠ to remove compression and divergence (SPlisHSPlasH carries ½ of the whole
-            // κ), into `delta` (this sweep's increments are not used: the errors are swept
-            // again after the carry).
-            let share = if carry { TRANSIENT_CARRY } else { 0.0 };
-            let any = carry_above_force(kappa, (carried, share), estimate, delta, walls.as_mut());
-            refine_force_balance(inp, (start_rate, &*errors), v, carried, walls.as_mut());
-            if any {
+            if carry {
+                // The carry: ½ max(κ_last − κᶠ, 0) where compressed now, what the last step
+                // added to κᶠ to remove compression and divergence (SPlisHSPlasH carries ½ of
+                // the whole κ), into `delta`; this sweep's increments are dropped and the
+                // errors swept again after the carry.
+                carry_above_force(kappa, carried, estimate, delta, walls.as_mut());
+                refine_force_balance(inp, (start_rate, &*errors), v, carried, walls.as_mut());
                 let deltas = (&*delta, walls.as_ref().map(|w| &*w.delta));
                 apply_stiffness(img, inp, deltas, 1.0, v, v_tmp);
                 std::mem::swap(v, v_tmp);
                 continue;
             }
+            // No carry: κ is κᶠ, and this sweep's increments stand.
+            kappa.copy_from_slice(carried);
+            if let Some(w) = walls.as_mut() {
+                for s in 0..w.pairs.len() {
+                    let k = w.pairs.sample(s);
+                    w.kappa[k] = w.force[k];
+                }
+            }
+            refine_force_balance(inp, (start_rate, &*errors), v, carried, walls.as_mut());
         }
         result.avg_error = if count > 0 {
             (sum / count as f64) as f32
@@ -440,39 +448,34 @@ where
 /// The transient carry of [`Start::ForceBalance`]: per particle
 /// δ = ½max(κ_last − κᶠ, 0) where `estimate` > 0 (0 elsewhere), into `delta`, and κ = κᶠ + δ
 /// into `kappa` (which holds κ_last on entry); the same for the wall constraints' samples
-/// (ungated, as [`Start::WarmWhere`] keeps ½κ_k). Returns whether any δ is non-zero.
+/// (ungated, as [`Start::WarmWhere`] keeps ½κ_k).
 fn carry_above_force(
     kappa: &mut [f32],
-    (carried, share): (&[f32], f32),
+    carried: &[f32],
     estimate: &[f32],
     delta: &mut [f32],
     walls: Option<&mut WallSolve<'_>>,
-) -> bool {
-    let any = kappa
+) {
+    kappa
         .par_iter_mut()
         .zip(delta.par_iter_mut())
         .zip(carried.par_iter().zip(estimate.par_iter()))
-        .map(|((k, d), (&f, &e))| {
+        .for_each(|((k, d), (&f, &e))| {
             *d = if e > 0.0 {
-                share * (*k - f).max(0.0)
+                TRANSIENT_CARRY * (*k - f).max(0.0)
             } else {
                 0.0
             };
             *k = f + *d;
-            *d > 0.0
-        })
-        .reduce(|| false, |a, b| a || b);
-    let mut walls_any = false;
+        });
     if let Some(w) = walls {
         for s in 0..w.pairs.len() {
             let k = w.pairs.sample(s);
-            let d = share * (w.kappa[k] - w.force[k]).max(0.0);
+            let d = TRANSIENT_CARRY * (w.kappa[k] - w.force[k]).max(0.0);
             w.delta[k] = d;
             w.kappa[k] = w.force[k] + d;
-            walls_any |= d > 0.0;
         }
     }
-    any || walls_any
 }
 
 /// One projected Jacobi step, relaxed by [`FORCE_BALANCE_RELAXATION`], of the carried
@@ -635,8 +638,8 @@ const SETTLE_REDUCTION: f32 = 1.0e-3;
 /// particles held where they are: relaxed projected Jacobi steps (as in the per-step
 /// refinement) on "the non-pressure forces together with κᶠ compress nothing", each step an
 /// update sweep and a rate sweep, until the mean compression they leave per step,
-/// dt²·|rᵢ| (only rᵢ > 0 where κᶠᵢ = 0), is within the solve's tolerance or `max_iterations`
-/// ran. `v` holds the start velocities plus dt times the non-pressure forces (the density
+/// dt²·|rᵢ| (only rᵢ > 0 where κᶠᵢ = 0), is [`SETTLE_REDUCTION`] of the first sweep's or
+/// `max_iterations` ran. `v` holds the start velocities plus dt times the non-pressure forces (the density
 /// solve's input, left unchanged), `start_rate` the density rates before those forces.
 /// Used when particles are added, so that a new block starts with its hydrostatic pressure
 /// instead of building it over hundreds of steps. Returns the iterations run and the mean
