@@ -83,8 +83,9 @@ pub enum PressureStart {
     /// carried as [`Self::HalfWhereCompressed`] carries the whole κ; nothing when the last
     /// solve needed only its fewest iterations), and sweeps again. κᶠ is refined once per
     /// step by a projected Jacobi step of its own system (the non-pressure forces and κᶠ
-    /// together compress nothing), relaxed by ½, from the solve's first sweep; when particles
-    /// are added it is settled with the particles held (up to 2 000 sweeps, once). κᶠ does
+    /// together compress nothing), relaxed by ½, from the solve's first sweep; when more than a
+    /// tenth of the particles are new (a block is added) it is settled with the particles
+    /// held (up to 2 000 sweeps, once). κᶠ does
     /// not depend on the time step. With [`crate::KernelShape::WendlandC2`] and
     /// `wall_constraints` a resting tank stays at rest (water 1 m deep, Δ = 0.05 m: median
     /// 0.6 mm/s), where the ½ warm start rebuilds half of the hydrostatic pressure every step

@@ -401,7 +401,7 @@ impl FluidSnapshot {
             state.last_density_iterations = self.last_density_iterations;
             // A snapshot with the carried force balance needs no settling when resumed.
             state.force_balance_count = if self.kappa_force.is_empty() {
-                usize::MAX
+                0
             } else {
                 self.len()
             };

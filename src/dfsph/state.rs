@@ -64,8 +64,8 @@ pub struct SolverState {
     /// κ_k + κᵛ_k per sample of the last solve (m²/s²), for the reaction and the friction.
     pub(crate) wall_kappa: Vec<f32>,
     pub(crate) wall_scratch: Vec<f32>,
-    /// The particle count the carried force balance was last settled for
-    /// ([`crate::PressureStart::ForceBalance`]).
+    /// The particle count of the last density solve, for the settling of the carried force
+    /// balance when a block is added ([`crate::PressureStart::ForceBalance`]).
     pub(crate) force_balance_count: usize,
     /// Iterations of the last density solve.
     pub(crate) last_density_iterations: u32,

@@ -15,12 +15,12 @@ use crate::dfsph::{
     SettleBuffers, SolverBuffers, SolverInput, Start, pressure_reaction, pressures,
     settle_force_balance, solve_density, solve_divergence,
 };
-
-/// Most iterations of the force-balance settling when particles are added.
-const SETTLE_ITERATIONS: u32 = 2000;
 use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
 use crate::fluid::FluidParticles;
 use crate::schedule::SphTimeStep;
+
+/// Most iterations of the force-balance settling when particles are added.
+const SETTLE_ITERATIONS: u32 = 2000;
 
 /// [`crate::SphSystems::Pressure`]: the density solve; pressures pᵢ = (κᵢ + κᵛᵢ)ρᵢ²/ρ0.
 pub fn pressure_pass(
@@ -79,9 +79,11 @@ pub fn pressure_pass(
         PressureStart::Cold => Start::Cold,
     };
     let force_balance = matches!(config.pressure_start, PressureStart::ForceBalance);
-    if force_balance && st.force_balance_count != p.len() {
-        // Particles were added (or removed): converge the carried force balance with the
-        // particles held, so that a new block starts with its pressure.
+    // More than a tenth of the particles are new (a block was added, or the first step):
+    // converge the carried force balance with the particles held, so that the block starts
+    // with its pressure. A few new or removed particles (an emitter, a sink, escapes) are
+    // left to the per-step refinement.
+    if force_balance && p.len() > st.force_balance_count + st.force_balance_count / 10 {
         let mut walls =
             (config.wall_constraints && st.walls.any()).then(|| st.walls.density_solve());
         let (iterations, left) = settle_force_balance(
@@ -99,8 +101,8 @@ pub fn pressure_pass(
             "settled the force balance of {} particles: {iterations} iterations, {left:.2e} left",
             p.len()
         );
-        st.force_balance_count = p.len();
     }
+    st.force_balance_count = p.len();
     let walls = (config.wall_constraints && st.walls.any()).then(|| st.walls.density_solve());
     let with_walls = walls.is_some();
     let r = solve_density(
