@@ -493,25 +493,46 @@ fn refine_force_balance(
     carried: &mut [f32],
     walls: Option<&mut WallSolve<'_>>,
 ) {
-    let (dt, omega) = (inp.dt, FORCE_BALANCE_RELAXATION);
+    let dt = inp.dt;
     carried.par_iter_mut().enumerate().for_each(|(i, k)| {
         let rate = (errors[i] - density_start_error(inp, i)) / dt;
         let r = (rate - start_rate[i]) / dt;
-        *k = (*k + omega * inp.factor[i] * r).max(0.0);
+        *k = force_step(*k, FORCE_BALANCE_RELAXATION * inp.factor[i] * r, r).0;
     });
     if let Some(w) = walls {
-        let pairs = w.pairs;
-        let vol = inp.geo.fluid_volume;
-        for s in 0..pairs.len() {
-            let k = pairs.sample(s);
-            if !pairs.takes_part(s) {
-                w.force[k] = 0.0;
-                continue;
-            }
-            let r = (pairs.rate(s, v, inp.vb[k], vol) - w.start_rate[k]) / dt;
-            w.force[k] = (w.force[k] + omega * r / pairs.diag(s)).max(0.0);
-        }
+        wall_force_steps(inp, v, w);
     }
+}
+
+/// One projected Jacobi step of a force-balance stiffness `k` by `step` (ω times the inverse
+/// diagonal times the residual `r`, 1/s²): the new κᶠ and the residual that counts, |r| where
+/// κᶠ > 0 and max(r, 0) where κᶠ = 0 (1/s²).
+#[inline(always)]
+fn force_step(k: f32, step: f32, r: f32) -> (f32, f32) {
+    let left = if k > 0.0 { r.abs() } else { r.max(0.0) };
+    ((k + step).max(0.0), left)
+}
+
+/// [`force_step`] for every wall constraint taking part, at fluid velocities `v` (samples
+/// that take no part hold no κᶠ); returns Σ dt²·(residual that counts) and the count.
+fn wall_force_steps(inp: &SolverInput<'_>, v: &[Vec3], w: &mut WallSolve<'_>) -> (f64, usize) {
+    let (dt, vol) = (inp.dt, inp.geo.fluid_volume);
+    let pairs = w.pairs;
+    let (mut sum, mut count) = (0.0f64, 0usize);
+    for s in 0..pairs.len() {
+        let k = pairs.sample(s);
+        if !pairs.takes_part(s) {
+            w.force[k] = 0.0;
+            continue;
+        }
+        let r = (pairs.rate(s, v, inp.vb[k], vol) - w.start_rate[k]) / dt;
+        let step = FORCE_BALANCE_RELAXATION * r / pairs.diag(s);
+        let (new, left) = force_step(w.force[k], step, r);
+        w.force[k] = new;
+        sum += (dt * dt * left) as f64;
+        count += 1;
+    }
+    (sum, count)
 }
 
 /// The density solve's final (mean, max) error with the whole existing compression: each
@@ -686,8 +707,7 @@ fn settle<I: Image>(
     let n = v.len();
     assert!(force.len() == n && next.len() == n && start_rate.len() == n);
     v_tmp.resize(n, Vec3::ZERO);
-    let (dt, omega) = (inp.dt, FORCE_BALANCE_RELAXATION);
-    let vol = inp.geo.fluid_volume;
+    let dt = inp.dt;
     let (mut mean, mut first) = (0.0f32, 0.0f32);
     for it in 0..max_iterations {
         let kappas = (&*force, walls.as_ref().map(|w| &*w.force));
@@ -696,29 +716,15 @@ fn settle<I: Image>(
         let forces = &*force;
         let (mut sum, _) = inp.lists.par_map_stats(next, |i, nb| {
             let r = (density_rate(img, inp, i, nb, pushed) - start_rate[i]) / dt;
-            let k = (forces[i] + omega * inp.factor[i] * r).max(0.0);
-            let left = if forces[i] > 0.0 { r.abs() } else { r.max(0.0) };
+            let step = FORCE_BALANCE_RELAXATION * inp.factor[i] * r;
+            let (k, left) = force_step(forces[i], step, r);
             (k, dt * dt * left)
         });
         let mut count = n;
         if let Some(w) = walls.as_mut() {
-            let pairs = w.pairs;
-            for s in 0..pairs.len() {
-                let k = pairs.sample(s);
-                if !pairs.takes_part(s) {
-                    w.force[k] = 0.0;
-                    continue;
-                }
-                let r = (pairs.rate(s, pushed, inp.vb[k], vol) - w.start_rate[k]) / dt;
-                let left = if w.force[k] > 0.0 {
-                    r.abs()
-                } else {
-                    r.max(0.0)
-                };
-                sum += (dt * dt * left) as f64;
-                count += 1;
-                w.force[k] = (w.force[k] + omega * r / pairs.diag(s)).max(0.0);
-            }
+            let (ws, wc) = wall_force_steps(inp, pushed, w);
+            sum += ws;
+            count += wc;
         }
         force.copy_from_slice(next);
         mean = if count > 0 {
