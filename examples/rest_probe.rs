@@ -6,7 +6,7 @@
 //! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
 //! [--walls] [--wendland] [--depth M] [--settle S]
 //! [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance]
-//! [--origin M]`
+//! [--origin M] [--viscosity explicit|implicit|auto]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -35,7 +35,8 @@
 //! - `--relaxation W`: `SphConfig::pressure_relaxation` (default the config's, 1), `--cold`:
 //!   `PressureStart::Cold`, `--force-balance`: `PressureStart::ForceBalance`;
 //! - `--origin M`: the tank (and the domain) start at x = z = M instead of 0 (a liquid far
-//!   from the world's origin, where f32 positions are coarser).
+//!   from the world's origin, where f32 positions are coarser);
+//! - `--viscosity`: `SphConfig::viscosity_solver` (default `Auto`).
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's and the centre of mass's largest drift, and the mean
@@ -72,6 +73,7 @@ struct Options {
     relaxation: f32,
     cold: bool,
     force_balance: bool,
+    viscosity: ViscositySolver,
 }
 
 fn options() -> Options {
@@ -96,6 +98,7 @@ fn options() -> Options {
         relaxation: SphConfig::default().pressure_relaxation,
         cold: false,
         force_balance: false,
+        viscosity: ViscositySolver::Auto,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -120,6 +123,17 @@ fn options() -> Options {
             "--start-tolerance" => o.start_tolerance = Some(value(i) as f32),
             "--depth" => o.depth = value(i).min(TANK_HEIGHT as f64) as f32,
             "--tolerance" => o.tolerance = value(i) as f32,
+            "--viscosity" => {
+                o.viscosity = match args.get(i + 1).map(String::as_str) {
+                    Some("explicit") => ViscositySolver::Explicit,
+                    Some("implicit") => ViscositySolver::Implicit,
+                    Some("auto") => ViscositySolver::Auto,
+                    _ => {
+                        eprintln!("--viscosity needs explicit, implicit or auto");
+                        std::process::exit(2)
+                    }
+                }
+            }
             "--max-error-factor" => o.max_error_factor = value(i) as f32,
             flag @ ("--honey" | "--trace" | "--periodic" | "--layers" | "--walls"
             | "--wendland" | "--cold" | "--force-balance") => {
@@ -139,7 +153,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance] [--origin M]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance] [--origin M] [--viscosity explicit|implicit|auto]"
                 );
                 std::process::exit(0);
             }
@@ -215,6 +229,7 @@ fn main() {
         } else {
             PressureStart::HalfWhereCompressed
         },
+        viscosity_solver: o.viscosity,
         kernel: if o.wendland {
             KernelShape::WendlandC2
         } else {

@@ -115,11 +115,17 @@ fn hydrostatic_column_at_rest() {
 /// Water `depth` deep (m) at rest in a closed tank of lattice walls `tank` large from the
 /// domain's lower corner, started: the app and the tank's entity (which records its `FluidForces`).
 fn water_tank(config: SphConfig, tank: Vec3, depth: f32) -> (App, Entity) {
-    settled_water_tank(config, tank, depth, 0.0)
+    liquid_tank(config, tank, depth, (FluidMaterial::water(), 0.0))
 }
 
-/// [`water_tank`] with the block settling for `settle` seconds (`FluidBlock::settled`).
-fn settled_water_tank(config: SphConfig, tank: Vec3, depth: f32, settle: f32) -> (App, Entity) {
+/// [`water_tank`] with a liquid of `material`, the block settling for `settle` seconds
+/// (`FluidBlock::settled`).
+fn liquid_tank(
+    config: SphConfig,
+    tank: Vec3,
+    depth: f32,
+    (material, settle): (FluidMaterial, f32),
+) -> (App, Entity) {
     let origin = config.domain.min;
     let mut app = build_app(config);
     let walls = bevy_viscous_sph::testing::liquid_in_tank_at(
@@ -127,7 +133,7 @@ fn settled_water_tank(config: SphConfig, tank: Vec3, depth: f32, settle: f32) ->
         origin,
         tank,
         depth,
-        (FluidMaterial::water(), settle),
+        (material, settle),
     );
     start(&mut app);
     (app, walls)
@@ -237,7 +243,8 @@ fn full_tank_at_rest(kernel: KernelShape) -> (f32, f32, f32) {
         kernel,
         ..default()
     };
-    let [median, largest, load, ..] = rest_measures(config, tank, tank.y, (0.0, 1.5));
+    let [median, largest, load, ..] =
+        rest_measures(config, (tank, tank.y), FluidMaterial::water(), (0.0, 1.5));
     (median, largest, load)
 }
 
@@ -353,7 +360,7 @@ fn resting_water(start: PressureStart, dx: f32, periodic: bool, seconds: f64) ->
     let tank = Vec3::new(1.0, 1.5, 1.0);
     let domain = Domain::new(Vec3::ZERO, tank).with_periodic(periodic, false, periodic);
     let config = quiet_config(dx, domain, start);
-    rest_measures(config, tank, 1.0, (0.0, seconds))
+    rest_measures(config, (tank, 1.0), FluidMaterial::water(), (0.0, seconds))
 }
 
 /// The configuration the resting-water tests run: spacing `dx` (m), `domain`, Wendland C2,
@@ -371,8 +378,9 @@ fn quiet_config(dx: f32, domain: Domain, start: PressureStart) -> SphConfig {
     }
 }
 
-/// Water `depth` deep (m) at rest in a closed tank of lattice walls `tank` large from the
-/// domain's lower corner (the domain of `config`, periodic or not), run for `seconds`: the largest median speed of
+/// A liquid of `material` `depth` deep (m) at rest in a closed tank of lattice walls `tank`
+/// large from the domain's lower corner (the domain of `config`, periodic or not), run for
+/// `seconds`: the largest median speed of
 /// a frame and the largest speed after 0.5 s (m/s), the tank's load against the weight, the
 /// centre of mass's largest drift (m), and the mean reported pressure over the last second of
 /// the particles within 0.75Δ of y = 0.3 and 0.7 m (at least 2Δ from side walls) against
@@ -382,13 +390,13 @@ fn quiet_config(dx: f32, domain: Domain, start: PressureStart) -> SphConfig {
 /// there too.
 fn rest_measures(
     config: SphConfig,
-    tank: Vec3,
-    depth: f32,
+    (tank, depth): (Vec3, f32),
+    material: FluidMaterial,
     (settle, seconds): (f64, f64),
 ) -> [f32; 7] {
     let (dx, volume) = (config.spacing, config.particle_volume());
     let (periodic, origin) = (config.domain.periodic[0], config.domain.min);
-    let (mut app, walls) = settled_water_tank(config, tank, depth, settle as f32);
+    let (mut app, walls) = liquid_tank(config, tank, depth, (material, settle as f32));
     let centre = |p: &FluidParticles| mean_height(p) as f32;
     let mut early = 0.0f32;
     let mut centre0 = (settle <= 0.0).then(|| centre(&particles(&app)));
@@ -437,7 +445,7 @@ fn rest_measures(
         load += -app.world().get::<FluidForces>(walls).unwrap().force.y;
         frames += 1;
     }
-    let weight = particles(&app).len() as f32 * volume * 1000.0 * 9.81;
+    let weight = particles(&app).len() as f32 * volume * particles(&app).rest_density() * 9.81;
     assert_clean(&app);
     [
         max_median,
@@ -521,7 +529,7 @@ fn water_rests_at_a_small_fixed_step_away_from_the_origin() {
         min_dt: 1.0e-4,
         ..quiet_config(0.1, domain, PressureStart::ForceBalance)
     };
-    let r = rest_measures(config, tank, 1.0, (0.0, 1.5));
+    let r = rest_measures(config, (tank, 1.0), FluidMaterial::water(), (0.0, 1.5));
     println!(
         "dt = 1e-4 s, 16 m from the origin: median ≤ {:.3} mm/s, largest {:.3} mm/s, centre of mass drift {:.3} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
         r[0] * 1e3,
@@ -553,7 +561,7 @@ fn a_settled_block_starts_at_rest_and_stays_there() {
     for dx in [0.1, 0.0625] {
         let domain = Domain::new(Vec3::ZERO, tank);
         let config = quiet_config(dx, domain, PressureStart::ForceBalance);
-        let r = rest_measures(config, tank, 1.0, (1.0, 4.0));
+        let r = rest_measures(config, (tank, 1.0), FluidMaterial::water(), (1.0, 4.0));
         println!(
             "Δ = {dx} m, settled 1 s, then 1.5–4 s: median ≤ {:.3} mm/s, largest {:.3} mm/s (before: {:.2} mm/s), tank load {:+.3} %, centre of mass drift {:.3} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
             r[0] * 1e3,
@@ -573,4 +581,40 @@ fn a_settled_block_starts_at_rest_and_stays_there() {
             "Δ = {dx} m: pressure {r:?}"
         );
     }
+}
+
+/// Issue 16 item 1 for a Cross fluid (`docs/quiet_rest.md`, twelfth session): honey
+/// (ρ0 = 1420, ν0 = 2 m²/s, ν∞ = 0.2, I = 1 s, n = 0.5; `Auto`, so implicit at the CFL step)
+/// 1 m deep at rest in the closed tank, Wendland C2, wall constraints, `ForceBalance`. The
+/// implicit solve's right-hand side carried the step's gravity alone, so at the no-slip walls
+/// it diffused part of dt·g away and the walls' drag held part of the weight (the pressure read
+/// 11 % low at 0.1 s and the column never came to rest: 2.5 m/s within 3 s). It now carries
+/// the net of gravity and the carried force-balance pressure, which vanishes at rest.
+/// Measured (Δ = 0.1 m, 10 s, after 0.5 s): median 0.19 mm/s, largest 1.9 mm/s, pressure
+/// +0.45 / +0.84 % over the last second; Δ = 0.05 m (5 s): 0.20 / 3.0 mm/s, −0.11 / −0.10 %.
+/// Asserted at Δ = 0.1 m for 10 s: median ≤ 1 mm/s, largest ≤ 10 mm/s (item 1), the centre
+/// of mass within 1 mm, the pressure within 1 % (item 3), the load within 0.5 %.
+#[test]
+fn honey_rests_in_a_closed_tank() {
+    let tank = Vec3::new(1.0, 1.5, 1.0);
+    let config = quiet_config(
+        0.1,
+        Domain::new(Vec3::ZERO, tank),
+        PressureStart::ForceBalance,
+    );
+    let honey = FluidMaterial::cross(1420.0, 2.0, 0.2, 1.0, 0.5);
+    let r = rest_measures(config, (tank, 1.0), honey, (0.0, 10.0));
+    println!(
+        "honey, Δ = 0.1 m, 10 s: median ≤ {:.3} mm/s, largest {:.3} mm/s, tank load {:+.3} %, centre of mass drift {:.3} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
+        r[0] * 1e3,
+        r[1] * 1e3,
+        r[2] * 100.0,
+        r[3] * 1e3,
+        r[4] * 100.0,
+        r[5] * 100.0
+    );
+    assert!(r[0] <= 1.0e-3 && r[1] <= 10.0e-3, "{r:?}");
+    assert!(r[2].abs() <= 5.0e-3, "tank load {}", r[2]);
+    assert!(r[3] <= 1.0e-3, "centre of mass drift {}", r[3]);
+    assert!(r[4].abs() <= 0.01 && r[5].abs() <= 0.01, "pressure {r:?}");
 }

@@ -30,6 +30,6 @@ pub mod walls;
 pub use readout::{pressure_reaction, pressures};
 
 pub use solvers::{
-    SettleBuffers, SolverBuffers, SolverInput, Start, settle_force_balance, solve_density,
-    solve_divergence,
+    SettleBuffers, SolverBuffers, SolverInput, Start, carried_pressure_step, settle_force_balance,
+    solve_density, solve_divergence,
 };

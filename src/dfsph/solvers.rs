@@ -132,6 +132,26 @@ fn apply_stiffness<I: Image>(
     });
 }
 
+/// v_out = v + dt·a_κᶠ: the velocity `v` after one step of the carried force-balance
+/// pressure alone, a_κᶠ = −[Σⱼ V(κᶠᵢ+κᶠⱼ)∇Wᵢⱼ + Σ_k (V_kκᶠᵢ + Vκᶠ_k)∇W_ik], the same
+/// operator (eq. 29 with the wall term of [`crate::dfsph::walls`]) that the density solve
+/// applies to κᶠ at its start ([`Start::ForceBalance`]). `kappa_b` holds the wall
+/// constraints' κᶠ_k per sample, `None` without constraints (Akinci's mirrored term). Read by
+/// the implicit viscosity, whose right-hand side carries the net of gravity and this
+/// pressure (see [`crate::non_pressure::viscosity::implicit_viscosity`]).
+pub fn carried_pressure_step(
+    inp: &SolverInput<'_>,
+    (kappa, kappa_b): (&[f32], Option<&[f32]>),
+    v: &[Vec3],
+    v_out: &mut [Vec3],
+) {
+    if inp.geo.periodic.is_periodic() {
+        apply_stiffness(inp.geo.periodic, inp, (kappa, kappa_b), 1.0, v, v_out)
+    } else {
+        apply_stiffness(Open, inp, (kappa, kappa_b), 1.0, v, v_out)
+    }
+}
+
 /// How a solve starts: which stiffness it carries over from the last step and whether the
 /// error at the start is already known.
 #[derive(Clone, Copy, Debug)]

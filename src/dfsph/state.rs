@@ -46,6 +46,9 @@ pub struct SolverState {
     /// The density solve's raw errors at its end (fraction).
     pub(crate) solve_errors: Vec<f32>,
     pub(crate) implicit: ImplicitScratch,
+    /// Per particle, this step: dt times the carried force-balance pressure's acceleration,
+    /// which the implicit viscosity's right-hand side carries (empty when it does not).
+    pub(crate) viscous_balance: Vec<Vec3>,
     pub(crate) keep: Vec<bool>,
     /// Heat pass buffers: diffusivity per particle, the next temperatures, and the fixed
     /// temperature per boundary sample (NaN: insulated).

@@ -4,11 +4,13 @@
 use std::time::Instant;
 
 use bevy::prelude::*;
+use rayon::prelude::*;
 
 use crate::boundary::BoundarySamples;
-use crate::config::{SphConfig, ViscousLaplacian};
+use crate::config::{PressureStart, SphConfig, ViscousLaplacian};
 use crate::density::{FluidView, StepView};
 use crate::dfsph::state::SolverState;
+use crate::dfsph::{SolverInput, carried_pressure_step};
 use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
 use crate::fluid::FluidParticles;
 use crate::non_pressure::heat::{conduct_heat, diffusivities, heat_substeps};
@@ -170,6 +172,47 @@ pub fn viscosity_pass(
         dt: time_step.dt,
         rest_density: rho0,
     };
+    // The carried force-balance pressure's velocity change dt·a(κᶠ), which the implicit
+    // solve's right-hand side carries beside gravity (so that at rest the viscous solve sees
+    // no net force and no wall drag takes up the weight) and which is taken out again below:
+    // the density solve applies κᶠ itself.
+    let balance = time_step.implicit_viscosity
+        && config.pressure_start == PressureStart::ForceBalance
+        && p.kappa_force.len() == p.len();
+    if balance {
+        let input = SolverInput {
+            lists: &st.lists,
+            geo: &geo,
+            dt: time_step.dt,
+            x: &p.position,
+            density: &p.density,
+            rest_density: rho0,
+            factor: &p.factor,
+            xb: &boundary.position,
+            vb: &boundary.velocity,
+            volb: &boundary.volume,
+            tolerance: config.density_tolerance,
+            max_tolerance: config.max_error_factor * config.density_tolerance,
+            min_iterations: config.min_pressure_iterations,
+            max_iterations: config.max_pressure_iterations,
+            max_correction: config.max_density_correction,
+            relaxation: config.pressure_relaxation,
+        };
+        let walls = (config.wall_constraints && st.walls.any()).then(|| st.walls.force_stiffness());
+        st.viscous_balance.resize(p.len(), Vec3::ZERO);
+        carried_pressure_step(
+            &input,
+            (&p.kappa_force, walls),
+            &p.velocity,
+            &mut st.viscous_balance,
+        );
+        st.viscous_balance
+            .par_iter_mut()
+            .zip(p.velocity.par_iter())
+            .for_each(|(b, v)| *b -= *v);
+    } else {
+        st.viscous_balance.clear();
+    }
     if time_step.implicit_viscosity {
         let r = implicit_viscosity(
             step,
@@ -178,6 +221,7 @@ pub fn viscosity_pass(
             grip,
             ImplicitSolve {
                 gravity: config.gravity,
+                balance: &st.viscous_balance,
                 tolerance: config.viscosity_tolerance,
                 max_iterations: config.max_viscosity_iterations,
                 coarse_correction: config.viscosity_coarse_correction,
@@ -219,6 +263,12 @@ pub fn viscosity_pass(
             ..state
         };
         viscous_wall_loads(&mut st.loads, step, state, &boundary, grip);
+    }
+    if balance {
+        p.accel
+            .par_iter_mut()
+            .zip(st.viscous_balance.par_iter())
+            .for_each(|(v, b)| *v -= *b);
     }
     std::mem::swap(&mut p.velocity, &mut p.accel);
     debug_assert_finite("viscosity", "velocity", &p.velocity);

@@ -30,12 +30,17 @@ pub struct ImplicitScratch {
     coarse: CoarseCorrection,
 }
 
-/// What the implicit viscosity solve is asked: the gravity of the right-hand side and when
-/// the conjugate gradients stop.
+/// What the implicit viscosity solve is asked: the body forces of the right-hand side and
+/// when the conjugate gradients stop.
 #[derive(Clone, Copy, Debug)]
-pub struct ImplicitSolve {
+pub struct ImplicitSolve<'a> {
     /// Gravity (m/s²), part of the right-hand side v + dt·g.
     pub gravity: Vec3,
+    /// Per particle, dt times an acceleration that a later pass applies (m/s): the carried
+    /// force-balance pressure of [`crate::PressureStart::ForceBalance`], dt·a(κᶠ). It enters
+    /// the right-hand side beside gravity, and the solved velocities include it: the caller
+    /// takes it out again (the density solve applies κᶠ itself). Empty: none.
+    pub balance: &'a [Vec3],
     /// Relative residual ‖r‖/‖r0‖ at which the iterations stop.
     pub tolerance: f32,
     /// Most iterations.
@@ -118,7 +123,7 @@ pub fn implicit_viscosity(
     state: ViscousState<'_>,
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
-    solve: ImplicitSolve,
+    solve: ImplicitSolve<'_>,
     s: &mut ImplicitScratch,
     out: ImplicitOutput<'_>,
 ) -> ImplicitResult {
@@ -134,6 +139,7 @@ pub fn implicit_viscosity(
     } = step;
     let ImplicitSolve {
         gravity,
+        balance,
         tolerance,
         max_iterations,
         coarse_correction,
@@ -148,6 +154,16 @@ pub fn implicit_viscosity(
         correction,
     } = state;
     let n = v.len();
+    assert!(balance.is_empty() || balance.len() == n);
+    // The velocity without viscosity: v + dt·g, plus the carried pressure's change.
+    let inviscid = |i: usize| {
+        let vi = v[i] + dt * gravity;
+        if balance.is_empty() {
+            vi
+        } else {
+            vi + balance[i]
+        }
+    };
     warm.resize(n, Vec3::ZERO);
     let walls = WallTerm::new(geo, samples, spacing, correction);
     let eta2 = walls.eta2;
@@ -197,15 +213,15 @@ pub fn implicit_viscosity(
                 sum += c;
                 wall += samples.velocity[b] * c;
             }
-            (1.0 + dt * sum, vi + dt * (gravity + wall + lagged))
+            (1.0 + dt * sum, inviscid(i) + dt * (wall + lagged))
         },
     );
     // x_nv: the velocity without viscosity; its residual r0 = b − A·x_nv is dt times the
     // explicit viscous acceleration, the scale of what the solve has to find.
     v_new
         .par_iter_mut()
-        .zip(v.par_iter())
-        .for_each(|(vn, &vi)| *vn = vi + dt * gravity);
+        .enumerate()
+        .for_each(|(i, vn)| *vn = inviscid(i));
     let coefficients = &s.coefficients;
     // r = b − A·x and ‖r‖ in one pass.
     let residual = |x: &[Vec3], r: &mut [Vec3], diagonal: &[f32], b: &[Vec3]| {
@@ -242,8 +258,8 @@ pub fn implicit_viscosity(
         if r_norm >= r0 {
             v_new
                 .par_iter_mut()
-                .zip(v.par_iter())
-                .for_each(|(x, &vi)| *x = vi + dt * gravity);
+                .enumerate()
+                .for_each(|(i, x)| *x = inviscid(i));
             residual(v_new, &mut s.r, &s.diagonal, &s.b);
         } else {
             result.warm_started = true;
@@ -259,7 +275,7 @@ pub fn implicit_viscosity(
     result.residual = (r_norm / scale) as f32;
     if r_norm <= tolerance as f64 * scale {
         result.converged = true;
-        keep_change(v_new, v, dt, gravity, warm);
+        keep_change(v_new, inviscid, dt, warm);
         return result;
     }
     let stiffness = s.diagonal.par_iter().copied().reduce(|| 0.0, f32::max);
@@ -349,17 +365,24 @@ pub fn implicit_viscosity(
             .zip(s.z.par_iter())
             .for_each(|(p, z)| *p = *z + *p * beta);
     }
-    keep_change(v_new, v, dt, gravity, warm);
+    keep_change(v_new, inviscid, dt, warm);
     result
 }
 
-/// Stores the solve's viscous acceleration (v′ − v − dt·g)/dt as the next solve's start (an
-/// acceleration, so that the start suits a step of another length: a frame's substeps differ).
-fn keep_change(v_new: &[Vec3], v: &[Vec3], dt: f32, gravity: Vec3, warm: &mut [Vec3]) {
+/// Stores the solve's viscous acceleration (v′ − `inviscid`)/dt as the next solve's start
+/// (an acceleration, so that the start suits a step of another length: a frame's substeps
+/// differ).
+fn keep_change(
+    v_new: &[Vec3],
+    inviscid: impl Fn(usize) -> Vec3 + Sync,
+    dt: f32,
+    warm: &mut [Vec3],
+) {
     let inv = 1.0 / dt;
     warm.par_iter_mut()
-        .zip(v_new.par_iter().zip(v.par_iter()))
-        .for_each(|(w, (vn, vi))| *w = (*vn - *vi) * inv - gravity);
+        .zip(v_new.par_iter())
+        .enumerate()
+        .for_each(|(i, (w, vn))| *w = (*vn - inviscid(i)) * inv);
 }
 
 /// out_i, sum_i = finish(i, (A·x)_i) over all particles, A = I·D − dt·C with the pair
