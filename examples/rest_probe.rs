@@ -6,7 +6,7 @@
 //! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
 //! [--walls] [--wendland] [--depth M] [--settle S]
 //! [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance]
-//! [--origin M] [--viscosity explicit|implicit|auto]`
+//! [--origin M] [--viscosity explicit|implicit|auto] [--bowl]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -36,7 +36,12 @@
 //!   `PressureStart::Cold`, `--force-balance`: `PressureStart::ForceBalance`;
 //! - `--origin M`: the tank (and the domain) start at x = z = M instead of 0 (a liquid far
 //!   from the world's origin, where f32 positions are coarser);
-//! - `--viscosity`: `SphConfig::viscosity_solver` (default `Auto`).
+//! - `--viscosity`: `SphConfig::viscosity_solver` (default `Auto`);
+//! - `--bowl`: the honey example's scene (`assets/scenes/honey.ron`: honey filling the
+//!   triangle-mesh bowl, Δ = 0.18 m unless `--spacing` is given) without its spoon, in place
+//!   of the tank, with this probe's solver settings; the pressure slabs are at 1 and 2.5 m
+//!   below the start's surface within 1 m of the bowl's axis, the load is the bowl's, and
+//!   `--settle` settles the scene's block.
 //!
 //! Prints, for the time after the first 0.5 s: the largest particle speed, the largest median
 //! speed of a frame, the free surface's and the centre of mass's largest drift, and the mean
@@ -54,6 +59,7 @@ const START_SECONDS: f64 = 0.25;
 
 struct Options {
     spacing: f32,
+    spacing_given: bool,
     fixed_dt: Option<f32>,
     seconds: f64,
     width: f32,
@@ -74,11 +80,13 @@ struct Options {
     cold: bool,
     force_balance: bool,
     viscosity: ViscositySolver,
+    bowl: bool,
 }
 
 fn options() -> Options {
     let mut o = Options {
         spacing: 0.1,
+        spacing_given: false,
         fixed_dt: None,
         seconds: 5.0,
         width: 1.0,
@@ -99,6 +107,7 @@ fn options() -> Options {
         cold: false,
         force_balance: false,
         viscosity: ViscositySolver::Auto,
+        bowl: false,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -112,7 +121,10 @@ fn options() -> Options {
     };
     while i < args.len() {
         match args[i].as_str() {
-            "--spacing" => o.spacing = value(i) as f32,
+            "--spacing" => {
+                o.spacing = value(i) as f32;
+                o.spacing_given = true;
+            }
             "--dt" => o.fixed_dt = Some(value(i) as f32),
             "--seconds" => o.seconds = value(i),
             "--width" => o.width = value(i) as f32,
@@ -136,7 +148,7 @@ fn options() -> Options {
             }
             "--max-error-factor" => o.max_error_factor = value(i) as f32,
             flag @ ("--honey" | "--trace" | "--periodic" | "--layers" | "--walls"
-            | "--wendland" | "--cold" | "--force-balance") => {
+            | "--wendland" | "--cold" | "--force-balance" | "--bowl") => {
                 let slot = match flag {
                     "--honey" => &mut o.honey,
                     "--trace" => &mut o.trace,
@@ -145,6 +157,7 @@ fn options() -> Options {
                     "--wendland" => &mut o.wendland,
                     "--cold" => &mut o.cold,
                     "--force-balance" => &mut o.force_balance,
+                    "--bowl" => &mut o.bowl,
                     _ => &mut o.layers,
                 };
                 *slot = true;
@@ -153,7 +166,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance] [--origin M] [--viscosity explicit|implicit|auto]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance] [--origin M] [--viscosity explicit|implicit|auto] [--bowl]"
                 );
                 std::process::exit(0);
             }
@@ -178,26 +191,62 @@ fn surface_height(p: &FluidParticles, dx: f32) -> f32 {
     (s / n as f64) as f32 + 0.5 * dx
 }
 
-/// Mean pressure of the particles within 0.75Δ of height `y` (at least h from the side walls),
-/// and the mean hydrostatic pressure ρ0·g·(depth − yᵢ) of the same particles (Pa).
-fn slab_pressure(
-    p: &FluidParticles,
-    y: f32,
-    dx: f32,
-    (width, depth, origin): (f32, f32, f32),
-    periodic: bool,
-) -> (f64, f64) {
-    let side = if periodic {
-        (-1e9, 1e9)
-    } else {
-        (origin + 2.0 * dx, origin + width - 2.0 * dx)
-    };
-    let slab = (
-        Vec3::new(side.0, y - 0.75 * dx, side.0),
-        Vec3::new(side.1, y + 0.75 * dx, side.1),
-    );
-    let (reported, expected, _) = bevy_viscous_sph::testing::slab_pressure(p, slab, depth, 9.81);
-    (reported, expected)
+/// Where the probe reads: the tank's or the bowl's slabs and surface.
+#[derive(Clone, Copy)]
+struct Slabs {
+    /// Horizontal extent (x, z) of the slabs (m).
+    side: (f32, f32),
+    /// Heights of the two slabs (m).
+    heights: (f32, f32),
+    /// The surface the pressure is measured from (m).
+    surface: f32,
+}
+
+impl Slabs {
+    fn pressure(&self, p: &FluidParticles, y: f32, dx: f32) -> (f64, f64) {
+        let slab = (
+            Vec3::new(self.side.0, y - 0.75 * dx, self.side.0),
+            Vec3::new(self.side.1, y + 0.75 * dx, self.side.1),
+        );
+        let (reported, expected, _) =
+            bevy_viscous_sph::testing::slab_pressure(p, slab, self.surface, 9.81);
+        (reported, expected)
+    }
+}
+
+/// The honey example's scene without its spoon, with `config`'s solver settings: the app and
+/// the bowl's entity.
+fn honey_bowl(config: SphConfig, spacing: Option<f32>, settle: f64) -> (App, Entity) {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
+    let (mut scene, _) = SceneFile::load(dir.join("honey.ron")).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(1)
+    });
+    scene.bodies.retain(|b| b.name != "spoon");
+    for f in &mut scene.fluids {
+        if let bevy_viscous_sph::scene::SceneFluid::Block { settle: s, .. } = f {
+            *s = Some(settle as f32);
+        }
+    }
+    let mut app = headless_app(config.clone());
+    scene.apply(&mut app, &dir, spacing).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(1)
+    });
+    let file = app.world().resource::<SphConfig>().clone();
+    app.insert_resource(SphConfig {
+        spacing: file.spacing,
+        domain: file.domain,
+        ..config
+    });
+    let bowl = app
+        .world_mut()
+        .query::<(Entity, &Name)>()
+        .iter(app.world())
+        .find(|(_, n)| n.as_str() == "bowl")
+        .map(|(e, _)| e)
+        .expect("the honey scene has a bowl");
+    (app, bowl)
 }
 
 fn main() {
@@ -237,10 +286,25 @@ fn main() {
         },
         ..default()
     };
-    let mut app = headless_app(config);
-    let tank_entity =
-        liquid_in_tank_at(&mut app, shift, tank, o.depth, (material, o.settle as f32));
-    let dx = o.spacing;
+    let (mut app, tank_entity) = if o.bowl {
+        honey_bowl(config, o.spacing_given.then_some(o.spacing), o.settle)
+    } else {
+        let mut app = headless_app(config);
+        let tank_entity =
+            liquid_in_tank_at(&mut app, shift, tank, o.depth, (material, o.settle as f32));
+        (app, tank_entity)
+    };
+    let dx = app.world().resource::<SphConfig>().spacing;
+    let mut slabs = Slabs {
+        side: if o.periodic {
+            (-1e9, 1e9)
+        } else {
+            (o.origin + 2.0 * dx, o.origin + o.width - 2.0 * dx)
+        },
+        heights: (0.3, 0.7),
+        surface: o.depth,
+    };
+    let mut depth = o.depth;
     let (mut max_speed, mut max_median, mut drift) = (0.0f32, 0.0f32, 0.0f32);
     let (mut centre0, mut centre_drift) = (None, 0.0f64);
     let mut surface0 = None;
@@ -272,6 +336,17 @@ fn main() {
         if p.is_empty() {
             continue;
         }
+        if o.bowl && slabs.heights == (0.3, 0.7) {
+            // The bowl: measured from the first frame's surface, near the axis.
+            let surface = surface_height(p, dx);
+            let bottom = p.positions().iter().map(|x| x.y).fold(f32::MAX, f32::min) - 0.5 * dx;
+            depth = surface - bottom;
+            slabs = Slabs {
+                side: (5.0, 7.0),
+                heights: (surface - 2.5, surface - 1.0),
+                surface,
+            };
+        }
         speeds.clear();
         speeds.extend(p.velocities().iter().map(|v| v.length()));
         let max = speeds.iter().copied().fold(0.0, f32::max);
@@ -280,15 +355,17 @@ fn main() {
         let surface = surface_height(p, dx);
         if o.trace && (t < 0.26 || ((t / FRAME).round() as u64).is_multiple_of(8)) {
             println!(
-                "t {t:.2} s: max {:.1} mm/s, median {:.2} mm/s, surface {surface:.4} m, p(0.3) {:.0} Pa, p(0.7) {:.0} Pa, {} density iterations, dt {:.2e} s",
+                "t {t:.2} s: max {:.1} mm/s, median {:.2} mm/s, surface {surface:.4} m, p({:.2} m) {:.0} Pa, p({:.2} m) {:.0} Pa, {} density iterations, dt {:.2e} s",
                 max * 1e3,
                 median * 1e3,
-                slab_pressure(p, 0.3, dx, (o.width, o.depth, o.origin), o.periodic).0,
-                slab_pressure(p, 0.7, dx, (o.width, o.depth, o.origin), o.periodic).0,
+                slabs.heights.0,
+                slabs.pressure(p, slabs.heights.0, dx).0,
+                slabs.heights.1,
+                slabs.pressure(p, slabs.heights.1, dx).0,
                 d.last.pressure_iterations,
                 d.last.dt
             );
-            if o.layers {
+            if o.layers && !o.bowl {
                 let layers = (o.depth / dx).ceil() as usize + 2;
                 let mut sum = vec![(0.0f64, 0.0f32, 0.0f64, 0u32, 0.0f64); layers];
                 for (x, v) in p.positions().iter().zip(p.velocities()) {
@@ -337,8 +414,8 @@ fn main() {
         }
         if t >= o.seconds - 1.0 - 1e-9 {
             let (l, h) = (
-                slab_pressure(p, 0.3, dx, (o.width, o.depth, o.origin), o.periodic),
-                slab_pressure(p, 0.7, dx, (o.width, o.depth, o.origin), o.periodic),
+                slabs.pressure(p, slabs.heights.0, dx),
+                slabs.pressure(p, slabs.heights.1, dx),
             );
             low = (low.0 + l.0, low.1 + l.1);
             load += app
@@ -371,13 +448,15 @@ fn main() {
         max_speed * 1e3,
         max_median * 1e3,
         drift * 1e3,
-        drift / o.depth * 100.0,
+        drift / depth * 100.0,
         centre_drift * 1e3
     );
     println!(
-        "last second: p(0.3) = {:.0} Pa ({:+.2} % of ρ0·g·depth), p(0.7) = {:.0} Pa ({:+.2} %), tank load {load:.1} N ({:+.2} % of the weight); escaped {}, non-finite {}",
+        "last second: p({:.2} m) = {:.0} Pa ({:+.2} % of ρ0·g·depth), p({:.2} m) = {:.0} Pa ({:+.2} %), tank load {load:.1} N ({:+.2} % of the weight); escaped {}, non-finite {}",
+        slabs.heights.0,
         low.0,
         (low.0 / low.1 - 1.0) * 100.0,
+        slabs.heights.1,
         high.0,
         (high.0 / high.1 - 1.0) * 100.0,
         (load / weight - 1.0) * 100.0,

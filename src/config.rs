@@ -83,10 +83,13 @@ pub enum PressureStart {
     /// carried as [`Self::HalfWhereCompressed`] carries the whole κ; nothing when the last
     /// solve needed only its fewest iterations), and sweeps again. κᶠ is refined once per
     /// step by a projected Jacobi step of its own system (the non-pressure forces and κᶠ
-    /// together compress nothing), relaxed by ½, from the solve's first sweep; when more than a
-    /// tenth of the particles are new (a block is added) it is settled with the particles
-    /// held (up to 2 000 sweeps, once). κᶠ does
-    /// not depend on the time step. With [`crate::KernelShape::WendlandC2`] and
+    /// together compress nothing), relaxed by ½, from the solve's first sweep, where the
+    /// residual would compress the particle by more than 10⁻³θ within the step (elsewhere
+    /// κᶠ is kept: refined at every residual it made rest unstable at small steps); when more
+    /// than a tenth of the particles are new (a block is added) it is settled with the
+    /// particles held (up to 2 000 sweeps, once). κᶠ does not depend on the time step. The
+    /// implicit viscosity solve carries κᶠ's push beside gravity, so that at rest no viscous
+    /// wall drag takes up the weight. With [`crate::KernelShape::WendlandC2`] and
     /// `wall_constraints` a resting tank stays at rest (water 1 m deep, Δ = 0.05 m: median
     /// 0.6 mm/s), where the ½ warm start rebuilds half of the hydrostatic pressure every step
     /// and the water rings; the dam break needs about as many sweeps (4.1 iterations and the

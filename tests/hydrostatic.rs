@@ -463,10 +463,11 @@ fn rest_measures(
 /// until its compression carries the rest, which rings undamped. With
 /// `PressureStart::ForceBalance` the pressure that balances gravity is carried whole (and
 /// settled when the block is added), so rest is a fixed point of the step. Measured (Δ = 0.1 m,
-/// CFL step, 3 s, after 0.5 s): median 1.36 mm/s and largest 8.7 mm/s against 39.6 and
-/// 268 mm/s with the ½ warm start (1.72 and 12.9 with the wall's edge samples left out of the
-/// constraints); a floor only (periodic along x and z) 0.01 and 0.03 mm/s; Δ = 0.05 m 0.45 and
-/// 4.7 mm/s. The loads are the weight within 0.01 %, and the reported pressure (with the
+/// CFL step, 3 s, after 0.5 s): median 1.52 mm/s and largest 11.7 mm/s against 39.8 and
+/// 263 mm/s with the ½ warm start (1.36 and 8.7 with κᶠ refined at every residual, 1.72 and
+/// 12.9 with the wall's edge samples left out of the constraints as well; what is left is the
+/// lattice start's motion, see the settled block below); a floor only (periodic along x and z)
+/// 0.02 and 0.09 mm/s; Δ = 0.05 m 0.41 and 5.8 mm/s. The loads are the weight within 0.01 %, and the reported pressure (with the
 /// gradient moment, `dfsph::pressures`) ρ0·g·depth within 0.8 %.
 /// Asserted: at Δ = 0.1 m median ≤ 2 mm/s and largest ≤ 12 mm/s against a median ≥ 15 mm/s
 /// with the ½ warm start; the floor only ≤ 0.1 and 1 mm/s; Δ = 0.05 m ≤ 1 and 10 mm/s (issue
@@ -549,10 +550,11 @@ fn water_rests_at_a_small_fixed_step_away_from_the_origin() {
 /// spacing in from the vertical edges are pushed toward the middle and those two in are
 /// lifted (5–8 mm/s at 0.05–0.075 s), a motion no density resists. A block that settles for
 /// 1 s (`FluidBlock::settled`) starts at rest and stays there (Wendland C2, wall constraints,
-/// `ForceBalance`). Measured: a median 0.12 mm/s and largest 0.7 mm/s over 1.5–4 s, and at
-/// most 4.1 mm/s in the first 1.5 s (1.36 and 8.7 mm/s without the settle, about 12 mm/s in
-/// the first 0.5 s); at Δ = 0.0625 m 0.03 and 0.33 mm/s, 3.9 mm/s while settling, the
-/// pressure +0.06 / +0.11 %. Asserted at both spacings:
+/// `ForceBalance`). Measured: a median 0.16 mm/s and largest 1.17 mm/s over 1.5–4 s, and at
+/// most 4.2 mm/s in the first 1.5 s (1.52 and 11.7 mm/s without the settle, about 12 mm/s in
+/// the first 0.5 s; 0.12 and 0.71 mm/s settled with κᶠ refined at every residual, which is
+/// unstable at small steps); at Δ = 0.0625 m 0.045 and 1.17 mm/s, 3.9 mm/s while settling,
+/// the pressure +0.06 / +0.13 %. Asserted at both spacings:
 /// median ≤ 0.5 mm/s and largest ≤ 2 mm/s after the settle, at most 10 mm/s before (item 2),
 /// the centre of mass within 0.1 mm, the pressure within 1 %, the load within 0.5 %.
 #[test]
@@ -617,4 +619,51 @@ fn honey_rests_in_a_closed_tank() {
     assert!(r[2].abs() <= 5.0e-3, "tank load {}", r[2]);
     assert!(r[3] <= 1.0e-3, "centre of mass drift {}", r[3]);
     assert!(r[4].abs() <= 0.01 && r[5].abs() <= 0.01, "pressure {r:?}");
+}
+
+/// Issue 16 item 1 at a fixed small step in the closed tank (`docs/quiet_rest.md`, twelfth
+/// session): refined at every residual, the carried force balance κᶠ tracked the current
+/// positions' balance within a few steps, and at dt = 1e-4 s that made rest unstable (water
+/// grew from 1.4 s on and its surface rose; honey, whose viscosity `Auto` takes explicitly at
+/// this step, moved at 206 mm/s by 0.6 s; over this test's 3 s water reached 17.3 mm/s with
+/// the pressure +1.3 / +3.4 %). κᶠ is now kept where its residual compresses less than 10⁻³θ
+/// per step. Measured (Δ = 0.1 m, Wendland C2, wall constraints, `ForceBalance`,
+/// after 0.5 s): water 3 s, median 1.16 mm/s (the lattice start's motion, as at the CFL step),
+/// largest 10.6 mm/s, the centre of mass within 0.19 mm of the start; honey 1.5 s, 0.04 and
+/// 0.4 mm/s. Asserted: water median ≤ 1.5 mm/s and largest ≤ 12 mm/s, honey ≤ 1 and 10 mm/s
+/// (item 1), the centre of mass within 1 mm, the pressure within 1 %.
+#[test]
+fn water_and_honey_rest_at_a_small_fixed_step_in_a_closed_tank() {
+    let tank = Vec3::new(1.0, 1.5, 1.0);
+    let config = SphConfig {
+        max_dt: 1.0e-4,
+        min_dt: 1.0e-4,
+        ..quiet_config(
+            0.1,
+            Domain::new(Vec3::ZERO, tank),
+            PressureStart::ForceBalance,
+        )
+    };
+    let honey = FluidMaterial::cross(1420.0, 2.0, 0.2, 1.0, 0.5);
+    let cases = [
+        ("water", FluidMaterial::water(), 3.0, (1.5e-3, 12.0e-3)),
+        ("honey", honey, 1.5, (1.0e-3, 10.0e-3)),
+    ];
+    for (name, material, seconds, (median, largest)) in cases {
+        let r = rest_measures(config.clone(), (tank, 1.0), material, (0.0, seconds));
+        println!(
+            "{name}, dt = 1e-4 s, {seconds} s: median ≤ {:.3} mm/s, largest {:.3} mm/s, centre of mass drift {:.3} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
+            r[0] * 1e3,
+            r[1] * 1e3,
+            r[3] * 1e3,
+            r[4] * 100.0,
+            r[5] * 100.0
+        );
+        assert!(r[0] <= median && r[1] <= largest, "{name}: {r:?}");
+        assert!(r[3] <= 1.0e-3, "{name}: centre of mass drift {}", r[3]);
+        assert!(
+            r[4].abs() <= 0.01 && r[5].abs() <= 0.01,
+            "{name}: pressure {r:?}"
+        );
+    }
 }

@@ -190,6 +190,19 @@ pub enum Start<'a> {
 /// stiffness that is iterated across steps without a restart needs ω < 2/2.82.
 pub const FORCE_BALANCE_RELAXATION: f32 = 0.5;
 
+/// Where [`Start::ForceBalance`] leaves the carried κᶠ as it is: at a particle (or wall
+/// constraint) whose force-balance residual r would compress it by less than this fraction of
+/// the solve's tolerance θ within one step (dt²|r| ≤ band·θ), the step's transient κ takes
+/// that share, which is negligible against what it removes anyway. Refined at every residual,
+/// κᶠ tracked the current positions' balance within a few steps whatever the step's length,
+/// and at small steps that made rest unstable: water at rest (Δ = 0.1 m, dt = 1e-4 s) grew
+/// from 1.4 s on and its surface rose, honey (explicit viscosity) within 0.2 s, with the
+/// relaxation ω anywhere in 0.005–0.5 (`docs/quiet_rest.md`, twelfth session). Scaled by
+/// 1/dt², the band is 0.078 1/s² at the CFL step of Δ = 0.1 m (refined as before where
+/// anything flows) and 100 1/s² at dt = 1e-4 s (about g/Δ: κᶠ then keeps the balance it was
+/// settled with, as the density solve removes each step's compression within the step).
+const FORCE_BALANCE_BAND: f32 = 1.0e-3;
+
 /// The share of last step's κ above the carried κᶠ that [`Start::ForceBalance`] starts
 /// from (SPlisHSPlasH's ½ of the whole κ).
 const TRANSIENT_CARRY: f32 = 0.5;
@@ -501,7 +514,8 @@ fn carry_above_force(
 /// One projected Jacobi step, relaxed by [`FORCE_BALANCE_RELAXATION`], of the carried
 /// force-balance stiffness κᶠ (`carried`, and the wall constraints' `force`) on the system
 /// "the non-pressure forces together with κᶠ compress nothing":
-/// κᶠᵢ ← max(κᶠᵢ + ω αᵢ rᵢ, 0), rᵢ = (Dρᵢ/Dt/ρ0 at `v` − the start rate)/dt (1/s²).
+/// κᶠᵢ ← max(κᶠᵢ + ω αᵢ rᵢ, 0), rᵢ = (Dρᵢ/Dt/ρ0 at `v` − the start rate)/dt (1/s²), where
+/// dt²|rᵢ| is above [`FORCE_BALANCE_BAND`]·θ (κᶠᵢ is kept elsewhere).
 /// `v` is the velocity of the solve's first sweep (start velocities plus dt times the
 /// non-pressure forces and κᶠ's push) and `errors` that sweep's raw errors, whose rate part
 /// is recovered by removing the existing compression. Wall samples use their inverse
@@ -514,13 +528,16 @@ fn refine_force_balance(
     walls: Option<&mut WallSolve<'_>>,
 ) {
     let dt = inp.dt;
+    let band = FORCE_BALANCE_BAND * inp.tolerance / (dt * dt);
     carried.par_iter_mut().enumerate().for_each(|(i, k)| {
         let rate = (errors[i] - density_start_error(inp, i)) / dt;
         let r = (rate - start_rate[i]) / dt;
-        *k = force_step(*k, FORCE_BALANCE_RELAXATION * inp.factor[i] * r, r).0;
+        if r.abs() > band {
+            *k = force_step(*k, FORCE_BALANCE_RELAXATION * inp.factor[i] * r, r).0;
+        }
     });
     if let Some(w) = walls {
-        wall_force_steps(inp, v, w);
+        wall_force_steps(inp, v, w, band);
     }
 }
 
@@ -534,8 +551,14 @@ fn force_step(k: f32, step: f32, r: f32) -> (f32, f32) {
 }
 
 /// [`force_step`] for every wall constraint taking part, at fluid velocities `v` (samples
-/// that take no part hold no κᶠ); returns Σ dt²·(residual that counts) and the count.
-fn wall_force_steps(inp: &SolverInput<'_>, v: &[Vec3], w: &mut WallSolve<'_>) -> (f64, usize) {
+/// that take no part hold no κᶠ), each kept where its residual |r| is within `band` (1/s²);
+/// returns Σ dt²·(residual that counts) and the count.
+fn wall_force_steps(
+    inp: &SolverInput<'_>,
+    v: &[Vec3],
+    w: &mut WallSolve<'_>,
+    band: f32,
+) -> (f64, usize) {
     let (dt, vol) = (inp.dt, inp.geo.fluid_volume);
     let pairs = w.pairs;
     let (mut sum, mut count) = (0.0f64, 0usize);
@@ -548,7 +571,9 @@ fn wall_force_steps(inp: &SolverInput<'_>, v: &[Vec3], w: &mut WallSolve<'_>) ->
         let r = (pairs.rate(s, v, inp.vb[k], vol) - w.start_rate[k]) / dt;
         let step = FORCE_BALANCE_RELAXATION * r / pairs.diag(s);
         let (new, left) = force_step(w.force[k], step, r);
-        w.force[k] = new;
+        if r.abs() > band {
+            w.force[k] = new;
+        }
         sum += (dt * dt * left) as f64;
         count += 1;
     }
@@ -744,7 +769,7 @@ fn settle<I: Image>(
         });
         let mut count = n;
         if let Some(w) = walls.as_mut() {
-            let (ws, wc) = wall_force_steps(inp, pushed, w);
+            let (ws, wc) = wall_force_steps(inp, pushed, w, 0.0);
             sum += ws;
             count += wc;
         }

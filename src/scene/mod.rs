@@ -197,7 +197,7 @@ pub struct SceneSolver {
     /// `WendlandC2`.
     pub kernel: Option<SceneKernel>,
     /// Where each step's density solve starts ([`crate::SphConfig::pressure_start`]):
-    /// `HalfWhereCompressed` (default) or `Cold`.
+    /// `HalfWhereCompressed` (default), `Cold` or `ForceBalance`.
     pub pressure_start: Option<ScenePressureStart>,
     /// Relaxation ω of the density solve's iterations within the tolerance
     /// ([`crate::SphConfig::pressure_relaxation`]), 0 < ω ≤ 1; default 1.
