@@ -23,7 +23,8 @@ pub const AUTO_IMPLICIT_RATIO: f32 = 10.0;
 /// implicit, clamped to [min_dt, max_dt]. `max_speed` is the last step's largest speed; the
 /// speed gained from gravity over one max_dt is added so a resting fluid does not take a step
 /// too large for the fall that starts it. [`ViscositySolver::Auto`] goes implicit when the
-/// explicit limit is below 1/[`AUTO_IMPLICIT_RATIO`] of the CFL step.
+/// explicit limit is below 1/[`AUTO_IMPLICIT_RATIO`] of the CFL step, or below `min_dt`
+/// (which the step is never taken below, so an explicit step would exceed its limit).
 pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) -> (f32, bool) {
     let h = config.support_radius();
     let v = max_speed + config.gravity.length() * config.max_dt;
@@ -39,7 +40,7 @@ pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) 
     let implicit = match config.viscosity_solver {
         ViscositySolver::Explicit => false,
         ViscositySolver::Implicit => true,
-        ViscositySolver::Auto => viscous * AUTO_IMPLICIT_RATIO < dt,
+        ViscositySolver::Auto => viscous * AUTO_IMPLICIT_RATIO < dt || viscous < config.min_dt,
     };
     if !implicit {
         dt = dt.min(viscous);
@@ -138,4 +139,36 @@ pub fn max_viscosity(particles: &FluidParticles) -> f32 {
         .iter()
         .map(|m| m.viscosity(0.0, coldest))
         .fold(0.0, f32::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `Auto` takes the explicit step only within its limit: a `min_dt` above the explicit
+    /// limit (honey, ν = 2 m²/s at Δ = 0.1 m: C·h²/ν = 1e-4 s) makes the step implicit
+    /// instead of an explicit step 2.5–10 times past its limit (which grew to 0.3 m/s within
+    /// 1.5 s in a resting tank, `docs/quiet_rest.md`, twelfth session).
+    #[test]
+    fn auto_goes_implicit_where_min_dt_exceeds_the_explicit_limit() {
+        let base = SphConfig {
+            spacing: 0.1,
+            max_dt: 2.5e-4,
+            ..SphConfig::default()
+        };
+        let limit = base.viscous_dt_factor * base.support_radius().powi(2) / 2.0;
+        let (dt, implicit) = stable_time_step(&base, 0.0, 2.0);
+        assert!(!implicit && (dt - limit).abs() <= 1e-9, "{dt} {implicit}");
+        let clamped = SphConfig {
+            min_dt: 2.5e-4,
+            ..base
+        };
+        let (dt, implicit) = stable_time_step(&clamped, 0.0, 2.0);
+        assert!(implicit && dt == 2.5e-4, "{dt} {implicit}");
+        let explicit = SphConfig {
+            viscosity_solver: ViscositySolver::Explicit,
+            ..clamped
+        };
+        assert!(!stable_time_step(&explicit, 0.0, 2.0).1);
+    }
 }
