@@ -18,8 +18,9 @@
 //! - `--trace`: a line every frame for the first 0.25 s, then every 0.2 s of simulated time;
 //!   with `--layers` each line is followed by the mean and largest speed in rings of Δ by
 //!   the distance to the nearest side wall (the last ring holds everything farther in), then
-//!   every Δ-thick layer's mean, largest and horizontal speed, its particle count and their
-//!   mean height;
+//!   every Δ-thick layer's mean, largest and horizontal speed, its particle count, their
+//!   mean height and the mean reported pressure less ρ0·g·(depth − y) of those at least 2Δ
+//!   from a side wall;
 //! - `--tolerance F`: θ of both solvers (default 0.1 %), `--max-error-factor F` the largest
 //!   per-particle error over θ at convergence (default 100);
 //! - `--periodic`: periodic along x and z, so the tank is a floor (and a ceiling) only;
@@ -368,13 +369,23 @@ fn main() {
             if o.layers && !o.bowl {
                 let layers = (o.depth / dx).ceil() as usize + 2;
                 let mut sum = vec![(0.0f64, 0.0f32, 0.0f64, 0u32, 0.0f64); layers];
-                for (x, v) in p.positions().iter().zip(p.velocities()) {
+                // Per layer, the interior particles' (at least 2Δ from a side wall) reported
+                // pressure less ρ0·g·(depth − y), summed, and their count.
+                let mut excess = vec![(0.0f64, 0u32); layers];
+                let rho_g = p.rest_density() as f64 * 9.81;
+                for ((x, v), &pr) in p.positions().iter().zip(p.velocities()).zip(p.pressures()) {
                     let l = ((x.y / dx).max(0.0) as usize).min(layers - 1);
                     sum[l].0 += v.length() as f64;
                     sum[l].1 = sum[l].1.max(v.length());
                     sum[l].2 += (v.x * v.x + v.z * v.z).sqrt() as f64;
                     sum[l].3 += 1;
                     sum[l].4 += x.y as f64;
+                    let xs = *x - shift;
+                    let side = xs.x.min(o.width - xs.x).min(xs.z).min(o.width - xs.z);
+                    if o.periodic || side > 2.0 * dx {
+                        excess[l].0 += pr as f64 - rho_g * (o.depth - x.y) as f64;
+                        excess[l].1 += 1;
+                    }
                 }
                 let mut ring = [(0.0f64, 0.0f32, 0u32); 4];
                 for (x, v) in p.positions().iter().zip(p.velocities()) {
@@ -394,11 +405,12 @@ fn main() {
                 }
                 for (l, (s, m, h, n, y)) in sum.iter().enumerate().filter(|(_, s)| s.3 > 0) {
                     println!(
-                        "   layer {l}: mean {:.2} max {:.2} horizontal {:.2} mm/s, {n} particles at a mean y of {:.4} m",
+                        "   layer {l}: mean {:.2} max {:.2} horizontal {:.2} mm/s, {n} particles at a mean y of {:.4} m, pressure {:+.1} Pa against ρ0·g·(depth − y) inside",
                         s / *n as f64 * 1e3,
                         m * 1e3,
                         h / *n as f64 * 1e3,
-                        y / *n as f64
+                        y / *n as f64,
+                        excess[l].0 / excess[l].1.max(1) as f64
                     );
                 }
             }
