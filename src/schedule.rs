@@ -70,6 +70,10 @@ pub struct SphTimeStep {
     pub(crate) dt: f32,
     /// Whether this substep solves viscosity implicitly (see [`crate::config::ViscositySolver`]).
     pub(crate) implicit_viscosity: bool,
+    /// Whether this is the frame's last substep (as planned: a frame cut short by
+    /// [`crate::SphConfig::frame_budget`] ends before it), whose pressures are smoothed for
+    /// the readout ([`crate::dfsph::smooth_pressures`]).
+    pub(crate) last_of_frame: bool,
 }
 
 impl SphTimeStep {
@@ -200,6 +204,7 @@ fn run_substeps(world: &mut World, frame: f32, config: &SphConfig) {
         *world.resource_mut::<SphTimeStep>() = SphTimeStep {
             dt,
             implicit_viscosity,
+            last_of_frame: remaining - dt <= 1e-7 || substeps + 1 >= config.max_substeps,
         };
         world.run_schedule(SphSubstep);
         remaining -= dt;

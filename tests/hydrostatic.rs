@@ -667,3 +667,31 @@ fn water_and_honey_rest_at_a_small_fixed_step_in_a_closed_tank() {
         );
     }
 }
+
+/// Issue 16 item 3 at Δ = 0.04 m (`docs/quiet_rest.md`, twelfth session): the resting
+/// solution's κ alternates from one lattice layer to the next (±30–56 Pa at Δ = 0.1 m, ±65 Pa
+/// here, in water 1 m deep), a pattern the symmetric pair force (κᵢ + κⱼ)∇Wᵢⱼ does not feel
+/// and the floor's one-sided balance sets. At Δ = 0.04 m the slabs at y = 0.3 and 0.7 m each
+/// hold a single layer, and the raw readout read +0.98 / +2.28 %. The readout is now smoothed
+/// by two linear-exact least-squares passes at each frame's end (`dfsph::smooth_pressures`,
+/// ±16 Pa left): measured +0.26 / +0.61 % (Wendland C2, wall constraints, `ForceBalance`, CFL
+/// step, 1.5 s, the last second). Asserted: within 1 % at both heights, the load within 0.5 %.
+#[test]
+fn the_reported_pressure_is_hydrostatic_on_single_layer_slabs() {
+    let tank = Vec3::new(1.0, 1.5, 1.0);
+    let config = quiet_config(
+        0.04,
+        Domain::new(Vec3::ZERO, tank),
+        PressureStart::ForceBalance,
+    );
+    let r = rest_measures(config, (tank, 1.0), FluidMaterial::water(), (0.0, 1.5));
+    println!(
+        "Δ = 0.04 m: pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %, tank load {:+.3} %, median ≤ {:.2} mm/s",
+        r[4] * 100.0,
+        r[5] * 100.0,
+        r[2] * 100.0,
+        r[0] * 1e3
+    );
+    assert!(r[4].abs() <= 0.01 && r[5].abs() <= 0.01, "pressure {r:?}");
+    assert!(r[2].abs() <= 5.0e-3, "tank load {}", r[2]);
+}

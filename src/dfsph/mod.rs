@@ -27,7 +27,7 @@ pub mod state;
 pub(crate) mod systems;
 pub mod walls;
 
-pub use readout::{pressure_reaction, pressures};
+pub use readout::{PRESSURE_SMOOTHING_PASSES, pressure_reaction, pressures, smooth_pressures};
 
 pub use solvers::{
     SettleBuffers, SolverBuffers, SolverInput, Start, carried_pressure_step, settle_force_balance,

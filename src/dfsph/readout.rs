@@ -1,12 +1,13 @@
 //! What the solves leave behind: the pressure of each particle and the solves' push on the
 //! boundary samples (the reaction the bodies receive).
 
-use bevy::math::Vec3;
+use bevy::math::{DMat3, DVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
-use crate::density::StepView;
+use crate::density::{StepGeometry, StepView};
+use crate::neighbours::NeighbourLists;
 
 /// Eq. 17's reaction (eq. 19) of both solves: they changed vᵢ by
 /// −dt Σ_k ((κᵢ + κᵛᵢ)V_k + (κ_k + κᵛ_k)V)∇W_ik through the samples (with this step's
@@ -72,4 +73,74 @@ pub fn pressures(
         .zip(kappa.par_iter().zip(kappa_v.par_iter()))
         .zip(density.par_iter())
         .for_each(|((pr, (k, kv)), rho)| *pr = (k + kv) * rho * rho * scale);
+}
+
+/// Passes of [`smooth_pressures`] that [`crate::SphSystems::Pressure`] runs on the readout.
+pub const PRESSURE_SMOOTHING_PASSES: u32 = 2;
+
+/// One pass of a first-order moving-least-squares fit over each particle's fluid
+/// neighbourhood (itself included, weights W): `values` holds pᵢ in and out, `scratch` a
+/// buffer of the same length. pᵢ becomes the value at xᵢ of the plane fitted to the
+/// neighbours' values, which keeps every linear field exactly (at free surfaces and walls
+/// too, where a plain Shepard average would read a hydrostatic pressure high at the surface
+/// and low at the floor); a neighbourhood too flat for a plane (a sheet, a lone particle)
+/// takes the Shepard average, a particle without neighbours keeps its value.
+///
+/// Why the reported pressure is smoothed: with the symmetric pair force (κᵢ + κⱼ)∇Wᵢⱼ a κ
+/// alternating from one lattice layer to the next exerts no force (every pair across a layer
+/// sums to the mean), and the resting solution carries such a layer-to-layer alternation,
+/// set by the floor's one-sided balance (`docs/quiet_rest.md`, twelfth session: ±30–56 Pa at
+/// Δ = 0.1 m, ±65 Pa at Δ = 0.04 m in water 1 m deep). One pass scales it by 0.51 on the
+/// lattice (Wendland C2, h = 2Δ; the cubic spline 0.40), two by 0.26.
+pub fn smooth_pressures(
+    lists: &NeighbourLists,
+    geo: &StepGeometry,
+    x: &[Vec3],
+    values: &mut Vec<f32>,
+    scratch: &mut Vec<f32>,
+) {
+    scratch.resize(values.len(), 0.0);
+    let w0 = geo.kernel.w_inside(0.0);
+    let inv_h = 1.0 / geo.kernel.support();
+    {
+        let (xj, pj) = (lists.fluid_view(x), lists.fluid_view(values));
+        let p = &**values;
+        lists.par_map(scratch, |i, nb| {
+            if nb.fluid.is_empty() {
+                return p[i];
+            }
+            // Sums in f32 over offsets in units of h (|d| < 1), the fit's algebra in f64.
+            let (mut s0, mut s1, mut sp) = (w0, Vec3::ZERO, w0 * p[i]);
+            let (mut diag, mut off, mut sxp) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+            for (&j, &w) in nb.fluid.iter().zip(nb.fluid_w) {
+                let d = geo.periodic.delta(xj.get(j), x[i]) * inv_h;
+                let pv = pj.get(j);
+                let wd = d * w;
+                s0 += w;
+                s1 += wd;
+                sp += w * pv;
+                diag += wd * d;
+                off += wd * Vec3::new(d.y, d.z, d.x);
+                sxp += wd * pv;
+            }
+            let (s0, s1, sp) = (s0 as f64, s1.as_dvec3(), sp as f64);
+            let (diag, off, sxp) = (diag.as_dvec3(), off.as_dvec3(), sxp.as_dvec3());
+            let m = DMat3::from_cols(
+                DVec3::new(diag.x, off.x, off.z),
+                DVec3::new(off.x, diag.y, off.y),
+                DVec3::new(off.z, off.y, diag.z),
+            );
+            let shepard = sp / s0;
+            // The plane's slope from the Schur complement, then its value at xᵢ.
+            let c = m - DMat3::from_cols(s1 * s1.x, s1 * s1.y, s1 * s1.z) / s0;
+            let scale = (c.x_axis.x + c.y_axis.y + c.z_axis.z) / 3.0;
+            let det = c.determinant();
+            if det.is_nan() || det <= 1.0e-3 * scale * scale * scale {
+                return shepard as f32;
+            }
+            let b = c.inverse() * (sxp - s1 * shepard);
+            (shepard - s1.dot(b) / s0) as f32
+        });
+    }
+    std::mem::swap(values, scratch);
 }

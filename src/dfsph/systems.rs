@@ -12,8 +12,8 @@ use crate::config::{PressureStart, SphConfig};
 use crate::density::{FluidView, StepView};
 use crate::dfsph::state::SolverState;
 use crate::dfsph::{
-    SettleBuffers, SolverBuffers, SolverInput, Start, pressure_reaction, pressures,
-    settle_force_balance, solve_density, solve_divergence,
+    PRESSURE_SMOOTHING_PASSES, SettleBuffers, SolverBuffers, SolverInput, Start, pressure_reaction,
+    pressures, settle_force_balance, smooth_pressures, solve_density, solve_divergence,
 };
 use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
 use crate::fluid::FluidParticles;
@@ -167,6 +167,17 @@ pub fn pressure_pass(
         geo.pressure_moment,
         &mut p.pressure,
     );
+    if time_step.last_of_frame {
+        for _ in 0..PRESSURE_SMOOTHING_PASSES {
+            smooth_pressures(
+                &st.lists,
+                &geo,
+                &p.position,
+                &mut p.pressure,
+                &mut p.scratch,
+            );
+        }
+    }
     debug_assert_finite("pressure", "velocity", &p.velocity);
     debug_assert_finite("pressure", "pressure", &p.pressure);
     st.pending.pressure_iterations = r.iterations;
