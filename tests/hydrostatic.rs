@@ -458,6 +458,29 @@ fn rest_measures(
     ]
 }
 
+/// Prints the figures of [`rest_measures`] under `label`.
+fn show_rest(label: &str, r: &[f32; 7]) {
+    println!(
+        "{label}: median ≤ {:.3} mm/s, largest {:.3} mm/s (before: {:.2} mm/s), tank load {:+.3} %, centre of mass drift {:.3} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
+        r[0] * 1e3,
+        r[1] * 1e3,
+        r[6] * 1e3,
+        r[2] * 100.0,
+        r[3] * 1e3,
+        r[4] * 100.0,
+        r[5] * 100.0
+    );
+}
+
+/// Issue 16 item 3 on [`rest_measures`]' figures: the reported pressure within 1 % at both
+/// heights.
+fn assert_pressure_within_one_percent(label: &str, r: &[f32; 7]) {
+    assert!(
+        r[4].abs() <= 0.01 && r[5].abs() <= 0.01,
+        "{label}: pressure {r:?}"
+    );
+}
+
 /// Issue 16, cause E (`docs/quiet_rest.md`, tenth session): with the ½ warm start each step
 /// rebuilds half of the hydrostatic pressure in two or three iterations, and the water falls
 /// until its compression carries the rest, which rings undamped. With
@@ -479,21 +502,11 @@ fn water_rests_when_the_force_balance_is_carried() {
     let half = resting_water(PressureStart::HalfWhereCompressed, 0.1, false, 3.0);
     let floor = resting_water(PressureStart::ForceBalance, 0.1, true, 3.0);
     let fine = resting_water(PressureStart::ForceBalance, 0.05, false, 3.0);
-    let show = |name: &str, r: [f32; 7]| {
-        println!(
-            "{name}: median ≤ {:.2} mm/s, largest {:.2} mm/s, tank load {:+.3} %, centre of mass drift {:.2} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
-            r[0] * 1e3,
-            r[1] * 1e3,
-            r[2] * 100.0,
-            r[3] * 1e3,
-            r[4] * 100.0,
-            r[5] * 100.0
-        );
-    };
-    show("force balance, Δ = 0.1 m", carried);
-    show("½ warm start, Δ = 0.1 m", half);
-    show("force balance, floor only", floor);
-    show("force balance, Δ = 0.05 m", fine);
+
+    show_rest("force balance, Δ = 0.1 m", &carried);
+    show_rest("½ warm start, Δ = 0.1 m", &half);
+    show_rest("force balance, floor only", &floor);
+    show_rest("force balance, Δ = 0.05 m", &fine);
     assert!(carried[0] <= 2.0e-3 && carried[1] <= 12.0e-3, "{carried:?}");
     assert!(half[0] >= 15.0e-3, "the ½ warm start rests too: {half:?}");
     assert!(floor[0] <= 0.1e-3 && floor[1] <= 1.0e-3, "{floor:?}");
@@ -503,8 +516,7 @@ fn water_rests_when_the_force_balance_is_carried() {
     }
     for r in [carried, floor, fine] {
         assert!(r[3] <= 1.0e-3, "centre of mass drift {}", r[3]);
-        // Issue 16 item 3: the reported pressure is ρ0·g·depth within 1 %.
-        assert!(r[4].abs() <= 0.01 && r[5].abs() <= 0.01, "pressure {r:?}");
+        assert_pressure_within_one_percent("force balance", &r);
     }
 }
 
@@ -531,17 +543,10 @@ fn water_rests_at_a_small_fixed_step_away_from_the_origin() {
         ..quiet_config(0.1, domain, PressureStart::ForceBalance)
     };
     let r = rest_measures(config, (tank, 1.0), FluidMaterial::water(), (0.0, 1.5));
-    println!(
-        "dt = 1e-4 s, 16 m from the origin: median ≤ {:.3} mm/s, largest {:.3} mm/s, centre of mass drift {:.3} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
-        r[0] * 1e3,
-        r[1] * 1e3,
-        r[3] * 1e3,
-        r[4] * 100.0,
-        r[5] * 100.0
-    );
+    show_rest("dt = 1e-4 s, 16 m from the origin", &r);
     assert!(r[0] <= 1.0e-3 && r[1] <= 2.0e-3, "{r:?}");
     assert!(r[3] <= 0.1e-3, "centre of mass drift {}", r[3]);
-    assert!(r[4].abs() <= 0.01 && r[5].abs() <= 0.01, "pressure {r:?}");
+    assert_pressure_within_one_percent("", &r);
 }
 
 /// Issue 16 items 1 and 2 (`docs/quiet_rest.md`, eleventh session): what is left at the CFL
@@ -564,24 +569,12 @@ fn a_settled_block_starts_at_rest_and_stays_there() {
         let domain = Domain::new(Vec3::ZERO, tank);
         let config = quiet_config(dx, domain, PressureStart::ForceBalance);
         let r = rest_measures(config, (tank, 1.0), FluidMaterial::water(), (1.0, 4.0));
-        println!(
-            "Δ = {dx} m, settled 1 s, then 1.5–4 s: median ≤ {:.3} mm/s, largest {:.3} mm/s (before: {:.2} mm/s), tank load {:+.3} %, centre of mass drift {:.3} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
-            r[0] * 1e3,
-            r[1] * 1e3,
-            r[6] * 1e3,
-            r[2] * 100.0,
-            r[3] * 1e3,
-            r[4] * 100.0,
-            r[5] * 100.0
-        );
+        show_rest(&format!("Δ = {dx} m, settled 1 s, then 1.5–4 s"), &r);
         assert!(r[0] <= 0.5e-3 && r[1] <= 2.0e-3, "Δ = {dx} m: {r:?}");
         assert!(r[6] <= 10.0e-3, "Δ = {dx} m: speed while settling {}", r[6]);
         assert!(r[2].abs() <= 5.0e-3, "Δ = {dx} m: tank load {}", r[2]);
         assert!(r[3] <= 0.1e-3, "Δ = {dx} m: centre of mass drift {}", r[3]);
-        assert!(
-            r[4].abs() <= 0.01 && r[5].abs() <= 0.01,
-            "Δ = {dx} m: pressure {r:?}"
-        );
+        assert_pressure_within_one_percent(&format!("Δ = {dx} m"), &r);
     }
 }
 
@@ -606,19 +599,11 @@ fn honey_rests_in_a_closed_tank() {
     );
     let honey = FluidMaterial::cross(1420.0, 2.0, 0.2, 1.0, 0.5);
     let r = rest_measures(config, (tank, 1.0), honey, (0.0, 10.0));
-    println!(
-        "honey, Δ = 0.1 m, 10 s: median ≤ {:.3} mm/s, largest {:.3} mm/s, tank load {:+.3} %, centre of mass drift {:.3} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
-        r[0] * 1e3,
-        r[1] * 1e3,
-        r[2] * 100.0,
-        r[3] * 1e3,
-        r[4] * 100.0,
-        r[5] * 100.0
-    );
+    show_rest("honey, Δ = 0.1 m, 10 s", &r);
     assert!(r[0] <= 1.0e-3 && r[1] <= 10.0e-3, "{r:?}");
     assert!(r[2].abs() <= 5.0e-3, "tank load {}", r[2]);
     assert!(r[3] <= 1.0e-3, "centre of mass drift {}", r[3]);
-    assert!(r[4].abs() <= 0.01 && r[5].abs() <= 0.01, "pressure {r:?}");
+    assert_pressure_within_one_percent("", &r);
 }
 
 /// Issue 16 item 1 at a fixed small step in the closed tank (`docs/quiet_rest.md`, twelfth
@@ -651,20 +636,10 @@ fn water_and_honey_rest_at_a_small_fixed_step_in_a_closed_tank() {
     ];
     for (name, material, seconds, (median, largest)) in cases {
         let r = rest_measures(config.clone(), (tank, 1.0), material, (0.0, seconds));
-        println!(
-            "{name}, dt = 1e-4 s, {seconds} s: median ≤ {:.3} mm/s, largest {:.3} mm/s, centre of mass drift {:.3} mm, pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %",
-            r[0] * 1e3,
-            r[1] * 1e3,
-            r[3] * 1e3,
-            r[4] * 100.0,
-            r[5] * 100.0
-        );
+        show_rest(&format!("{name}, dt = 1e-4 s, {seconds} s"), &r);
         assert!(r[0] <= median && r[1] <= largest, "{name}: {r:?}");
         assert!(r[3] <= 1.0e-3, "{name}: centre of mass drift {}", r[3]);
-        assert!(
-            r[4].abs() <= 0.01 && r[5].abs() <= 0.01,
-            "{name}: pressure {r:?}"
-        );
+        assert_pressure_within_one_percent(name, &r);
     }
 }
 
@@ -685,13 +660,7 @@ fn the_reported_pressure_is_hydrostatic_on_single_layer_slabs() {
         PressureStart::ForceBalance,
     );
     let r = rest_measures(config, (tank, 1.0), FluidMaterial::water(), (0.0, 1.5));
-    println!(
-        "Δ = 0.04 m: pressure at y = 0.3, 0.7 m {:+.2} %, {:+.2} %, tank load {:+.3} %, median ≤ {:.2} mm/s",
-        r[4] * 100.0,
-        r[5] * 100.0,
-        r[2] * 100.0,
-        r[0] * 1e3
-    );
-    assert!(r[4].abs() <= 0.01 && r[5].abs() <= 0.01, "pressure {r:?}");
+    show_rest("Δ = 0.04 m", &r);
+    assert_pressure_within_one_percent("", &r);
     assert!(r[2].abs() <= 5.0e-3, "tank load {}", r[2]);
 }

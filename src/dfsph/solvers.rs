@@ -43,6 +43,37 @@ pub struct SolverInput<'a> {
     pub relaxation: f32,
 }
 
+impl<'a> SolverInput<'a> {
+    /// The density solve's input for a step of `dt`: the particles' positions, densities
+    /// (with ρ0) and α factors, the samples, and the tolerances, iteration bounds, cap and
+    /// relaxation of `config`'s density solve.
+    pub fn density_solve(
+        config: &crate::SphConfig,
+        (lists, geo, dt): (&'a NeighbourLists, &'a StepGeometry, f32),
+        (x, density, rest_density, factor): (&'a [Vec3], &'a [f32], f32, &'a [f32]),
+        boundary: &'a crate::boundary::BoundarySamples,
+    ) -> Self {
+        Self {
+            lists,
+            geo,
+            dt,
+            x,
+            density,
+            rest_density,
+            factor,
+            xb: &boundary.position,
+            vb: &boundary.velocity,
+            volb: &boundary.volume,
+            tolerance: config.density_tolerance,
+            max_tolerance: config.max_error_factor * config.density_tolerance,
+            min_iterations: config.min_pressure_iterations,
+            max_iterations: config.max_pressure_iterations,
+            max_correction: config.max_density_correction,
+            relaxation: config.pressure_relaxation,
+        }
+    }
+}
+
 /// Outcome of one solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SolverResult {

@@ -36,24 +36,12 @@ pub fn pressure_pass(
     let geo = st.geometry();
     let p = &mut *particles;
     let rho0 = p.rest_density();
-    let input = SolverInput {
-        lists: &st.lists,
-        geo: &geo,
-        dt: time_step.dt,
-        x: &p.position,
-        density: &p.density,
-        rest_density: rho0,
-        factor: &p.factor,
-        xb: &boundary.position,
-        vb: &boundary.velocity,
-        volb: &boundary.volume,
-        tolerance: config.density_tolerance,
-        max_tolerance: config.max_error_factor * config.density_tolerance,
-        min_iterations: config.min_pressure_iterations,
-        max_iterations: config.max_pressure_iterations,
-        max_correction: config.max_density_correction,
-        relaxation: config.pressure_relaxation,
-    };
+    let input = SolverInput::density_solve(
+        &config,
+        (&st.lists, &geo, time_step.dt),
+        (&p.position, &p.density, rho0, &p.factor),
+        &boundary,
+    );
     // The warm start's "compressed now" estimate: the start error at the velocities of the
     // divergence solve (or of the step's start) plus gravity, without the viscous change. A
     // cold start needs none.

@@ -180,24 +180,12 @@ pub fn viscosity_pass(
         && config.pressure_start == PressureStart::ForceBalance
         && p.kappa_force.len() == p.len();
     if balance {
-        let input = SolverInput {
-            lists: &st.lists,
-            geo: &geo,
-            dt: time_step.dt,
-            x: &p.position,
-            density: &p.density,
-            rest_density: rho0,
-            factor: &p.factor,
-            xb: &boundary.position,
-            vb: &boundary.velocity,
-            volb: &boundary.volume,
-            tolerance: config.density_tolerance,
-            max_tolerance: config.max_error_factor * config.density_tolerance,
-            min_iterations: config.min_pressure_iterations,
-            max_iterations: config.max_pressure_iterations,
-            max_correction: config.max_density_correction,
-            relaxation: config.pressure_relaxation,
-        };
+        let input = SolverInput::density_solve(
+            &config,
+            (&st.lists, &geo, time_step.dt),
+            (&p.position, &p.density, rho0, &p.factor),
+            &boundary,
+        );
         let walls = (config.wall_constraints && st.walls.any()).then(|| st.walls.force_stiffness());
         st.viscous_balance.resize(p.len(), Vec3::ZERO);
         carried_pressure_step(

@@ -74,7 +74,14 @@ pub struct ImplicitOutput<'a> {
 }
 
 /// Viscous velocity update solved implicitly (backward Euler):
-/// (I + dt·L) v′ = v + dt·g + dt·Σ_k c_ik v_k, written to `v_new`.
+/// (I + dt·L) v′ = v + dt·g + dt·Σ_k c_ik v_k, written to `v_new`. With
+/// [`ImplicitSolve::balance`] (`ForceBalance`) the right-hand side also carries dt·a(κᶠ),
+/// the push of the carried pressure that the density solve applies after: at rest
+/// g + a(κᶠ) ≈ 0, so the solve sees no net force; with gravity alone in it the no-slip walls'
+/// drag took part of dt·g and held part of a resting liquid's weight (honey read −11 %
+/// pressure and did not rest, `docs/quiet_rest.md`, eleventh and twelfth sessions). This
+/// departs from SPlisHSPlasH's order (viscosity on v, then gravity), whose fixed point for a
+/// channel that gravity drives along a wall is off by dt·g.
 ///
 /// L is the viscous operator of [`super::viscous_acceleration`] (Morris et al. 1997, eq. 11 in
 /// pairwise form) with the per-particle Cross viscosity νᵢ frozen at the start of the step
