@@ -269,18 +269,22 @@ impl BoundarySamples {
         self.bodies.iter().any(|b| b.friction > 0.0)
     }
 
-    /// Largest speed of a moving sample (m/s), for the CFL condition.
+    /// Largest speed |v + ω × (x_k − x_cm)| of a moving sample (m/s), for the CFL condition.
+    /// Each sample's own speed, not the bound |v| + |ω|·reach: a spoon circling an axis
+    /// outside its centre of mass moves its farthest sample at |ω| times that sample's distance
+    /// from the axis, which the bound overstates (the honey example's spoon: 4.8 against
+    /// 2.4 m/s, which halved its step).
     pub fn max_speed(&self) -> f32 {
         self.bodies
             .iter()
             .filter_map(|b| {
                 let m = b.motion?;
-                let reach = b
+                let fastest = b
                     .samples
                     .clone()
-                    .map(|k| (self.position[k] - m.world_com()).length_squared());
-                let r = reach.fold(0.0f32, f32::max).sqrt();
-                Some(m.linvel.length() + m.angvel.length() * r)
+                    .map(|k| m.point_velocity(self.position[k]).length_squared())
+                    .fold(0.0f32, f32::max);
+                Some(fastest.sqrt())
             })
             .fold(0.0, f32::max)
     }
@@ -408,5 +412,41 @@ impl BoundarySamples {
                 self.velocity[k] = m.linvel + m.angvel.cross(p - com);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A rod from r = 1 to r = 3 m off a vertical axis, turning about that axis at 0.8 rad/s
+    /// (the honey example's spoon): its fastest sample moves at 0.8 × 3 = 2.4 m/s. The bound
+    /// |v_cm| + |ω|·reach would read 0.8 × 2 + 0.8 × 1 = 2.4 here too, so the rod is also
+    /// tilted: its samples' reach from the centre of mass grows (to 1.41 m) while their
+    /// distance from the axis does not (the bound: 2.73 m/s).
+    #[test]
+    fn the_fastest_sample_of_a_turning_body_moves_at_omega_times_its_distance_from_the_axis() {
+        let omega = 0.8;
+        let mut samples = BoundarySamples::default();
+        let rod = (0..=20).map(|i| {
+            let s = i as f32 / 20.0;
+            (
+                Vec3::new(1.0 + 2.0 * s, -1.0 + 2.0 * s, 0.0),
+                Vec3::Y,
+                1e-3,
+                0.0,
+            )
+        });
+        let body = samples.add_body(None, BodyKind::Kinematic, 0.0, rod);
+        let com = Vec3::new(2.0, 0.0, 0.0);
+        let mut motion = BodyMotion::at(Vec3::ZERO, Quat::IDENTITY);
+        motion.local_com = com;
+        motion.angvel = Vec3::Y * omega;
+        motion.linvel = motion.angvel.cross(com);
+        samples.bodies[body].motion = Some(motion);
+        assert!((samples.max_speed() - omega * 3.0).abs() < 1e-5);
+        let reach = 2f32.sqrt();
+        let bound = motion.linvel.length() + omega * reach;
+        assert!(bound > samples.max_speed() + 0.3, "the bound {bound} m/s");
     }
 }
