@@ -95,11 +95,10 @@ pub enum PressureStart {
     /// and the water rings; the dam break needs about as many sweeps (4.1 iterations and the
     /// carry's sweep, against 4.5 iterations). See `docs/quiet_rest.md`, tenth session.
     ///
-    /// Limitation: the solve removes compression only, and κᶠ balances the forces at any
-    /// density, so a liquid left expanded (by a start that does not fit its walls, or by
-    /// stirring) stays expanded instead of falling back to ρ0. In the honey example the
-    /// honey stays 2 % less dense (1 % with the ½ warm start) and the spoon's torque reads
-    /// 12 % low at every step (`docs/quiet_rest.md`, thirteenth session).
+    /// A particle expanded beyond θ (ρ < (1 − θ)ρ0) takes no more κᶠ, as the solve counts
+    /// compression only above ρ0: otherwise κᶠ held a liquid open where a gap closed, and in
+    /// the honey example the spoon's torque read 12 % low (`docs/quiet_rest.md`, thirteenth
+    /// session).
     ForceBalance,
 }
 

@@ -547,6 +547,16 @@ fn carry_above_force(
 /// "the non-pressure forces together with κᶠ compress nothing":
 /// κᶠᵢ ← max(κᶠᵢ + ω αᵢ rᵢ, 0), rᵢ = (Dρᵢ/Dt/ρ0 at `v` − the start rate)/dt (1/s²), where
 /// dt²|rᵢ| is above [`FORCE_BALANCE_BAND`]·θ (κᶠᵢ is kept elsewhere).
+///
+/// A particle expanded beyond the tolerance (ρᵢ < (1 − θ)ρ0) takes no more κᶠ: there
+/// rᵢ ← min(rᵢ, 0). The density solve counts a compression only where it would take the
+/// particle above ρ0 (its error is max(ρ*/ρ0 − 1, 0)); counted at every density, the
+/// compression of a gap closing or of a hole's roof settling raised κᶠ until it held the
+/// liquid open, and an expanded liquid stayed expanded, which the ½ warm start (rebuilt each
+/// step from what gravity compresses) does not allow. In the honey example the honey stood
+/// 2.0 % below ρ0 on average (the ½ warm start 0.9 %) and the spoon's torque read 12 % low at
+/// every step (−1.44e5 against −1.64e5 N·m at 4.17 ms); with the rule it reads as the ½ warm
+/// start's (`docs/quiet_rest.md`, thirteenth session).
 /// `v` is the velocity of the solve's first sweep (start velocities plus dt times the
 /// non-pressure forces and κᶠ's push) and `errors` that sweep's raw errors, whose rate part
 /// is recovered by removing the existing compression. Wall samples use their inverse
@@ -560,9 +570,13 @@ fn refine_force_balance(
 ) {
     let dt = inp.dt;
     let band = FORCE_BALANCE_BAND * inp.tolerance / (dt * dt);
+    let expanded = inp.rest_density * (1.0 - inp.tolerance);
     carried.par_iter_mut().enumerate().for_each(|(i, k)| {
         let rate = (errors[i] - density_start_error(inp, i)) / dt;
-        let r = (rate - start_rate[i]) / dt;
+        let mut r = (rate - start_rate[i]) / dt;
+        if inp.density[i] < expanded {
+            r = r.min(0.0);
+        }
         if r.abs() > band {
             *k = force_step(*k, FORCE_BALANCE_RELAXATION * inp.factor[i] * r, r).0;
         }
