@@ -95,10 +95,9 @@ pub enum PressureStart {
     /// and the water rings; the dam break needs about as many sweeps (4.1 iterations and the
     /// carry's sweep, against 4.5 iterations). See `docs/quiet_rest.md`, tenth session.
     ///
-    /// A particle expanded beyond θ (ρ < (1 − θ)ρ0) takes no more κᶠ, as the solve counts
-    /// compression only above ρ0: otherwise κᶠ held a liquid open where a gap closed, and in
-    /// the honey example the spoon's torque read 12 % low (`docs/quiet_rest.md`, thirteenth
-    /// session).
+    /// A particle expanded beyond θ (ρ < (1 − θ)ρ0) takes no more κᶠ, as the density solve
+    /// counts compression only above ρ0; otherwise κᶠ would hold a liquid open where a gap
+    /// closes.
     ForceBalance,
 }
 

@@ -272,8 +272,7 @@ impl BoundarySamples {
     /// Largest speed |v + ω × (x_k − x_cm)| of a moving sample (m/s), for the CFL condition.
     /// Each sample's own speed, not the bound |v| + |ω|·reach: a spoon circling an axis
     /// outside its centre of mass moves its farthest sample at |ω| times that sample's distance
-    /// from the axis, which the bound overstates (the honey example's spoon: 4.8 against
-    /// 2.4 m/s, which halved its step).
+    /// from the axis, which the bound overstates (and with it shortens the step).
     pub fn max_speed(&self) -> f32 {
         self.bodies
             .iter()

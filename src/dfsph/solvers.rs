@@ -547,20 +547,19 @@ fn carry_above_force(
 /// "the non-pressure forces together with κᶠ compress nothing":
 /// κᶠᵢ ← max(κᶠᵢ + ω αᵢ rᵢ, 0), rᵢ = (Dρᵢ/Dt/ρ0 at `v` − the start rate)/dt (1/s²), where
 /// dt²|rᵢ| is above [`FORCE_BALANCE_BAND`]·θ (κᶠᵢ is kept elsewhere).
-///
-/// A particle expanded beyond the tolerance (ρᵢ < (1 − θ)ρ0) takes no more κᶠ: there
-/// rᵢ ← min(rᵢ, 0). The density solve counts a compression only where it would take the
-/// particle above ρ0 (its error is max(ρ*/ρ0 − 1, 0)); counted at every density, the
-/// compression of a gap closing or of a hole's roof settling raised κᶠ until it held the
-/// liquid open, and an expanded liquid stayed expanded, which the ½ warm start (rebuilt each
-/// step from what gravity compresses) does not allow. In the honey example the honey stood
-/// 2.0 % below ρ0 on average (the ½ warm start 0.9 %) and the spoon's torque read 12 % low at
-/// every step (−1.44e5 against −1.64e5 N·m at 4.17 ms); with the rule it reads as the ½ warm
-/// start's (`docs/quiet_rest.md`, thirteenth session).
 /// `v` is the velocity of the solve's first sweep (start velocities plus dt times the
 /// non-pressure forces and κᶠ's push) and `errors` that sweep's raw errors, whose rate part
 /// is recovered by removing the existing compression. Wall samples use their inverse
 /// diagonal 1/S_k and the rates recorded before the forces.
+///
+/// A particle expanded beyond the tolerance (ρᵢ < (1 − θ)ρ0) takes no more κᶠ: there
+/// rᵢ ← min(rᵢ, 0). The density solve counts a compression only where it would take the
+/// particle above ρ0 (its error is max(ρ*/ρ0 − 1, 0)); counted at every density, the
+/// compression of a closing gap or of a hole's settling roof raised κᶠ until it held the
+/// liquid open, an equilibrium the ½ warm start (rebuilt each step from what gravity
+/// compresses) does not have. The free surface's outer layer also reads its density low (its
+/// kernel's missing half), so its κᶠ keeps what the settling gave it and may fall but not
+/// rise. Measurements: `docs/quiet_rest.md`, thirteenth session.
 fn refine_force_balance(
     inp: &SolverInput<'_>,
     (start_rate, errors): (&[f32], &[f32]),
