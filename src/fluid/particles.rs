@@ -35,8 +35,8 @@ pub struct FluidParticles {
     /// Temperature T (K); changes only for materials with a [`super::ThermalModel`].
     pub(crate) temperature: Vec<f32>,
     /// Pressure p (Pa) of the last step, p = c(κ + κᵛ)ρ²/ρ0 from both DFSPH solvers, c the
-    /// gradient moment ([`crate::dfsph::pressures`]), smoothed at the frame's end
-    /// ([`crate::dfsph::smooth_pressures`]) (diagnostic).
+    /// gradient moment (`dfsph::pressures`), smoothed at the frame's end
+    /// (`dfsph::smooth_pressures`) (diagnostic).
     pub(crate) pressure: Vec<f32>,
     /// Index into [`Self::materials`].
     pub(crate) material: Vec<u16>,
@@ -108,9 +108,9 @@ impl FluidParticles {
 
     /// Pressures p (Pa) of the last step, p = c(κ + κᵛ)ρ²/ρ0 from both DFSPH solvers, c the
     /// particle arrangement's gradient moment: 0.950 with Wendland C2 (its rest lattice's),
-    /// 1 with the cubic B-spline ([`crate::dfsph::pressures`]); at the end of each frame
+    /// 1 with the cubic B-spline (`dfsph::pressures`); at the end of each frame
     /// smoothed by two linear-exact least-squares passes over the neighbours
-    /// ([`crate::dfsph::smooth_pressures`]), which take out a layer-to-layer alternation that
+    /// (`dfsph::smooth_pressures`), which take out a layer-to-layer alternation that
     /// exerts no force (a frame cut short by `SphConfig::frame_budget` keeps the raw values).
     pub fn pressures(&self) -> &[f32] {
         &self.pressure
