@@ -378,6 +378,18 @@ fn quiet_config(dx: f32, domain: Domain, start: PressureStart) -> SphConfig {
     }
 }
 
+/// The closed 1 × 1.5 × 1 m tank at the domain's origin and [`quiet_config`] for it with
+/// `ForceBalance`, spacing `dx` (m).
+fn force_balance_tank(dx: f32) -> (Vec3, SphConfig) {
+    let tank = Vec3::new(1.0, 1.5, 1.0);
+    let config = quiet_config(
+        dx,
+        Domain::new(Vec3::ZERO, tank),
+        PressureStart::ForceBalance,
+    );
+    (tank, config)
+}
+
 /// A liquid of `material` `depth` deep (m) at rest in a closed tank of lattice walls `tank`
 /// large from the domain's lower corner (the domain of `config`, periodic or not), run for
 /// `seconds`: the largest median speed of
@@ -594,12 +606,7 @@ fn a_settled_block_starts_at_rest_and_stays_there() {
 /// of mass within 1 mm, the pressure within 1 % (item 3), the load within 0.5 %.
 #[test]
 fn honey_rests_in_a_closed_tank() {
-    let tank = Vec3::new(1.0, 1.5, 1.0);
-    let config = quiet_config(
-        0.1,
-        Domain::new(Vec3::ZERO, tank),
-        PressureStart::ForceBalance,
-    );
+    let (tank, config) = force_balance_tank(0.1);
     let honey = FluidMaterial::cross(1420.0, 2.0, 0.2, 1.0, 0.5);
     let r = rest_measures(config, (tank, 1.0), honey, (0.0, 10.0));
     show_rest("honey, Δ = 0.1 m, 10 s", &r);
@@ -656,12 +663,7 @@ fn water_and_honey_rest_at_a_small_fixed_step_in_a_closed_tank() {
 /// step, 1.5 s, the last second). Asserted: within 1 % at both heights, the load within 0.5 %.
 #[test]
 fn the_reported_pressure_is_hydrostatic_on_single_layer_slabs() {
-    let tank = Vec3::new(1.0, 1.5, 1.0);
-    let config = quiet_config(
-        0.04,
-        Domain::new(Vec3::ZERO, tank),
-        PressureStart::ForceBalance,
-    );
+    let (tank, config) = force_balance_tank(0.04);
     let r = rest_measures(config, (tank, 1.0), FluidMaterial::water(), (0.0, 1.5));
     show_rest("Δ = 0.04 m", &r);
     assert_pressure_within_one_percent("", &r);
@@ -681,12 +683,7 @@ fn the_reported_pressure_is_hydrostatic_on_single_layer_slabs() {
 /// within 3 mm of 0.45 m, at most 10 % below 0.98 ρ0.
 #[test]
 fn the_force_balance_lets_a_gap_in_the_liquid_close() {
-    let tank = Vec3::new(1.0, 1.5, 1.0);
-    let config = quiet_config(
-        0.1,
-        Domain::new(Vec3::ZERO, tank),
-        PressureStart::ForceBalance,
-    );
+    let (tank, config) = force_balance_tank(0.1);
     let mut app = build_app(config);
     app.world_mut()
         .spawn(StaticBoundary::tank(Vec3::ZERO, tank));
