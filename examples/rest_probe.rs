@@ -6,7 +6,7 @@
 //! [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers]
 //! [--walls] [--wendland] [--depth M] [--settle S]
 //! [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance]
-//! [--origin M] [--viscosity explicit|implicit|auto] [--bowl]`
+//! [--origin M] [--viscosity explicit|implicit|auto] [--bowl] [--nu V]`
 //!
 //! - `--spacing` particle spacing Δ (default 0.1 m); the liquid is 1 m deep in a tank
 //!   `--width` (default 1 m) wide and 1.5 m high, lattice walls, every solver setting default
@@ -15,6 +15,8 @@
 //!   the CFL condition (λ = 0.4) and the frame (1/40 s) bound the step;
 //! - `--honey`: a Cross fluid (ρ0 = 1420, ν0 = 2, ν∞ = 0.2 m²/s, I = 1 s, n = 0.5) instead of
 //!   water (ν = 1e-6 m²/s);
+//! - `--nu V`: a Newtonian fluid of ρ0 = 1000 kg/m³ and ν = V m²/s instead of water (ignored
+//!   with `--honey`);
 //! - `--trace`: a line every frame for the first 0.25 s, then every 0.2 s of simulated time;
 //!   with `--layers` each line is followed by the mean and largest speed in rings of Δ by
 //!   the distance to the nearest side wall (the last ring holds everything farther in), then
@@ -61,6 +63,7 @@ const START_SECONDS: f64 = 0.25;
 struct Options {
     spacing: f32,
     spacing_given: bool,
+    nu: Option<f32>,
     fixed_dt: Option<f32>,
     seconds: f64,
     width: f32,
@@ -88,6 +91,7 @@ fn options() -> Options {
     let mut o = Options {
         spacing: 0.1,
         spacing_given: false,
+        nu: None,
         fixed_dt: None,
         seconds: 5.0,
         width: 1.0,
@@ -127,6 +131,7 @@ fn options() -> Options {
                 o.spacing_given = true;
             }
             "--dt" => o.fixed_dt = Some(value(i) as f32),
+            "--nu" => o.nu = Some(value(i) as f32),
             "--seconds" => o.seconds = value(i),
             "--width" => o.width = value(i) as f32,
             "--origin" => o.origin = value(i) as f32,
@@ -167,7 +172,7 @@ fn options() -> Options {
             }
             "--help" | "-h" => {
                 println!(
-                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance] [--origin M] [--viscosity explicit|implicit|auto] [--bowl]"
+                    "rest_probe [--spacing M] [--dt S] [--seconds S] [--width M] [--honey] [--trace] [--tolerance F] [--max-error-factor F] [--periodic] [--layers] [--walls] [--wendland] [--depth M] [--settle S] [--start-tolerance F] [--max-iterations N] [--relaxation W] [--cold] [--force-balance] [--origin M] [--viscosity explicit|implicit|auto] [--bowl] [--nu V]"
                 );
                 std::process::exit(0);
             }
@@ -256,6 +261,8 @@ fn main() {
     let shift = Vec3::new(o.origin, 0.0, o.origin);
     let material = if o.honey {
         FluidMaterial::cross(1420.0, 2.0, 0.2, 1.0, 0.5)
+    } else if let Some(nu) = o.nu {
+        FluidMaterial::newtonian(1000.0, nu)
     } else {
         FluidMaterial::water()
     };
@@ -337,8 +344,9 @@ fn main() {
         if p.is_empty() {
             continue;
         }
-        if o.bowl && slabs.heights == (0.3, 0.7) {
-            // The bowl: measured from the first frame's surface, near the axis.
+        if o.bowl && slabs.heights == (0.3, 0.7) && t >= o.settle - 1e-9 {
+            // The bowl: measured from the surface of the first frame after the settling, near
+            // the axis.
             let surface = surface_height(p, dx);
             let bottom = p.positions().iter().map(|x| x.y).fold(f32::MAX, f32::min) - 0.5 * dx;
             depth = surface - bottom;
@@ -366,6 +374,25 @@ fn main() {
                 d.last.pressure_iterations,
                 d.last.dt
             );
+            if o.bowl {
+                // Where the fastest particle is: its height, its distance from the bowl's
+                // axis and its depth inside the bowl's sphere (5.2 m about (6, 5.7, 6)).
+                let (k, _) = p
+                    .velocities()
+                    .iter()
+                    .enumerate()
+                    .fold((0, -1.0f32), |a, (k, v)| {
+                        if v.length() > a.1 { (k, v.length()) } else { a }
+                    });
+                let x = p.positions()[k];
+                let v = p.velocities()[k];
+                let axis = Vec2::new(x.x - 6.0, x.z - 6.0).length();
+                let inside = 5.2 - (x - Vec3::new(6.0, 5.7, 6.0)).length();
+                println!(
+                    "   fastest at y {:.3} m, {axis:.3} m from the axis, {inside:.3} m inside the sheet, v ({:.3}, {:.3}, {:.3}) m/s",
+                    x.y, v.x, v.y, v.z
+                );
+            }
             if o.layers && !o.bowl {
                 let layers = (o.depth / dx).ceil() as usize + 2;
                 let mut sum = vec![(0.0f64, 0.0f32, 0.0f64, 0u32, 0.0f64); layers];

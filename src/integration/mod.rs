@@ -9,14 +9,11 @@ use crate::neighbours::Periodic;
 pub(crate) mod systems;
 
 /// [`ViscositySolver::Auto`] solves viscosity implicitly when the CFL step is more than this
-/// many times the explicit limit. Below it the explicit substeps cost about as much as the
-/// conjugate-gradient iterations (an implicit step costs about two explicit ones), and the
-/// longer step is the less quiet one for a fluid at rest, whichever the viscosity solver:
-/// hydrostatic column (ν = 0.05 m²/s, Δ = 0.05 m, `tests/hydrostatic.rs`): interior pressure
-/// slope error 1.4 % explicit and 0.7 % implicit at dt = 1e-3 s (the explicit limit), 138 %
-/// with speeds of 0.26 m/s implicit at 2.5e-3 s; a floating box (ν = 0.01, Δ = 0.03 m) rested
-/// within 0.35 % of its draft at 1.8e-3 s and still moved at 1.7e-2 m/s after 4 s at 5e-3 s.
-pub const AUTO_IMPLICIT_RATIO: f32 = 10.0;
+/// many times the explicit limit. An implicit step costs about as much as an explicit one
+/// (its conjugate gradients converge in a few iterations from the last step's change), so
+/// above the ratio the longer step is the cheaper one; at the same step the two solvers give
+/// the same flow and rest equally still (`docs/quiet_rest.md`, fourteenth session).
+pub const AUTO_IMPLICIT_RATIO: f32 = 2.0;
 
 /// Largest stable step (s) and whether it needs the implicit viscosity solve:
 /// dt ≤ λΔ/v_max (CFL), and dt ≤ C·h²/ν_max (explicit viscosity) unless the step is
@@ -147,28 +144,55 @@ mod tests {
 
     /// `Auto` takes the explicit step only within its limit: a `min_dt` above the explicit
     /// limit (honey, ν = 2 m²/s at Δ = 0.1 m: C·h²/ν = 1e-4 s) makes the step implicit
-    /// instead of an explicit step 2.5–10 times past its limit (which grew to 0.3 m/s within
-    /// 1.5 s in a resting tank, `docs/quiet_rest.md`, twelfth session).
+    /// instead of an explicit step 1.5 times past its limit (an explicit step 2.5 times past
+    /// it grew to 0.3 m/s within 1.5 s in a resting tank, `docs/quiet_rest.md`, twelfth
+    /// session).
     #[test]
     fn auto_goes_implicit_where_min_dt_exceeds_the_explicit_limit() {
         let base = SphConfig {
             spacing: 0.1,
-            max_dt: 2.5e-4,
+            max_dt: 1.5e-4,
             ..SphConfig::default()
         };
         let limit = base.viscous_dt_factor * base.support_radius().powi(2) / 2.0;
         let (dt, implicit) = stable_time_step(&base, 0.0, 2.0);
         assert!(!implicit && (dt - limit).abs() <= 1e-9, "{dt} {implicit}");
         let clamped = SphConfig {
-            min_dt: 2.5e-4,
+            min_dt: 1.5e-4,
             ..base
         };
         let (dt, implicit) = stable_time_step(&clamped, 0.0, 2.0);
-        assert!(implicit && dt == 2.5e-4, "{dt} {implicit}");
+        assert!(implicit && dt == 1.5e-4, "{dt} {implicit}");
         let explicit = SphConfig {
             viscosity_solver: ViscositySolver::Explicit,
             ..clamped
         };
         assert!(!stable_time_step(&explicit, 0.0, 2.0).1);
+    }
+
+    /// `Auto` switches at [`AUTO_IMPLICIT_RATIO`]: with the CFL step (here `max_dt`) 1.5
+    /// times the explicit limit the step is explicit and that limit long; with it 3 times
+    /// the limit the step is implicit and the CFL step long.
+    #[test]
+    fn auto_goes_implicit_above_the_ratio() {
+        let at = |ratio: f32| {
+            let probe = SphConfig {
+                spacing: 0.1,
+                ..SphConfig::default()
+            };
+            let limit = probe.viscous_dt_factor * probe.support_radius().powi(2) / 2.0;
+            let config = SphConfig {
+                max_dt: ratio * limit,
+                ..probe
+            };
+            (stable_time_step(&config, 0.0, 2.0), limit)
+        };
+        let ((dt, implicit), limit) = at(1.5);
+        assert!(!implicit && (dt - limit).abs() <= 1e-9, "{dt} {implicit}");
+        let ((dt, implicit), limit) = at(3.0);
+        assert!(
+            implicit && (dt - 3.0 * limit).abs() <= 1e-9,
+            "{dt} {implicit}"
+        );
     }
 }
