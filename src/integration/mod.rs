@@ -9,11 +9,13 @@ use crate::neighbours::Periodic;
 pub(crate) mod systems;
 
 /// [`ViscositySolver::Auto`] solves viscosity implicitly when the CFL step is more than this
-/// many times the explicit limit. An implicit step costs about as much as an explicit one
-/// (its conjugate gradients converge in a few iterations from the last step's change), so
-/// above the ratio the longer step is the cheaper one; at the same step the two solvers give
-/// the same flow and rest equally still (`docs/quiet_rest.md`, fourteenth session).
-pub const AUTO_IMPLICIT_RATIO: f32 = 2.0;
+/// many times the explicit limit. An implicit step costs about as much as an explicit one, so
+/// a lower ratio would be cheaper; but below it the step stays at the explicit limit, and
+/// bodies in a fluid rest only at that shorter step: a floating box (ν = 0.01 m²/s,
+/// Δ = 0.03 m, explicit limit 1.8 ms) rests at its draft within 0.1 % explicit, and at the
+/// 5 ms implicit step of a ratio of 2 floats 11 % deep and still bobs (`docs/quiet_rest.md`,
+/// fourteenth session).
+pub const AUTO_IMPLICIT_RATIO: f32 = 10.0;
 
 /// Largest stable step (s) and whether it needs the implicit viscosity solve:
 /// dt ≤ λΔ/v_max (CFL), and dt ≤ C·h²/ν_max (explicit viscosity) unless the step is
@@ -144,25 +146,24 @@ mod tests {
 
     /// `Auto` takes the explicit step only within its limit: a `min_dt` above the explicit
     /// limit (honey, ν = 2 m²/s at Δ = 0.1 m: C·h²/ν = 1e-4 s) makes the step implicit
-    /// instead of an explicit step 1.5 times past its limit (an explicit step 2.5 times past
-    /// it grew to 0.3 m/s within 1.5 s in a resting tank, `docs/quiet_rest.md`, twelfth
-    /// session).
+    /// instead of an explicit step 2.5–10 times past its limit (which grew to 0.3 m/s within
+    /// 1.5 s in a resting tank, `docs/quiet_rest.md`, twelfth session).
     #[test]
     fn auto_goes_implicit_where_min_dt_exceeds_the_explicit_limit() {
         let base = SphConfig {
             spacing: 0.1,
-            max_dt: 1.5e-4,
+            max_dt: 2.5e-4,
             ..SphConfig::default()
         };
         let limit = base.viscous_dt_factor * base.support_radius().powi(2) / 2.0;
         let (dt, implicit) = stable_time_step(&base, 0.0, 2.0);
         assert!(!implicit && (dt - limit).abs() <= 1e-9, "{dt} {implicit}");
         let clamped = SphConfig {
-            min_dt: 1.5e-4,
+            min_dt: 2.5e-4,
             ..base
         };
         let (dt, implicit) = stable_time_step(&clamped, 0.0, 2.0);
-        assert!(implicit && dt == 1.5e-4, "{dt} {implicit}");
+        assert!(implicit && dt == 2.5e-4, "{dt} {implicit}");
         let explicit = SphConfig {
             viscosity_solver: ViscositySolver::Explicit,
             ..clamped
@@ -170,9 +171,9 @@ mod tests {
         assert!(!stable_time_step(&explicit, 0.0, 2.0).1);
     }
 
-    /// `Auto` switches at [`AUTO_IMPLICIT_RATIO`]: with the CFL step (here `max_dt`) 1.5
-    /// times the explicit limit the step is explicit and that limit long; with it 3 times
-    /// the limit the step is implicit and the CFL step long.
+    /// `Auto` switches at [`AUTO_IMPLICIT_RATIO`]: with the CFL step (here `max_dt`) ¾ of
+    /// the ratio times the explicit limit the step is explicit and that limit long; at 1½
+    /// times the ratio it is implicit and the CFL step long.
     #[test]
     fn auto_goes_implicit_above_the_ratio() {
         let at = |ratio: f32| {
@@ -187,12 +188,10 @@ mod tests {
             };
             (stable_time_step(&config, 0.0, 2.0), limit)
         };
-        let ((dt, implicit), limit) = at(1.5);
+        let ((dt, implicit), limit) = at(0.75 * AUTO_IMPLICIT_RATIO);
         assert!(!implicit && (dt - limit).abs() <= 1e-9, "{dt} {implicit}");
-        let ((dt, implicit), limit) = at(3.0);
-        assert!(
-            implicit && (dt - 3.0 * limit).abs() <= 1e-9,
-            "{dt} {implicit}"
-        );
+        let ((dt, implicit), limit) = at(1.5 * AUTO_IMPLICIT_RATIO);
+        let expected = 1.5 * AUTO_IMPLICIT_RATIO * limit;
+        assert!(implicit && (dt - expected).abs() <= 1e-9, "{dt} {implicit}");
     }
 }
