@@ -10,11 +10,12 @@ pub(crate) mod systems;
 
 /// [`ViscositySolver::Auto`] solves viscosity implicitly when the CFL step is more than this
 /// many times the explicit limit. An implicit step costs about as much as an explicit one, so
-/// a lower ratio would be cheaper; but below it the step stays at the explicit limit, and
-/// bodies in a fluid rest only at that shorter step: a floating box (ν = 0.01 m²/s,
-/// Δ = 0.03 m, explicit limit 1.8 ms) rests at its draft within 0.1 % explicit, and at the
-/// 5 ms implicit step of a ratio of 2 floats 11 % deep and still bobs (`docs/quiet_rest.md`,
-/// fourteenth session).
+/// a lower ratio would be cheaper; but below it the step stays at the explicit limit, where
+/// bodies in a moderately viscous fluid rest: a floating box (ν = 0.01 m²/s, Δ = 0.03 m,
+/// explicit limit 1.8 ms) rests at its draft within 0.1 % explicit, floats 3 % deep implicit
+/// at the same step (the no-slip walls' drag takes part of dt·g in the implicit solve with
+/// the default start) and 11 % deep, still bobbing, at the 5 ms implicit step a ratio of 2
+/// gives (`docs/quiet_rest.md`, fourteenth session).
 pub const AUTO_IMPLICIT_RATIO: f32 = 10.0;
 
 /// Largest stable step (s) and whether it needs the implicit viscosity solve:
