@@ -57,6 +57,8 @@ use bevy_viscous_sph::testing::{FRAME, headless_app, liquid_in_tank_at};
 
 /// Height of the tank (m).
 const TANK_HEIGHT: f32 = 1.5;
+/// Radius of the honey example's bowl (m; `assets/meshes/bowl.obj`, a hemisphere).
+const BOWL_RADIUS: f32 = 5.2;
 /// How long `--start-tolerance` holds (s).
 const START_SECONDS: f64 = 0.25;
 
@@ -376,18 +378,20 @@ fn main() {
             );
             if o.bowl {
                 // Where the fastest particle is: its height, its distance from the bowl's
-                // axis and its depth inside the bowl's sphere (5.2 m about (6, 5.7, 6)).
-                let (k, _) = p
-                    .velocities()
+                // axis and its depth inside the bowl's sphere (BOWL_RADIUS about the bowl's
+                // position).
+                let centre = app
+                    .world()
+                    .get::<Transform>(tank_entity)
+                    .map_or(Vec3::ZERO, |t| t.translation);
+                let (x, v) = p
+                    .positions()
                     .iter()
-                    .enumerate()
-                    .fold((0, -1.0f32), |a, (k, v)| {
-                        if v.length() > a.1 { (k, v.length()) } else { a }
-                    });
-                let x = p.positions()[k];
-                let v = p.velocities()[k];
-                let axis = Vec2::new(x.x - 6.0, x.z - 6.0).length();
-                let inside = 5.2 - (x - Vec3::new(6.0, 5.7, 6.0)).length();
+                    .zip(p.velocities())
+                    .max_by(|a, b| a.1.length().total_cmp(&b.1.length()))
+                    .expect("particles");
+                let axis = Vec2::new(x.x - centre.x, x.z - centre.z).length();
+                let inside = BOWL_RADIUS - (*x - centre).length();
                 println!(
                     "   fastest at y {:.3} m, {axis:.3} m from the axis, {inside:.3} m inside the sheet, v ({:.3}, {:.3}, {:.3}) m/s",
                     x.y, v.x, v.y, v.z

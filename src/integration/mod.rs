@@ -26,17 +26,12 @@ pub const AUTO_IMPLICIT_RATIO: f32 = 10.0;
 /// explicit limit is below 1/[`AUTO_IMPLICIT_RATIO`] of the CFL step, or below `min_dt`
 /// (which the step is never taken below, so an explicit step would exceed its limit).
 pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) -> (f32, bool) {
-    let h = config.support_radius();
     let v = max_speed + config.gravity.length() * config.max_dt;
     let mut dt = config.max_dt;
     if v > 0.0 {
         dt = dt.min(config.cfl * config.spacing / v);
     }
-    let viscous = if max_viscosity > 0.0 {
-        config.viscous_dt_factor * h * h / max_viscosity
-    } else {
-        f32::INFINITY
-    };
+    let viscous = explicit_viscous_limit(config, max_viscosity);
     let implicit = match config.viscosity_solver {
         ViscositySolver::Explicit => false,
         ViscositySolver::Implicit => true,
@@ -46,6 +41,17 @@ pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) 
         dt = dt.min(viscous);
     }
     (dt.max(config.min_dt), implicit)
+}
+
+/// The explicit viscosity step's limit C·h²/ν (s) for the largest viscosity `max_viscosity`
+/// (m²/s); unbounded for an inviscid fluid.
+fn explicit_viscous_limit(config: &SphConfig, max_viscosity: f32) -> f32 {
+    let h = config.support_radius();
+    if max_viscosity > 0.0 {
+        config.viscous_dt_factor * h * h / max_viscosity
+    } else {
+        f32::INFINITY
+    }
 }
 
 /// Outcome of [`integrate_positions`].
@@ -156,7 +162,7 @@ mod tests {
             max_dt: 2.5e-4,
             ..SphConfig::default()
         };
-        let limit = base.viscous_dt_factor * base.support_radius().powi(2) / 2.0;
+        let limit = explicit_viscous_limit(&base, 2.0);
         let (dt, implicit) = stable_time_step(&base, 0.0, 2.0);
         assert!(!implicit && (dt - limit).abs() <= 1e-9, "{dt} {implicit}");
         let clamped = SphConfig {
@@ -182,7 +188,7 @@ mod tests {
                 spacing: 0.1,
                 ..SphConfig::default()
             };
-            let limit = probe.viscous_dt_factor * probe.support_radius().powi(2) / 2.0;
+            let limit = explicit_viscous_limit(&probe, 2.0);
             let config = SphConfig {
                 max_dt: ratio * limit,
                 ..probe
