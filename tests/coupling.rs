@@ -14,12 +14,18 @@ use common::{FRAME, assert_clean, build_app_with_rapier, particles, start};
 
 /// A rapier app with a closed tank `0..size` (spacing DX, `gravity`).
 fn tank_only(size: Vec3, gravity: Vec3) -> App {
-    let config = SphConfig {
+    tank_only_with(size, gravity, |_| {})
+}
+
+/// [`tank_only`] with the solver settings changed by `tweak`.
+fn tank_only_with(size: Vec3, gravity: Vec3, tweak: impl FnOnce(&mut SphConfig)) -> App {
+    let mut config = SphConfig {
         spacing: DX,
         gravity,
         domain: Domain::new(Vec3::ZERO, size),
         ..default()
     };
+    tweak(&mut config);
     let mut app = build_app_with_rapier(config);
     app.world_mut()
         .spawn(StaticBoundary::tank(Vec3::ZERO, size));
@@ -42,8 +48,13 @@ const NU: f32 = 0.01;
 /// Tank 0.96 × 0.9 × 0.96 m with `depth` of liquid, its walls reporting their load, and a
 /// fixed rapier ground for bodies to rest on.
 fn tank_app(depth: f32) -> (App, Entity) {
+    tank_app_with(depth, |_| {})
+}
+
+/// [`tank_app`] with the solver settings changed by `tweak`.
+fn tank_app_with(depth: f32, tweak: impl FnOnce(&mut SphConfig)) -> (App, Entity) {
     let size = Vec3::new(0.96, 0.9, 0.96);
-    let mut app = tank_only(size, G);
+    let mut app = tank_only_with(size, G, tweak);
     // The tank reports its load.
     let tank = app
         .world_mut()
@@ -95,11 +106,21 @@ fn surface_level(p: &FluidParticles) -> f32 {
     tops.values().sum::<f32>() / tops.len() as f32 + 0.5 * DX
 }
 
-/// A box of density 0.5 ρ0 floats with the draft Archimedes predicts (5 %) and comes to rest;
-/// the tank then carries the weight of the liquid and the box (1 %).
-#[test]
-fn light_box_floats_at_the_archimedes_draft() {
-    let (mut app, tank) = tank_app(0.42);
+/// How a floating box ended: draft error against Archimedes, its speed (m/s), the tank
+/// load's error against the weight of liquid and box, the handed-over force's difference
+/// from the fluid's load (fractions of the box's weight), and the run's diagnostics.
+struct Floating {
+    draft_error: f32,
+    speed: f32,
+    load_error: f32,
+    handed_error: f32,
+    diagnostics: SphDiagnostics,
+}
+
+/// A box of density 0.5 ρ0 (0.48 × 0.24 × 0.48 m) released just above 0.42 m of liquid in
+/// [`tank_app_with`]'s tank, after 4 s (160 frames); prints what it measured under `label`.
+fn floating_light_box(label: &str, tweak: impl FnOnce(&mut SphConfig)) -> Floating {
+    let (mut app, tank) = tank_app_with(0.42, tweak);
     let half = Vec3::new(0.24, 0.12, 0.24);
     let density = 0.5 * RHO;
     let body = spawn_box(&mut app, half, density, 0.42 - 0.5 * 0.24 + 0.01);
@@ -129,30 +150,81 @@ fn light_box_floats_at_the_archimedes_draft() {
     let handed = w.get::<ExternalForce>(body).unwrap().force;
     let fluid = w.get::<FluidForces>(body).unwrap().force;
     let handed_err = (handed - fluid).length() / (box_mass * 9.81);
+    let d = common::diagnostics(&app);
     println!(
-        "floating box: rapier receives {handed:?} N, the fluid's load {fluid:?} N (difference {:.3} % of the weight)",
+        "{label}: rapier receives {handed:?} N, the fluid's load {fluid:?} N (difference {:.3} % of the weight)",
         handed_err * 100.0
     );
     println!(
-        "floating box: draft {draft:.4} m (Archimedes {expected:.4} m, error {:.2} %; from the surface {draft_surface:.4} m), speed {:.2e} m/s, tilt {:.2e} rad; tank load {:.1} N vs weight {weight:.1} N (error {:.2} %)",
+        "{label}: draft {draft:.4} m (Archimedes {expected:.4} m, error {:.2} %; from the surface {draft_surface:.4} m), speed {:.2e} m/s, tilt {:.2e} rad; tank load {:.1} N vs weight {weight:.1} N (error {:.2} %); {} steps, mean dt {:.2e} s, {} implicit",
         err * 100.0,
         v.linear.length(),
         t.rotation.angle_between(Quat::IDENTITY),
         -load.y,
-        load_err * 100.0
-    );
-    assert!(err < 0.05, "draft error {:.2} %", err * 100.0);
-    assert!(
-        v.linear.length() < 0.01,
-        "box still moving at {:?}",
-        v.linear
-    );
-    assert!(load_err < 0.01, "tank load error {:.2} %", load_err * 100.0);
-    assert!(
-        handed_err < 0.005,
-        "handed-over force {handed} against the load {fluid}"
+        load_err * 100.0,
+        d.steps,
+        d.simulated_seconds / d.steps as f64,
+        d.passes.implicit_viscosity,
     );
     assert_clean(&app);
+    Floating {
+        draft_error: err,
+        speed: v.linear.length(),
+        load_error: load_err,
+        handed_error: handed_err,
+        diagnostics: d,
+    }
+}
+
+/// A box of density 0.5 ρ0 floats with the draft Archimedes predicts (5 %) and comes to rest;
+/// the tank then carries the weight of the liquid and the box (1 %).
+#[test]
+fn light_box_floats_at_the_archimedes_draft() {
+    let f = floating_light_box("floating box", |_| {});
+    assert!(f.draft_error < 0.05, "draft error {:.2} %", f.draft_error * 100.0);
+    assert!(f.speed < 0.01, "box still moving at {} m/s", f.speed);
+    assert!(
+        f.load_error < 0.01,
+        "tank load error {:.2} %",
+        f.load_error * 100.0
+    );
+    assert!(
+        f.handed_error < 0.005,
+        "handed-over force off by {:.3} % of the weight",
+        f.handed_error * 100.0
+    );
+}
+
+/// The same box at 2.8 times the liquid's explicit viscous step limit (1.8 ms): implicit
+/// viscosity at `max_dt` = 5 ms with `PressureStart::ForceBalance`, whose carried pressure
+/// the implicit solve's right-hand side holds beside gravity, so that no wall drag takes up
+/// the weight. Measured: draft +0.87 %, 1.2e-3 m/s, tank load 0.00 %; asserted: draft 2 %,
+/// speed 5 mm/s, tank load 0.5 %, handed-over force 0.5 %. With the ½ warm start the same
+/// run floats 11 % deep and bobs at 1e-2 m/s (`docs/quiet_rest.md`, fourteenth and
+/// fifteenth sessions).
+#[test]
+fn light_box_rests_at_a_long_implicit_step_with_force_balance() {
+    let f = floating_light_box("floating box, implicit at 5 ms, ForceBalance", |c| {
+        c.viscosity_solver = ViscositySolver::Implicit;
+        c.pressure_start = PressureStart::ForceBalance;
+        c.max_dt = 0.005;
+    });
+    let d = &f.diagnostics;
+    assert_eq!(d.passes.implicit_viscosity, d.steps, "every step implicit");
+    let mean_dt = d.simulated_seconds / d.steps as f64;
+    assert!(mean_dt > 0.004, "the step is {mean_dt} s, not the long one");
+    assert!(f.draft_error < 0.02, "draft error {:.2} %", f.draft_error * 100.0);
+    assert!(f.speed < 0.005, "box still moving at {} m/s", f.speed);
+    assert!(
+        f.load_error < 0.005,
+        "tank load error {:.2} %",
+        f.load_error * 100.0
+    );
+    assert!(
+        f.handed_error < 0.005,
+        "handed-over force off by {:.3} % of the weight",
+        f.handed_error * 100.0
+    );
 }
 
 /// A box of density 2 ρ0 sinks to the floor.
