@@ -51,8 +51,10 @@ impl Domain {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Reflect)]
 pub enum ViscositySolver {
     /// Explicit where that is cheap, implicit where it is not: a step is solved implicitly
-    /// when the CFL step is more than 10 times
-    /// the explicit limit C·h²/ν0,max, so a very viscous fluid runs at the velocity-CFL step.
+    /// when the CFL step is more than 10 times the explicit limit C·h²/ν0,max (2 times with
+    /// [`PressureStart::ForceBalance`], whose carried pressure keeps the walls from taking up
+    /// the weight in the implicit solve), so a very viscous fluid runs at the velocity-CFL
+    /// step.
     #[default]
     Auto,
     /// Always explicit; the time step obeys dt ≤ C·h²/ν0,max.

@@ -181,7 +181,11 @@ fn floating_light_box(label: &str, tweak: impl FnOnce(&mut SphConfig)) -> Floati
 #[test]
 fn light_box_floats_at_the_archimedes_draft() {
     let f = floating_light_box("floating box", |_| {});
-    assert!(f.draft_error < 0.05, "draft error {:.2} %", f.draft_error * 100.0);
+    assert!(
+        f.draft_error < 0.05,
+        "draft error {:.2} %",
+        f.draft_error * 100.0
+    );
     assert!(f.speed < 0.01, "box still moving at {} m/s", f.speed);
     assert!(
         f.load_error < 0.01,
@@ -195,25 +199,31 @@ fn light_box_floats_at_the_archimedes_draft() {
     );
 }
 
-/// The same box at 2.8 times the liquid's explicit viscous step limit (1.8 ms): implicit
-/// viscosity at `max_dt` = 5 ms with `PressureStart::ForceBalance`, whose carried pressure
-/// the implicit solve's right-hand side holds beside gravity, so that no wall drag takes up
-/// the weight. Measured: draft +0.87 %, 1.2e-3 m/s, tank load 0.00 %; asserted: draft 2 %,
+/// The same box at 2.8 times the liquid's explicit viscous step limit (1.8 ms): `max_dt` =
+/// 5 ms with `PressureStart::ForceBalance`, where `Auto` goes implicit (above 2 times the
+/// limit) and the implicit solve's right-hand side holds the carried pressure beside gravity,
+/// so that no wall drag takes up the weight. Measured: draft +0.87 %, 1.2e-3 m/s, tank load 0.00 %; asserted: draft 2 %,
 /// speed 5 mm/s, tank load 0.5 %, handed-over force 0.5 %. With the ½ warm start the same
 /// run floats 11 % deep and bobs at 1e-2 m/s (`docs/quiet_rest.md`, fourteenth and
 /// fifteenth sessions).
 #[test]
 fn light_box_rests_at_a_long_implicit_step_with_force_balance() {
     let f = floating_light_box("floating box, implicit at 5 ms, ForceBalance", |c| {
-        c.viscosity_solver = ViscositySolver::Implicit;
         c.pressure_start = PressureStart::ForceBalance;
         c.max_dt = 0.005;
     });
     let d = &f.diagnostics;
-    assert_eq!(d.passes.implicit_viscosity, d.steps, "every step implicit");
+    assert_eq!(
+        d.passes.implicit_viscosity, d.steps,
+        "Auto goes implicit at every step"
+    );
     let mean_dt = d.simulated_seconds / d.steps as f64;
     assert!(mean_dt > 0.004, "the step is {mean_dt} s, not the long one");
-    assert!(f.draft_error < 0.02, "draft error {:.2} %", f.draft_error * 100.0);
+    assert!(
+        f.draft_error < 0.02,
+        "draft error {:.2} %",
+        f.draft_error * 100.0
+    );
     assert!(f.speed < 0.005, "box still moving at {} m/s", f.speed);
     assert!(
         f.load_error < 0.005,

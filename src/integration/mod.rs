@@ -2,28 +2,43 @@
 
 use rayon::prelude::*;
 
-use crate::config::{SphConfig, ViscositySolver};
+use crate::config::{PressureStart, SphConfig, ViscositySolver};
 use crate::fluid::FluidParticles;
 use crate::neighbours::Periodic;
 
 pub(crate) mod systems;
 
 /// [`ViscositySolver::Auto`] solves viscosity implicitly when the CFL step is more than this
-/// many times the explicit limit. An implicit step costs about as much as an explicit one, so
-/// a lower ratio would be cheaper; but below it the step stays at the explicit limit, where
-/// bodies in a moderately viscous fluid rest: a floating box (ν = 0.01 m²/s, Δ = 0.03 m,
-/// explicit limit 1.8 ms) rests at its draft within 0.1 % explicit, floats 3 % deep implicit
-/// at the same step (the no-slip walls' drag takes part of dt·g in the implicit solve with
-/// the default start) and 11 % deep, still bobbing, at the 5 ms implicit step a ratio of 2
-/// gives (`docs/quiet_rest.md`, fourteenth session).
+/// many times the explicit limit, with the ½ warm start and the cold start. An implicit step
+/// costs about as much as an explicit one, so a lower ratio would be cheaper; but below it
+/// the step stays at the explicit limit, where bodies in a moderately viscous fluid rest: a
+/// floating box (ν = 0.01 m²/s, Δ = 0.03 m, explicit limit 1.8 ms) rests at its draft within
+/// 0.1 % explicit, floats 3 % deep implicit at the same step (the no-slip walls' drag takes
+/// part of dt·g in the implicit solve, whose right-hand side carries no pressure with these
+/// starts) and 11 % deep, still bobbing, at the 5 ms implicit step a ratio of 2 gives
+/// (`docs/quiet_rest.md`, fourteenth and fifteenth sessions).
 pub const AUTO_IMPLICIT_RATIO: f32 = 10.0;
+
+/// [`AUTO_IMPLICIT_RATIO`] with [`PressureStart::ForceBalance`], whose carried pressure the
+/// implicit solve's right-hand side holds beside gravity, so that no wall drag takes up the
+/// weight: the same box rests implicit at 5 ms (2.8 times its limit) within 0.9 % of its
+/// draft, and every coupling test passes there.
+pub const AUTO_IMPLICIT_RATIO_FORCE_BALANCE: f32 = 2.0;
+
+/// The ratio at which [`ViscositySolver::Auto`] goes implicit with `config`'s pressure start.
+pub fn auto_implicit_ratio(config: &SphConfig) -> f32 {
+    match config.pressure_start {
+        PressureStart::ForceBalance => AUTO_IMPLICIT_RATIO_FORCE_BALANCE,
+        PressureStart::HalfWhereCompressed | PressureStart::Cold => AUTO_IMPLICIT_RATIO,
+    }
+}
 
 /// Largest stable step (s) and whether it needs the implicit viscosity solve:
 /// dt ≤ λΔ/v_max (CFL), and dt ≤ C·h²/ν_max (explicit viscosity) unless the step is
 /// implicit, clamped to [min_dt, max_dt]. `max_speed` is the last step's largest speed; the
 /// speed gained from gravity over one max_dt is added so a resting fluid does not take a step
 /// too large for the fall that starts it. [`ViscositySolver::Auto`] goes implicit when the
-/// explicit limit is below 1/[`AUTO_IMPLICIT_RATIO`] of the CFL step, or below `min_dt`
+/// explicit limit is below 1/[`auto_implicit_ratio`] of the CFL step, or below `min_dt`
 /// (which the step is never taken below, so an explicit step would exceed its limit).
 pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) -> (f32, bool) {
     let v = max_speed + config.gravity.length() * config.max_dt;
@@ -35,7 +50,9 @@ pub fn stable_time_step(config: &SphConfig, max_speed: f32, max_viscosity: f32) 
     let implicit = match config.viscosity_solver {
         ViscositySolver::Explicit => false,
         ViscositySolver::Implicit => true,
-        ViscositySolver::Auto => viscous * AUTO_IMPLICIT_RATIO < dt || viscous < config.min_dt,
+        ViscositySolver::Auto => {
+            viscous * auto_implicit_ratio(config) < dt || viscous < config.min_dt
+        }
     };
     if !implicit {
         dt = dt.min(viscous);
@@ -178,27 +195,44 @@ mod tests {
         assert!(!stable_time_step(&explicit, 0.0, 2.0).1);
     }
 
-    /// `Auto` switches at [`AUTO_IMPLICIT_RATIO`]: with the CFL step (here `max_dt`) ¾ of
-    /// the ratio times the explicit limit the step is explicit and that limit long; at 1½
-    /// times the ratio it is implicit and the CFL step long.
+    /// `Auto` switches at [`auto_implicit_ratio`] (10 with the ½ warm start, 2 with
+    /// `ForceBalance`): with the CFL step (here `max_dt`) ¾ of the ratio times the explicit
+    /// limit the step is explicit and that limit long; at 1½ times the ratio it is implicit and
+    /// the CFL step long.
     #[test]
     fn auto_goes_implicit_above_the_ratio() {
-        let at = |ratio: f32| {
-            let probe = SphConfig {
-                spacing: 0.1,
-                ..SphConfig::default()
+        for (start, ratio) in [
+            (PressureStart::HalfWhereCompressed, AUTO_IMPLICIT_RATIO),
+            (PressureStart::Cold, AUTO_IMPLICIT_RATIO),
+            (
+                PressureStart::ForceBalance,
+                AUTO_IMPLICIT_RATIO_FORCE_BALANCE,
+            ),
+        ] {
+            let at = |r: f32| {
+                let probe = SphConfig {
+                    spacing: 0.1,
+                    pressure_start: start,
+                    ..SphConfig::default()
+                };
+                let limit = explicit_viscous_limit(&probe, 2.0);
+                let config = SphConfig {
+                    max_dt: r * limit,
+                    ..probe
+                };
+                (stable_time_step(&config, 0.0, 2.0), limit)
             };
-            let limit = explicit_viscous_limit(&probe, 2.0);
-            let config = SphConfig {
-                max_dt: ratio * limit,
-                ..probe
-            };
-            (stable_time_step(&config, 0.0, 2.0), limit)
-        };
-        let ((dt, implicit), limit) = at(0.75 * AUTO_IMPLICIT_RATIO);
-        assert!(!implicit && (dt - limit).abs() <= 1e-9, "{dt} {implicit}");
-        let ((dt, implicit), limit) = at(1.5 * AUTO_IMPLICIT_RATIO);
-        let expected = 1.5 * AUTO_IMPLICIT_RATIO * limit;
-        assert!(implicit && (dt - expected).abs() <= 1e-9, "{dt} {implicit}");
+            let ((dt, implicit), limit) = at(0.75 * ratio);
+            assert!(
+                !implicit && (dt - limit).abs() <= 1e-9,
+                "{start:?}: {dt} {implicit}"
+            );
+            let ((dt, implicit), limit) = at(1.5 * ratio);
+            let expected = 1.5 * ratio * limit;
+            assert!(
+                implicit && (dt - expected).abs() <= 1e-9,
+                "{start:?}: {dt} {implicit}"
+            );
+        }
     }
 }
