@@ -176,36 +176,42 @@ fn floating_light_box(label: &str, tweak: impl FnOnce(&mut SphConfig)) -> Floati
     }
 }
 
+impl Floating {
+    /// Asserts the draft, speed (m/s), tank-load and handed-over-force bounds (fractions).
+    fn assert_within(&self, draft: f32, speed: f32, load: f32, handed: f32) {
+        assert!(
+            self.draft_error < draft,
+            "draft error {:.2} %",
+            self.draft_error * 100.0
+        );
+        assert!(self.speed < speed, "box still moving at {} m/s", self.speed);
+        assert!(
+            self.load_error < load,
+            "tank load error {:.2} %",
+            self.load_error * 100.0
+        );
+        assert!(
+            self.handed_error < handed,
+            "handed-over force off by {:.3} % of the weight",
+            self.handed_error * 100.0
+        );
+    }
+}
+
 /// A box of density 0.5 ρ0 floats with the draft Archimedes predicts (5 %) and comes to rest;
 /// the tank then carries the weight of the liquid and the box (1 %).
 #[test]
 fn light_box_floats_at_the_archimedes_draft() {
-    let f = floating_light_box("floating box", |_| {});
-    assert!(
-        f.draft_error < 0.05,
-        "draft error {:.2} %",
-        f.draft_error * 100.0
-    );
-    assert!(f.speed < 0.01, "box still moving at {} m/s", f.speed);
-    assert!(
-        f.load_error < 0.01,
-        "tank load error {:.2} %",
-        f.load_error * 100.0
-    );
-    assert!(
-        f.handed_error < 0.005,
-        "handed-over force off by {:.3} % of the weight",
-        f.handed_error * 100.0
-    );
+    floating_light_box("floating box", |_| {}).assert_within(0.05, 0.01, 0.01, 0.005);
 }
 
 /// The same box at 2.8 times the liquid's explicit viscous step limit (1.8 ms): `max_dt` =
 /// 5 ms with `PressureStart::ForceBalance`, where `Auto` goes implicit (above 2 times the
 /// limit) and the implicit solve's right-hand side holds the carried pressure beside gravity,
-/// so that no wall drag takes up the weight. Measured: draft +0.87 %, 1.2e-3 m/s, tank load 0.00 %; asserted: draft 2 %,
-/// speed 5 mm/s, tank load 0.5 %, handed-over force 0.5 %. With the ½ warm start the same
-/// run floats 11 % deep and bobs at 1e-2 m/s (`docs/quiet_rest.md`, fourteenth and
-/// fifteenth sessions).
+/// so that no wall drag takes up the weight. Measured: draft +0.87 %, 1.2e-3 m/s, tank load
+/// 0.00 %; asserted: draft 2 %, speed 5 mm/s, tank load 0.5 %, handed-over force 0.5 %.
+/// With the ½ warm start the same run floats 11 % deep and bobs at 1e-2 m/s
+/// (`docs/quiet_rest.md`, fourteenth and fifteenth sessions).
 #[test]
 fn light_box_rests_at_a_long_implicit_step_with_force_balance() {
     let f = floating_light_box("floating box, implicit at 5 ms, ForceBalance", |c| {
@@ -219,22 +225,7 @@ fn light_box_rests_at_a_long_implicit_step_with_force_balance() {
     );
     let mean_dt = d.simulated_seconds / d.steps as f64;
     assert!(mean_dt > 0.004, "the step is {mean_dt} s, not the long one");
-    assert!(
-        f.draft_error < 0.02,
-        "draft error {:.2} %",
-        f.draft_error * 100.0
-    );
-    assert!(f.speed < 0.005, "box still moving at {} m/s", f.speed);
-    assert!(
-        f.load_error < 0.005,
-        "tank load error {:.2} %",
-        f.load_error * 100.0
-    );
-    assert!(
-        f.handed_error < 0.005,
-        "handed-over force off by {:.3} % of the weight",
-        f.handed_error * 100.0
-    );
+    f.assert_within(0.02, 0.005, 0.005, 0.005);
 }
 
 /// A box of density 2 ρ0 sinks to the floor.
