@@ -163,7 +163,7 @@ fn floating_light_box(label: &str, tweak: impl FnOnce(&mut SphConfig)) -> Floati
         -load.y,
         load_err * 100.0,
         d.steps,
-        d.simulated_seconds / d.steps as f64,
+        d.mean_dt(),
         d.passes.implicit_viscosity,
     );
     assert_clean(&app);
@@ -223,8 +223,11 @@ fn light_box_rests_at_a_long_implicit_step_with_force_balance() {
         d.passes.implicit_viscosity, d.steps,
         "Auto goes implicit at every step"
     );
-    let mean_dt = d.simulated_seconds / d.steps as f64;
-    assert!(mean_dt > 0.004, "the step is {mean_dt} s, not the long one");
+    assert!(
+        d.mean_dt() > 0.004,
+        "the step is {} s, not the long one",
+        d.mean_dt()
+    );
     f.assert_within(0.02, 0.005, 0.005, 0.005);
 }
 
