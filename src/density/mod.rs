@@ -1,10 +1,10 @@
 //! Density with fluid and boundary contributions (eq. 16) and the DFSPH factor αᵢ.
 
-use bevy::math::Vec3;
+use bevy::math::{Vec3, Vec3A};
 
 use crate::boundary::BoundarySamples;
 use crate::kernel::Kernel;
-use crate::neighbours::{NeighbourLists, Neighbours, Periodic};
+use crate::neighbours::{Image, NeighbourLists, Neighbours, Periodic};
 
 pub(crate) mod systems;
 
@@ -173,7 +173,7 @@ pub struct StartRates<'a> {
 /// Writes `density` (kg/m³) and `factor`, and with `rates` the [`StartRates`] outputs.
 pub fn density_and_factor(
     step: StepView<'_>,
-    x: &[Vec3],
+    x: &[Vec3A],
     samples: &BoundarySamples,
     density: &mut [f32],
     factor: &mut [f32],
@@ -221,17 +221,15 @@ struct Terms {
 fn terms<const RATE: bool>(
     lists: &NeighbourLists,
     geo: &StepGeometry,
-    x: &[Vec3],
+    x: &[Vec3A],
     samples: &BoundarySamples,
     v: &[Vec3],
     i: usize,
     nb: Neighbours<'_>,
 ) -> Terms {
     // Checked here, read per pair without a bounds check (`v` only with `RATE`).
-    let (xj, vj) = (
-        lists.fluid_view(x),
-        lists.fluid_view(if RATE { v } else { x }),
-    );
+    let xj = lists.fluid_view(x);
+    let vj = RATE.then(|| lists.fluid_view(v));
     let (xb, volb, vb) = (
         lists.boundary_view(&samples.position),
         lists.boundary_view(&samples.volume),
@@ -244,35 +242,39 @@ fn terms<const RATE: bool>(
     let k = &geo.kernel;
     let vol = geo.fluid_volume;
     let xi = x[i];
-    let vi = if RATE { v[i] } else { Vec3::ZERO };
+    let vi = if RATE { Vec3A::from(v[i]) } else { Vec3A::ZERO };
     let mut rho = vol as f64 * k.w_zero() as f64;
-    let mut sum = Vec3::ZERO;
-    let mut sum2 = 0.0f32;
+    let mut sum = Vec3A::ZERO;
+    // Σ|∇W|² and the rate per axis, added up after the loop.
+    let mut sum2 = Vec3A::ZERO;
     let mut sum_w = 0.0f32;
-    let mut rate = 0.0f32;
+    let mut rate = Vec3A::ZERO;
     for ((&j, &w), &g) in nb.fluid.iter().zip(nb.fluid_w).zip(nb.fluid_g) {
-        let grad = geo.periodic.delta(xi, xj.get(j)) * g;
+        let grad = geo.periodic.delta_a(xi, xj.get(j)) * g;
         sum_w += w;
-        let gw = grad * vol;
-        sum += gw;
-        sum2 += gw.length_squared();
-        if RATE {
-            rate += (vi - vj.get(j)).dot(grad);
+        sum += grad;
+        sum2 += grad * grad;
+        if let Some(vj) = &vj {
+            rate += (vi - Vec3A::from(vj.get(j))) * grad;
         }
     }
     rho += (vol * sum_w) as f64;
-    rate *= vol;
+    let mut sum = sum * vol;
+    let sum2 = sum2.element_sum() * (vol * vol);
+    let mut rate = rate.element_sum() * vol;
     let mut sum_b = 0.0f32;
-    let mut boundary_gradient = Vec3::ZERO;
+    let mut boundary_gradient = Vec3A::ZERO;
+    let mut rate_b = Vec3A::ZERO;
     for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
-        let grad = geo.periodic.delta(xi, xb.get(b)) * g;
+        let grad = geo.periodic.delta_a(xi, xb.get(b).into()) * g;
         let vk = volb.get(b);
         sum_b += vk * w;
         boundary_gradient += grad * vk;
         if RATE {
-            rate += (vi - vb.get(b)).dot(grad) * vk;
+            rate_b += (vi - Vec3A::from(vb.get(b))) * grad * vk;
         }
     }
+    rate += rate_b.element_sum();
     sum += boundary_gradient;
     rho += sum_b as f64;
     let denom = sum.length_squared() + sum2;
@@ -285,7 +287,7 @@ fn terms<const RATE: bool>(
         rho,
         alpha,
         rate,
-        boundary_gradient,
+        boundary_gradient: boundary_gradient.into(),
     }
 }
 
@@ -335,7 +337,7 @@ mod tests {
                 dt: 0.0,
                 rest_density: 1000.0,
             },
-            &x,
+            &x.iter().map(|&p| p.into()).collect::<Vec<Vec3A>>(),
             &samples,
             &mut density,
             &mut factor,

@@ -38,7 +38,7 @@ pub fn density_pass(
             dt: time_step.dt,
             rest_density: rho0,
         },
-        &p.position,
+        &st.position_a,
         &boundary,
         &mut p.density,
         &mut p.factor,

@@ -30,6 +30,6 @@ pub mod walls;
 pub use readout::{PRESSURE_SMOOTHING_PASSES, pressure_reaction, pressures, smooth_pressures};
 
 pub use solvers::{
-    SettleBuffers, SolverBuffers, SolverInput, Start, carried_pressure_step, settle_force_balance,
-    solve_density, solve_divergence,
+    SettleBuffers, SolveVelocities, SolverBuffers, SolverInput, Start, carried_pressure_step,
+    settle_force_balance, solve_density, solve_divergence,
 };

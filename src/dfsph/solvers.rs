@@ -1,9 +1,11 @@
-use bevy::math::Vec3;
+use bevy::math::{Vec3, Vec3A};
 use rayon::prelude::*;
 
 use crate::density::StepGeometry;
 use crate::dfsph::walls::{WallPairs, WallSolve};
-use crate::neighbours::{CHUNK, Image, NeighbourLists, Neighbours, Open, ordered_sum_max};
+use crate::neighbours::{
+    CHUNK, Image, Lanes, NeighbourLists, Neighbours, Open, fill_lanes, ordered_sum_max,
+};
 
 /// What both solvers read: geometry, boundary samples, α factors, tolerances.
 pub struct SolverInput<'a> {
@@ -13,8 +15,9 @@ pub struct SolverInput<'a> {
     pub geo: &'a StepGeometry,
     /// Time step (s).
     pub dt: f32,
-    /// Fluid positions (m).
-    pub x: &'a [Vec3],
+    /// Fluid positions (m), as the step's [`Vec3A`] copy
+    /// ([`crate::dfsph::state::SolverState`] fills it after the neighbour search).
+    pub x: &'a [Vec3A],
     /// ρᵢ/ρ0 is density/rest_density.
     pub density: &'a [f32],
     /// Rest density ρ0 (kg/m³).
@@ -50,7 +53,7 @@ impl<'a> SolverInput<'a> {
     pub fn density_solve(
         config: &crate::SphConfig,
         (lists, geo, dt): (&'a NeighbourLists, &'a StepGeometry, f32),
-        (x, density, rest_density, factor): (&'a [Vec3], &'a [f32], f32, &'a [f32]),
+        (x, density, rest_density, factor): (&'a [Vec3A], &'a [f32], f32, &'a [f32]),
         boundary: &'a crate::boundary::BoundarySamples,
     ) -> Self {
         Self {
@@ -92,30 +95,35 @@ pub struct SolverResult {
 }
 
 /// Dρᵢ/Dt / ρ0 = Σⱼ V(vᵢ − vⱼ)·∇Wᵢⱼ + Σ_k V_k(vᵢ − v_k)·∇W_ik (1/s), the rate behind eq. 28.
+///
+/// The products are summed per axis in one [`Vec3A`] and added up at the end: one SSE
+/// multiply-add chain per pair instead of a dependent scalar sum.
 #[inline(always)]
-fn density_rate<I: Image>(
+fn density_rate<I: Image, V: Lanes>(
     img: I,
     inp: &SolverInput<'_>,
     i: usize,
     nb: Neighbours<'_>,
-    v: &[Vec3],
+    v: &[V],
 ) -> f32 {
-    let (xi, vi) = (inp.x[i], v[i]);
+    let (xi, vi) = (inp.x[i], v[i].a());
     let (x, v) = (inp.lists.fluid_view(inp.x), inp.lists.fluid_view(v));
-    let mut rate = 0.0f32;
+    let mut sum = Vec3A::ZERO;
     for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-        rate += (vi - v.get(j)).dot(img.delta(xi, x.get(j))) * g;
+        sum += (vi - v.get(j).a()) * img.delta_a(xi, x.get(j)) * g;
     }
-    rate *= inp.geo.fluid_volume;
+    let mut rate = sum.element_sum() * inp.geo.fluid_volume;
     if !nb.boundary.is_empty() {
         let (xb, vb, volb) = (
             inp.lists.boundary_view(inp.xb),
             inp.lists.boundary_view(inp.vb),
             inp.lists.boundary_view(inp.volb),
         );
+        let mut sum = Vec3A::ZERO;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-            rate += (vi - vb.get(b)).dot(img.delta(xi, xb.get(b))) * (g * volb.get(b));
+            sum += (vi - vb.get(b).a()) * img.delta_a(xi, xb.get(b).a()) * (g * volb.get(b));
         }
+        rate += sum.element_sum();
     }
     rate
 }
@@ -123,13 +131,13 @@ fn density_rate<I: Image>(
 /// v_new = v − s·dt[Σⱼ V(κᵢ+κⱼ)∇Wᵢⱼ + Σ_k (V_kκᵢ + Vκ_k)∇W_ik] (`scale` s), eq. 29 with the wall term
 /// of [`crate::dfsph::walls`] (κ_k = 0 for samples that are no constraint, and all of them
 /// when `kappa_b` is `None`: Akinci's mirrored term alone).
-fn apply_stiffness<I: Image>(
+fn apply_stiffness<I: Image, V: Lanes>(
     img: I,
     inp: &SolverInput<'_>,
     (kappa, kappa_b): (&[f32], Option<&[f32]>),
     scale: f32,
-    v: &[Vec3],
-    v_new: &mut [Vec3],
+    v: &[V],
+    v_new: &mut [V],
 ) {
     let (x, k) = (inp.lists.fluid_view(inp.x), inp.lists.fluid_view(kappa));
     let (xb, volb) = (
@@ -140,26 +148,26 @@ fn apply_stiffness<I: Image>(
     let kb = kappa_b.map(|kb| inp.lists.boundary_view(kb));
     inp.lists.par_map(v_new, |i, nb| {
         let (xi, ki) = (inp.x[i], kappa[i]);
-        let mut dv = Vec3::ZERO;
+        let mut dv = Vec3A::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            dv += img.delta(xi, x.get(j)) * ((ki + k.get(j)) * g);
+            dv += img.delta_a(xi, x.get(j)) * ((ki + k.get(j)) * g);
         }
         dv *= vol;
         match &kb {
             Some(kb) => {
                 for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
                     let s = ki * volb.get(b) + kb.get(b) * vol;
-                    dv += img.delta(xi, xb.get(b)) * (s * g);
+                    dv += img.delta_a(xi, xb.get(b).a()) * (s * g);
                 }
             }
             None if ki != 0.0 => {
                 for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-                    dv += img.delta(xi, xb.get(b)) * (ki * g * volb.get(b));
+                    dv += img.delta_a(xi, xb.get(b).a()) * (ki * g * volb.get(b));
                 }
             }
             None => {}
         }
-        v[i] - (inp.dt * scale) * dv
+        V::from_a(v[i].a() - (inp.dt * scale) * dv)
     });
 }
 
@@ -249,8 +257,8 @@ pub struct SolverBuffers<'a> {
     pub delta: &'a mut [f32],
     /// Raw error of each particle (fraction): the start errors in, the errors at the end out.
     pub errors: &'a mut [f32],
-    /// Scratch velocities (m/s).
-    pub v_tmp: &'a mut Vec<Vec3>,
+    /// The velocities the iterations update, and scratch (m/s).
+    pub velocities: &'a mut SolveVelocities,
     /// The wall constraints of the step with this solve's stiffnesses, if any sample is one.
     pub walls: Option<WallSolve<'a>>,
     /// Per active wall sample: the increment of the iteration (scratch).
@@ -258,6 +266,14 @@ pub struct SolverBuffers<'a> {
     /// The carried force-balance stiffness κᶠ per particle (m²/s²), read and refined by
     /// [`Start::ForceBalance`]; `None` with the other starts.
     pub force: Option<&'a mut [f32]>,
+}
+
+/// The velocities a solve iterates on, as [`Vec3A`] (copied in from the particles' `Vec3` at
+/// its start and back at its end), and a second buffer: reused from step to step.
+#[derive(Clone, Debug, Default)]
+pub struct SolveVelocities {
+    v: Vec<Vec3A>,
+    tmp: Vec<Vec3A>,
 }
 
 /// What a solve drives to zero: `error(i, nb, v)` gives a particle's raw error and
@@ -288,7 +304,7 @@ fn wall_increment(e: f32, alpha_to_kappa: f32) -> (f32, f32) {
 fn wall_sweep(
     inp: &SolverInput<'_>,
     (to_kappa, error_scale, existing): (f32, f32, bool),
-    v: &[Vec3],
+    v: &[Vec3A],
     walls: &mut WallSolve<'_>,
     scratch: &mut Vec<f32>,
 ) -> ((f64, f32, usize), (f64, f32)) {
@@ -336,25 +352,27 @@ fn iterate<I: Image, E, C>(
     inp: &SolverInput<'_>,
     start: Start<'_>,
     res: Residual<E, C>,
-    v: &mut Vec<Vec3>,
+    velocity: &mut [Vec3],
     buf: SolverBuffers<'_>,
 ) -> SolverResult
 where
-    E: Fn(usize, Neighbours<'_>, &[Vec3]) -> f32 + Sync,
+    E: Fn(usize, Neighbours<'_>, &[Vec3A]) -> f32 + Sync,
     C: Fn(Neighbours<'_>) -> bool + Sync,
 {
     let SolverBuffers {
         kappa,
         delta,
         errors,
-        v_tmp,
+        velocities,
         mut walls,
         wall_scratch,
         mut force,
     } = buf;
-    let n = v.len();
+    let n = velocity.len();
     assert!(kappa.len() == n && delta.len() == n && errors.len() == n);
-    v_tmp.resize(n, Vec3::ZERO);
+    let SolveVelocities { v, tmp: v_tmp } = velocities;
+    fill_lanes(velocity, v);
+    v_tmp.resize(n, Vec3A::ZERO);
     // Warm start (as SPlisHSPlasH): half of the last step's stiffness, only for particles
     // that are compressed now; a particle that has left the compressed region keeps none.
     let mut given = false;
@@ -506,6 +524,10 @@ where
         }
         result.iterations += 1;
     }
+    velocity
+        .par_iter_mut()
+        .zip(v.par_iter())
+        .for_each(|(o, &a)| *o = a.into());
     result
 }
 
@@ -563,7 +585,7 @@ fn carry_above_force(
 fn refine_force_balance(
     inp: &SolverInput<'_>,
     (start_rate, errors): (&[f32], &[f32]),
-    v: &[Vec3],
+    v: &[Vec3A],
     carried: &mut [f32],
     walls: Option<&mut WallSolve<'_>>,
 ) {
@@ -597,9 +619,9 @@ fn force_step(k: f32, step: f32, r: f32) -> (f32, f32) {
 /// [`force_step`] for every wall constraint taking part, at fluid velocities `v` (samples
 /// that take no part hold no κᶠ), each kept where its residual |r| is within `band` (1/s²);
 /// returns Σ dt²·(residual that counts) and the count.
-fn wall_force_steps(
+fn wall_force_steps<V: Lanes>(
     inp: &SolverInput<'_>,
-    v: &[Vec3],
+    v: &[V],
     w: &mut WallSolve<'_>,
     band: f32,
 ) -> (f64, usize) {
@@ -669,7 +691,7 @@ fn uncapped_error(
 pub fn solve_density(
     inp: &SolverInput<'_>,
     start: Start<'_>,
-    v: &mut Vec<Vec3>,
+    v: &mut [Vec3],
     buf: SolverBuffers<'_>,
 ) -> SolverResult {
     if inp.geo.periodic.is_periodic() {
@@ -683,12 +705,12 @@ fn density_solve<I: Image>(
     img: I,
     inp: &SolverInput<'_>,
     start: Start<'_>,
-    v: &mut Vec<Vec3>,
+    v: &mut [Vec3],
     buf: SolverBuffers<'_>,
 ) -> SolverResult {
     let dt = inp.dt;
     let res = Residual {
-        error: |i, nb: Neighbours<'_>, v: &[Vec3]| {
+        error: |i, nb: Neighbours<'_>, v: &[Vec3A]| {
             density_start_error(inp, i) + dt * density_rate(img, inp, i, nb, v)
         },
         counted: |_: Neighbours<'_>| true,
@@ -715,7 +737,7 @@ fn density_start_error(inp: &SolverInput<'_>, i: usize) -> f32 {
 pub fn solve_divergence(
     inp: &SolverInput<'_>,
     start: Start<'_>,
-    v: &mut Vec<Vec3>,
+    v: &mut [Vec3],
     buf: SolverBuffers<'_>,
 ) -> SolverResult {
     if inp.geo.periodic.is_periodic() {
@@ -729,12 +751,12 @@ fn divergence_solve<I: Image>(
     img: I,
     inp: &SolverInput<'_>,
     start: Start<'_>,
-    v: &mut Vec<Vec3>,
+    v: &mut [Vec3],
     buf: SolverBuffers<'_>,
 ) -> SolverResult {
     let dt = inp.dt;
     let res = Residual {
-        error: |i, nb: Neighbours<'_>, v: &[Vec3]| density_rate(img, inp, i, nb, v),
+        error: |i, nb: Neighbours<'_>, v: &[Vec3A]| density_rate(img, inp, i, nb, v),
         counted: |nb: Neighbours<'_>| nb.fluid.len() + nb.boundary.len() >= 20,
         to_kappa: 1.0 / dt,
         error_scale: dt,
@@ -776,8 +798,8 @@ pub struct SettleBuffers<'a, 'w> {
     pub force: &'a mut [f32],
     /// The wall constraints of the step, if any sample is one.
     pub walls: Option<&'a mut WallSolve<'w>>,
-    /// Scratch velocities (m/s).
-    pub v_tmp: &'a mut Vec<Vec3>,
+    /// Velocity buffers (m/s).
+    pub velocities: &'a mut SolveVelocities,
     /// Scratch, one per particle.
     pub next: &'a mut [f32],
 }
@@ -792,12 +814,18 @@ fn settle<I: Image>(
     let SettleBuffers {
         force,
         mut walls,
-        v_tmp,
+        velocities,
         next,
     } = buf;
     let n = v.len();
     assert!(force.len() == n && next.len() == n && start_rate.len() == n);
-    v_tmp.resize(n, Vec3::ZERO);
+    let SolveVelocities {
+        v: held,
+        tmp: v_tmp,
+    } = velocities;
+    fill_lanes(v, held);
+    let v = &held[..];
+    v_tmp.resize(n, Vec3A::ZERO);
     let dt = inp.dt;
     let (mut mean, mut first) = (0.0f32, 0.0f32);
     for it in 0..max_iterations {

@@ -1,6 +1,6 @@
 //! [`SolverState`]: grids, neighbour lists and reused buffers that live between steps.
 
-use bevy::math::{Mat3, Vec3};
+use bevy::math::{Mat3, Vec3, Vec3A};
 use bevy::prelude::Resource;
 
 use crate::config::{Domain, SphConfig};
@@ -26,6 +26,11 @@ pub struct SolverState {
     pub(crate) keys: Vec<(u64, u32)>,
     pub(crate) perm: Vec<u32>,
     pub(crate) v_tmp: Vec<Vec3>,
+    /// The fluid positions of the current step as [`Vec3A`], the copy the hot loops read
+    /// (filled by the neighbour search; positions do not change until the integration).
+    pub(crate) position_a: Vec<Vec3A>,
+    /// The density and divergence solves' velocity buffers.
+    pub(crate) solve_velocities: crate::dfsph::SolveVelocities,
     /// Per particle, this step: the velocity change the viscous wall term gave it through
     /// Coulomb-friction samples (μ > 0), which the friction pass bounds.
     pub(crate) friction_wall_drag: Vec<Vec3>,

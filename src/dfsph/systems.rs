@@ -39,7 +39,7 @@ pub fn pressure_pass(
     let input = SolverInput::density_solve(
         &config,
         (&st.lists, &geo, time_step.dt),
-        (&p.position, &p.density, rho0, &p.factor),
+        (&st.position_a, &p.density, rho0, &p.factor),
         &boundary,
     );
     // The warm start's "compressed now" estimate: the start error at the velocities of the
@@ -80,7 +80,7 @@ pub fn pressure_pass(
             SettleBuffers {
                 force: &mut p.kappa_force,
                 walls: walls.as_mut(),
-                v_tmp: &mut st.v_tmp,
+                velocities: &mut st.solve_velocities,
                 next: &mut p.scratch,
             },
             SETTLE_ITERATIONS,
@@ -101,7 +101,7 @@ pub fn pressure_pass(
             kappa: &mut p.kappa,
             delta: &mut p.scratch,
             errors: &mut st.solve_errors,
-            v_tmp: &mut st.v_tmp,
+            velocities: &mut st.solve_velocities,
             walls,
             wall_scratch: &mut st.wall_scratch,
             force: force_balance.then_some(&mut p.kappa_force[..]),
@@ -203,7 +203,7 @@ pub fn divergence_pass(
         lists: &st.lists,
         geo: &geo,
         dt: time_step.dt,
-        x: &p.position,
+        x: &st.position_a,
         density: &p.density,
         rest_density: rho0,
         factor: &p.factor,
@@ -230,7 +230,7 @@ pub fn divergence_pass(
             kappa: &mut p.kappa_v,
             delta: &mut p.scratch,
             errors: &mut st.start_rate,
-            v_tmp: &mut st.v_tmp,
+            velocities: &mut st.solve_velocities,
             walls: (config.wall_constraints && st.walls.any()).then(|| st.walls.divergence_solve()),
             wall_scratch: &mut st.wall_scratch,
             force: None,

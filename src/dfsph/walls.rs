@@ -30,7 +30,7 @@ use rayon::prelude::*;
 use crate::boundary::{BodyKind, BoundarySamples};
 use crate::density::StepGeometry;
 use crate::kernel::KernelShape;
-use crate::neighbours::{Grid, NeighbourLists};
+use crate::neighbours::{Grid, Lanes, NeighbourLists};
 
 /// The smallest S_k = Σᵢ |V∇W_ki|² of a sample that takes part, as a fraction of the fluid's
 /// factor floor [`StepGeometry::min_factor_denominator`]. Beside a resting lattice block a
@@ -430,11 +430,11 @@ impl WallPairs<'_> {
     /// Dρ_k/Dt/ρ0 = Σᵢ V(v_k − vᵢ)·∇_kW_ki of slot `s` (1/s), fluid velocities `v`, the
     /// sample's velocity `vk`, fluid volume `vol`.
     #[inline]
-    pub(crate) fn rate(&self, s: usize, v: &[Vec3], vk: Vec3, vol: f32) -> f32 {
+    pub(crate) fn rate<V: Lanes>(&self, s: usize, v: &[V], vk: Vec3, vol: f32) -> f32 {
         let (a, e) = (self.offset[s] as usize, self.offset[s + 1] as usize);
         let mut r = 0.0f32;
         for (&i, g) in self.fluid[a..e].iter().zip(&self.grad[a..e]) {
-            r += (vk - v[i as usize]).dot(*g);
+            r += (vk - Vec3::from_a(v[i as usize].a())).dot(*g);
         }
         r * vol
     }

@@ -8,8 +8,9 @@ use crate::boundary::contact::limit_wall_approach;
 use crate::config::SphConfig;
 use crate::density::{StepView, density_and_factor};
 use crate::dfsph::state::SolverState;
-use crate::dfsph::{SolverBuffers, SolverInput, Start, solve_density};
+use crate::dfsph::{SolveVelocities, SolverBuffers, SolverInput, Start, solve_density};
 use crate::fluid::FluidParticles;
+use crate::neighbours::fill_lanes;
 
 /// Set when particles were added; [`relax_new_fluid`] then checks for overlaps once.
 #[derive(Resource, Default, Debug)]
@@ -58,7 +59,8 @@ pub fn relax_overlaps(
     let mut kappa = vec![0.0f32; n];
     let mut scratch = vec![0.0f32; n];
     let mut errors = vec![0.0f32; n];
-    let mut tmp = Vec::new();
+    let mut velocities = SolveVelocities::default();
+    let mut x_lanes = Vec::new();
     let mut limited = Vec::new();
     for pass in 0..200 {
         let p = &mut *particles;
@@ -70,6 +72,7 @@ pub fn relax_overlaps(
             &geo.kernel,
             &geo.periodic,
         );
+        fill_lanes(&p.position, &mut x_lanes);
         density_and_factor(
             StepView {
                 lists: &st.lists,
@@ -77,7 +80,7 @@ pub fn relax_overlaps(
                 dt: 1.0,
                 rest_density: rho0,
             },
-            &p.position,
+            &x_lanes,
             boundary,
             &mut p.density,
             &mut p.factor,
@@ -101,7 +104,7 @@ pub fn relax_overlaps(
             lists: &st.lists,
             geo: &geo,
             dt: 1.0,
-            x: &p.position,
+            x: &x_lanes,
             density: &p.density,
             rest_density: rho0,
             factor: &p.factor,
@@ -123,7 +126,7 @@ pub fn relax_overlaps(
                 kappa: &mut kappa,
                 delta: &mut scratch,
                 errors: &mut errors,
-                v_tmp: &mut tmp,
+                velocities: &mut velocities,
                 walls: None,
                 wall_scratch: &mut Vec::new(),
                 force: None,

@@ -12,7 +12,7 @@
 //! parallel into their own reused buffers: no global prefix sum and no allocation in a
 //! steady-state step.
 
-use bevy::math::{UVec3, Vec3};
+use bevy::math::{UVec3, Vec3, Vec3A};
 use rayon::prelude::*;
 
 use crate::config::Domain;

@@ -8,6 +8,53 @@ use super::*;
 pub trait Image: Copy + Sync {
     /// xᵢ − xⱼ (m), wrapped to the nearest image along periodic axes.
     fn delta(&self, xi: Vec3, xj: Vec3) -> Vec3;
+
+    /// [`Image::delta`] of glam's 16-byte [`Vec3A`] (one SSE register, which the hot loops
+    /// read positions as).
+    #[inline(always)]
+    fn delta_a(&self, xi: Vec3A, xj: Vec3A) -> Vec3A {
+        self.delta(xi.into(), xj.into()).into()
+    }
+}
+
+/// A vector as the hot loops read it: as glam's [`Vec3A`], whose arithmetic is one SSE (or
+/// NEON) instruction per operation where [`Vec3`]'s is three scalar ones. Implemented for
+/// both, so that a loop written over `Vec3A` reads either storage (a `Vec3` read is converted).
+pub trait Lanes: Copy + Send + Sync {
+    /// The vector as a [`Vec3A`].
+    fn a(self) -> Vec3A;
+    /// A [`Vec3A`] back in this storage.
+    fn from_a(v: Vec3A) -> Self;
+}
+
+impl Lanes for Vec3 {
+    #[inline(always)]
+    fn a(self) -> Vec3A {
+        self.into()
+    }
+    #[inline(always)]
+    fn from_a(v: Vec3A) -> Self {
+        v.into()
+    }
+}
+
+impl Lanes for Vec3A {
+    #[inline(always)]
+    fn a(self) -> Vec3A {
+        self
+    }
+    #[inline(always)]
+    fn from_a(v: Vec3A) -> Self {
+        v
+    }
+}
+
+/// `out[i] = x[i]` as [`Vec3A`] (the hot loops' copy of a `Vec3` array), in parallel.
+pub fn fill_lanes(x: &[Vec3], out: &mut Vec<Vec3A>) {
+    out.resize(x.len(), Vec3A::ZERO);
+    out.par_iter_mut()
+        .zip(x.par_iter())
+        .for_each(|(o, &p)| *o = p.into());
 }
 
 /// No periodic axis: xᵢ − xⱼ.
@@ -19,12 +66,26 @@ impl Image for Open {
     fn delta(&self, xi: Vec3, xj: Vec3) -> Vec3 {
         xi - xj
     }
+
+    #[inline(always)]
+    fn delta_a(&self, xi: Vec3A, xj: Vec3A) -> Vec3A {
+        xi - xj
+    }
 }
 
 impl Image for Periodic {
     #[inline(always)]
     fn delta(&self, xi: Vec3, xj: Vec3) -> Vec3 {
         Periodic::delta(self, xi, xj)
+    }
+
+    #[inline(always)]
+    fn delta_a(&self, xi: Vec3A, xj: Vec3A) -> Vec3A {
+        if self.any {
+            Periodic::delta(self, xi.into(), xj.into()).into()
+        } else {
+            xi - xj
+        }
     }
 }
 

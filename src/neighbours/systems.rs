@@ -9,7 +9,7 @@ use crate::config::SphConfig;
 use crate::dfsph::state::SolverState;
 use crate::diagnostics::{SphDiagnostics, StepStats};
 use crate::fluid::FluidParticles;
-use crate::neighbours::z_order;
+use crate::neighbours::{fill_lanes, z_order};
 
 /// [`crate::SphSystems::NeighbourSearch`].
 pub fn neighbour_search(
@@ -45,6 +45,7 @@ pub fn neighbour_search(
         &geo.kernel,
         &geo.periodic,
     );
+    fill_lanes(&particles.position, &mut st.position_a);
     if config.wall_constraints {
         st.walls
             .update_layout(&boundary, boundary.layout, &st.boundary_grids.resting, &geo);

@@ -183,7 +183,7 @@ pub fn viscosity_pass(
         let input = SolverInput::density_solve(
             &config,
             (&st.lists, &geo, time_step.dt),
-            (&p.position, &p.density, rho0, &p.factor),
+            (&st.position_a, &p.density, rho0, &p.factor),
             &boundary,
         );
         let walls = (config.wall_constraints && st.walls.any()).then(|| st.walls.force_stiffness());
