@@ -1,6 +1,6 @@
 //! [`SolverState`]: grids, neighbour lists and reused buffers that live between steps.
 
-use bevy::math::{Mat3, Vec3, Vec3A};
+use bevy::math::{Mat3, Mat3A, Vec3, Vec3A};
 use bevy::prelude::Resource;
 
 use crate::config::{Domain, SphConfig};
@@ -37,6 +37,12 @@ pub struct SolverState {
     /// Per particle, this step: the velocity gradient ∇v (column j = ∂v/∂x_j) of the
     /// strain-rate pass, read by the viscous term's (∇v)ᵀ part.
     pub(crate) velocity_gradient: Vec<Mat3>,
+    /// The same transposed, as [`Mat3A`] (the explicit viscous term's hot loop).
+    pub(crate) velocity_gradient_t: Vec<Mat3A>,
+    /// Per particle, this step: the velocities as [`Vec3A`] and 1/ρ, for the viscous passes
+    /// ([`crate::non_pressure::viscosity::FluidLanes`]).
+    pub(crate) velocity_a: Vec<Vec3A>,
+    pub(crate) inv_density: Vec<f32>,
     /// Per particle, this step: the Laplacian correction tensor of the strain-rate pass
     /// ([`crate::ViscousLaplacian::TensorCorrected`]); empty with Morris's form.
     pub(crate) laplacian_correction: Vec<Mat3>,

@@ -227,24 +227,6 @@ impl NeighbourLists {
             });
     }
 
-    /// Like [`Self::par_map`] with three outputs.
-    pub fn par_map3<A: Send, B: Send, C: Send>(
-        &self,
-        out: (&mut [A], &mut [B], &mut [C]),
-        f: impl Fn(usize, Neighbours<'_>) -> (A, B, C) + Sync,
-    ) {
-        let (a, b, c) = out;
-        self.chunks
-            .par_iter()
-            .zip(a.par_chunks_mut(CHUNK).zip(b.par_chunks_mut(CHUNK)))
-            .zip(c.par_chunks_mut(CHUNK))
-            .for_each(|((ch, (oa, ob)), oc)| {
-                for (l, ((sa, sb), sc)) in oa.iter_mut().zip(ob.iter_mut()).zip(oc).enumerate() {
-                    (*sa, *sb, *sc) = f(ch.start + l, ch.get(l));
-                }
-            });
-    }
-
     /// Like [`Self::par_map2`], where `f` also writes one value per fluid neighbour (in list
     /// order) to its slice of `pairs`: coefficients computed once and read by every
     /// iteration of a solve ([`Self::par_map_with_pairs_sum`]).

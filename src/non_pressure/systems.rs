@@ -15,9 +15,9 @@ use crate::diagnostics::{SphDiagnostics, debug_assert_finite};
 use crate::fluid::FluidParticles;
 use crate::non_pressure::heat::{conduct_heat, diffusivities, heat_substeps};
 use crate::non_pressure::viscosity::{
-    ImplicitOutput, ImplicitSolve, Rheology, ViscousState, WallGrip, friction_wall_drag,
-    implicit_viscosity, laplacian_correction, strain_rate, viscous_acceleration,
-    viscous_wall_loads,
+    FluidLanes, ImplicitOutput, ImplicitSolve, Rheology, ViscousState, WallGrip,
+    friction_wall_drag, implicit_viscosity, laplacian_correction, strain_rate,
+    viscous_acceleration, viscous_wall_loads,
 };
 use crate::schedule::SphTimeStep;
 
@@ -90,6 +90,13 @@ pub fn strain_rate_pass(
     let rho0 = p.rest_density();
     let st = &mut *state;
     st.velocity_gradient.resize(p.len(), Mat3::ZERO);
+    st.velocity_gradient_t.resize(p.len(), Mat3A::ZERO);
+    FluidLanes::fill(
+        &p.velocity,
+        &p.density,
+        &mut st.velocity_a,
+        &mut st.inv_density,
+    );
     let step = StepView {
         lists: &st.lists,
         geo: &geo,
@@ -109,7 +116,11 @@ pub fn strain_rate_pass(
     }
     strain_rate(
         step,
-        fluid,
+        FluidLanes {
+            x: &st.position_a,
+            v: &st.velocity_a,
+            inv_density: &st.inv_density,
+        },
         Rheology {
             material: &p.material,
             materials: &p.materials,
@@ -119,6 +130,7 @@ pub fn strain_rate_pass(
         &mut p.shear_rate,
         &mut p.viscosity,
         &mut st.velocity_gradient,
+        &mut st.velocity_gradient_t,
     );
     debug_assert_finite("strain rate", "viscosity", &p.viscosity);
     diag.passes.strain_rate += 1;
@@ -150,6 +162,7 @@ pub fn viscosity_pass(
     };
     // Inviscid fluids skip the strain-rate pass; their pair coefficients are zero.
     st.velocity_gradient.resize(p.len(), Mat3::ZERO);
+    st.velocity_gradient_t.resize(p.len(), Mat3A::ZERO);
     let state = ViscousState {
         position: &p.position,
         velocity: &p.velocity,
@@ -227,7 +240,26 @@ pub fn viscosity_pass(
         st.pending.viscosity_coarse = r.coarse;
         diag.passes.implicit_viscosity += 1;
     } else {
-        viscous_acceleration(step, config.gravity, state, &boundary, grip, &mut p.accel);
+        FluidLanes::fill(
+            &p.velocity,
+            &p.density,
+            &mut st.velocity_a,
+            &mut st.inv_density,
+        );
+        let lanes = FluidLanes {
+            x: &st.position_a,
+            v: &st.velocity_a,
+            inv_density: &st.inv_density,
+        };
+        viscous_acceleration(
+            step,
+            config.gravity,
+            state,
+            (lanes, &st.velocity_gradient_t),
+            &boundary,
+            grip,
+            &mut p.accel,
+        );
     }
     // The wall term used the old velocities (explicit) or the solved ones (implicit).
     let v_wall = if time_step.implicit_viscosity {

@@ -1,12 +1,12 @@
-use bevy::math::{Mat3, Vec3};
+use bevy::math::{Mat3, Mat3A, Vec3, Vec3A};
 
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
 use crate::density::{StepGeometry, StepView};
-use crate::neighbours::{ByNeighbour, NeighbourLists};
+use crate::neighbours::{ByNeighbour, Image, NeighbourLists};
 
 use super::laplacian::pair_factor;
-use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
+use super::{FluidLanes, WallGrip, transposed_times, wall_coefficients};
 
 /// Predicted velocity v* = v + dt·(g + (1/ρ)∇·φ) (eq. 25), written to `v_star`.
 ///
@@ -46,10 +46,16 @@ use super::{WallGrip, fluid_coefficient, transposed_times, wall_coefficients};
 /// cubic lattice (h = 2Δ) makes anisotropic: 70 % of ν for a lattice-aligned shear, 144 % at
 /// 45° (`docs/design.md`), against Morris's 99 % for both; a viscous flow keeps its lattice
 /// for the whole run, so this form would misstate every channel flow.
+///
+/// `lanes` holds the same state as `state` in the hot loop's form ([`FluidLanes`], and
+/// (∇v)ᵀ per particle from [`super::strain_rate`]): the pair coefficient is
+/// [`super::fluid_coefficient`] written as −m g r²/(r² + η²)·(νᵢ/ρⱼ + νⱼ/ρᵢ), and the
+/// transposed sum as ½[(∇vᵢ)ᵀ Σⱼ cᵢⱼxᵢⱼ + Σⱼ cᵢⱼ(∇vⱼ)ᵀxᵢⱼ].
 pub fn viscous_acceleration(
     step: StepView<'_>,
     gravity: Vec3,
     state: ViscousState<'_>,
+    (lanes, gradient_t): (FluidLanes<'_>, &[Mat3A]),
     samples: &BoundarySamples,
     grip: WallGrip<'_>,
     v_star: &mut [Vec3],
@@ -60,39 +66,47 @@ pub fn viscous_acceleration(
     let ViscousState {
         position: x,
         velocity: v,
-        density,
         viscosity: nu,
         gradient,
         correction,
+        ..
     } = state;
-    let (xj, vj, rho_j, nu_j, grad_j) = state.by_neighbour(lists);
+    debug_assert!(lanes.v.len() == v.len() && gradient_t.len() == v.len());
+    let (xj, vj, inv_rho_j, nu_j, grad_t_j) = (
+        lists.fluid_view(lanes.x),
+        lists.fluid_view(lanes.v),
+        lists.fluid_view(lanes.inv_density),
+        lists.fluid_view(nu),
+        lists.fluid_view(gradient_t),
+    );
     let correction_j = state.correction_by_neighbour(lists);
+    let gravity = Vec3A::from(gravity);
     lists.par_map(v_star, |i, nb| {
-        let (xi, vi, nui, rho_i, gi) = (x[i], v[i], nu[i], density[i], gradient[i]);
-        // Morris's sum and the (∇v)ᵀ sum kept apart (the implicit solve sums them the same way).
-        let (mut morris, mut transposed) = (Vec3::ZERO, Vec3::ZERO);
+        let (xi, vi, nui, inv_rho_i) = (lanes.x[i], lanes.v[i], nu[i], lanes.inv_density[i]);
+        // Morris's sum and the (∇v)ᵀ sum kept apart (the implicit solve sums them the same
+        // way); the latter as Σ c x (for (∇vᵢ)ᵀ) and Σ c (∇vⱼ)ᵀx.
+        let (mut morris, mut cx, mut transposed) = (Vec3A::ZERO, Vec3A::ZERO, Vec3A::ZERO);
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            let d = geo.periodic.delta(xi, xj.get(j));
-            let mut c = fluid_coefficient(
-                d,
-                g,
-                (rho_i, nui),
-                (rho_j.get(j), nu_j.get(j)),
-                mass,
-                wall.eta2,
-            );
+            let d = geo.periodic.delta_a(xi, xj.get(j));
+            let r2 = d.length_squared();
+            let mut c = -mass * g * r2 / (r2 + wall.eta2)
+                * (nui * inv_rho_j.get(j) + nu_j.get(j) * inv_rho_i);
             if let Some(cj) = &correction_j {
-                c *= pair_factor((correction[i] + cj.get(j)) * 0.5, d);
+                c *= pair_factor((correction[i] + cj.get(j)) * 0.5, d.into());
             }
             morris += (vi - vj.get(j)) * c;
-            transposed += transposed_times(gi + grad_j.get(j), d) * (0.5 * c);
+            let dc = d * c;
+            cx += dc;
+            transposed += grad_t_j.get(j) * dc;
         }
+        let transposed = (gradient_t[i] * cx + transposed) * 0.5;
         let mut acc = -morris - transposed;
+        let (xi, vi, gi) = (x[i], v[i], gradient[i]);
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
             let b = b as usize;
-            acc += wall.acceleration(i, b, g, xi, vi, gi, nui) * grip.factor(i, b);
+            acc += Vec3A::from(wall.acceleration(i, b, g, xi, vi, gi, nui)) * grip.factor(i, b);
         }
-        vi + dt * (gravity + acc)
+        Vec3::from(lanes.v[i] + dt * (gravity + acc))
     });
 }
 

@@ -21,7 +21,7 @@ pub use acceleration::{
 };
 pub use implicit::{ImplicitOutput, ImplicitScratch, ImplicitSolve, implicit_viscosity};
 pub use laplacian::laplacian_correction;
-pub use strain_rate::{Rheology, strain_rate};
+pub use strain_rate::{FluidLanes, Rheology, strain_rate};
 
 use crate::boundary::BoundarySamples;
 

@@ -1,8 +1,36 @@
-use bevy::math::{Mat3, Vec3};
+use bevy::math::{Mat3, Mat3A, Vec3, Vec3A};
+use rayon::prelude::*;
 
 use crate::boundary::BoundarySamples;
-use crate::density::{FluidView, StepView};
+use crate::density::StepView;
 use crate::fluid::FluidMaterial;
+use crate::neighbours::{Image, fill_lanes};
+
+/// The step's fluid state as the viscous passes' hot loops read it: positions and velocities
+/// as glam's [`Vec3A`] (one SSE or NEON register each) and 1/ρ per particle, so that a pair
+/// costs no division for the neighbour's volume m/ρⱼ.
+#[derive(Clone, Copy, Debug)]
+pub struct FluidLanes<'a> {
+    /// Positions (m).
+    pub x: &'a [Vec3A],
+    /// Velocities (m/s).
+    pub v: &'a [Vec3A],
+    /// 1/ρ (m³/kg).
+    pub inv_density: &'a [f32],
+}
+
+impl FluidLanes<'_> {
+    /// Fills `v_out` with `v` as [`Vec3A`] and `inv_out` with 1/ρ of `density`: the parts of
+    /// [`FluidLanes`] besides the positions (the neighbour search's copy).
+    pub fn fill(v: &[Vec3], density: &[f32], v_out: &mut Vec<Vec3A>, inv_out: &mut Vec<f32>) {
+        fill_lanes(v, v_out);
+        inv_out.resize(density.len(), 0.0);
+        inv_out
+            .par_iter_mut()
+            .zip(density.par_iter())
+            .for_each(|(o, &rho)| *o = 1.0 / rho);
+    }
+}
 
 /// What sets each particle's viscosity besides its shear rate: its material and temperature.
 #[derive(Clone, Copy, Debug)]
@@ -40,14 +68,19 @@ use super::mirror_factor;
 ///
 /// `gradient` receives ∇vᵢ (column j = ∂v/∂x_j, renormalised where Kᵢ allows): the viscous
 /// term's (∇v)ᵀ part ([`super::viscous_acceleration`]) reads it.
+///
+/// `gradient_t` receives (∇vᵢ)ᵀ as [`Mat3A`], which [`super::viscous_acceleration`] reads per
+/// pair.
+#[allow(clippy::too_many_arguments)]
 pub fn strain_rate(
     step: StepView<'_>,
-    fluid: FluidView<'_>,
+    fluid: FluidLanes<'_>,
     rheology: Rheology<'_>,
     samples: &BoundarySamples,
     shear_rate: &mut [f32],
     viscosity: &mut [f32],
     gradient: &mut [Mat3],
+    gradient_t: &mut [Mat3A],
 ) {
     let StepView {
         lists,
@@ -55,7 +88,7 @@ pub fn strain_rate(
         rest_density,
         ..
     } = step;
-    let FluidView { x, v, density } = fluid;
+    let FluidLanes { x, v, inv_density } = fluid;
     let Rheology {
         material,
         materials,
@@ -71,10 +104,10 @@ pub fn strain_rate(
     );
     let mass = rest_density * geo.fluid_volume;
     // Checked once, read per pair without a bounds check.
-    let (xj, vj, rho_j) = (
+    let (xj, vj, inv_rho_j) = (
         lists.fluid_view(x),
         lists.fluid_view(v),
-        lists.fluid_view(density),
+        lists.fluid_view(inv_density),
     );
     let (xk, vk, volk, normalk, depthk) = (
         lists.boundary_view(xb),
@@ -83,21 +116,21 @@ pub fn strain_rate(
         lists.boundary_view(normalb),
         lists.boundary_view(depthb),
     );
-    lists.par_map3((shear_rate, viscosity, gradient), |i, nb| {
+    lists.par_map4((shear_rate, viscosity, gradient, gradient_t), |i, nb| {
         let (xi, vi) = (x[i], v[i]);
-        let mut grad = Mat3::ZERO;
-        let mut k = Mat3::ZERO;
+        let mut grad = Mat3A::ZERO;
+        let mut k = Mat3A::ZERO;
         for (&j, &g) in nb.fluid.iter().zip(nb.fluid_g) {
-            let d = geo.periodic.delta(xi, xj.get(j));
-            let gw = d * (g * mass / rho_j.get(j));
+            let d = geo.periodic.delta_a(xi, xj.get(j));
+            let gw = d * (g * mass * inv_rho_j.get(j));
             grad += outer(vj.get(j) - vi, gw);
             k -= outer(d, gw);
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-            let d = geo.periodic.delta(xi, xk.get(b));
-            let beta = mirror_factor(d, normalk.get(b), depthk.get(b), 0.25 * spacing);
+            let d = geo.periodic.delta_a(xi, xk.get(b).into());
+            let beta = mirror_factor(d.into(), normalk.get(b), depthk.get(b), 0.25 * spacing);
             let gw = d * (g * volk.get(b));
-            grad += outer((vk.get(b) - vi) * beta, gw);
+            grad += outer((Vec3A::from(vk.get(b)) - vi) * beta, gw);
             k -= outer(d, gw);
         }
         let trace = k.x_axis.x + k.y_axis.y + k.z_axis.z;
@@ -108,11 +141,12 @@ pub fn strain_rate(
         let mm = m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared();
         let rate = (0.5 * mm).sqrt();
         let nu = materials[material[i] as usize].viscosity(rate, temperature[i]);
-        (rate, nu, grad)
+        (rate, nu, Mat3::from(grad), grad.transpose())
     });
 }
 
+/// a ⊗ b (column j = a·b_j).
 #[inline(always)]
-fn outer(a: Vec3, b: Vec3) -> Mat3 {
-    Mat3::from_cols(a * b.x, a * b.y, a * b.z)
+fn outer(a: Vec3A, b: Vec3A) -> Mat3A {
+    Mat3A::from_cols(a * b.x, a * b.y, a * b.z)
 }
