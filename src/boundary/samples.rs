@@ -3,7 +3,7 @@
 
 use std::ops::Range;
 
-use bevy::math::{Quat, Vec3};
+use bevy::math::{Quat, Vec3, Vec3A};
 use bevy::prelude::{Entity, Resource};
 
 /// How a boundary body moves.
@@ -182,6 +182,8 @@ impl BodyMotion {
 pub struct BoundarySamples {
     /// World position (m).
     pub(crate) position: Vec<Vec3>,
+    /// The same as [`Vec3A`], the copy the hot loops read (kept with `position`).
+    pub(crate) position_a: Vec<Vec3A>,
     /// Unit normal pointing from the solid into the fluid.
     pub(crate) normal: Vec<Vec3>,
     /// World velocity (m/s) of the solid at the sample.
@@ -325,6 +327,7 @@ impl BoundarySamples {
         let body = self.bodies.len() as u32;
         for (p, n, v, d) in samples {
             self.position.push(p);
+            self.position_a.push(p.into());
             self.normal.push(n);
             self.local_position.push(p);
             self.local_normal.push(n);
@@ -367,6 +370,7 @@ impl BoundarySamples {
         let range = self.bodies[index].samples.clone();
         let n = range.len();
         self.position.drain(range.clone());
+        self.position_a.drain(range.clone());
         self.normal.drain(range.clone());
         self.local_position.drain(range.clone());
         self.local_normal.drain(range.clone());
@@ -407,6 +411,7 @@ impl BoundarySamples {
             for k in body.samples.clone() {
                 let p = m.translation + m.rotation * self.local_position[k];
                 self.position[k] = p;
+                self.position_a[k] = p.into();
                 self.normal[k] = m.rotation * self.local_normal[k];
                 self.velocity[k] = m.linvel + m.angvel.cross(p - com);
             }

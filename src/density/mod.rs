@@ -231,12 +231,12 @@ fn terms<const RATE: bool>(
     let xj = lists.fluid_view(x);
     let vj = RATE.then(|| lists.fluid_view(v));
     let (xb, volb, vb) = (
-        lists.boundary_view(&samples.position),
+        lists.boundary_view(&samples.position_a),
         lists.boundary_view(&samples.volume),
         lists.boundary_view(if RATE {
             &samples.velocity
         } else {
-            &samples.position
+            &samples.normal
         }),
     );
     let k = &geo.kernel;
@@ -266,7 +266,7 @@ fn terms<const RATE: bool>(
     let mut boundary_gradient = Vec3A::ZERO;
     let mut rate_b = Vec3A::ZERO;
     for ((&b, &w), &g) in nb.boundary.iter().zip(nb.boundary_w).zip(nb.boundary_g) {
-        let grad = geo.periodic.delta_a(xi, xb.get(b).into()) * g;
+        let grad = geo.periodic.delta_a(xi, xb.get(b)) * g;
         let vk = volb.get(b);
         sum_b += vk * w;
         boundary_gradient += grad * vk;
@@ -327,6 +327,7 @@ mod tests {
         let (mut density, mut factor) = (vec![0.0; x.len()], vec![0.0; x.len()]);
         let samples = BoundarySamples {
             position: walls.to_vec(),
+            position_a: walls.iter().map(|&p| p.into()).collect(),
             volume: volumes,
             ..Default::default()
         };

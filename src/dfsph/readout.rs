@@ -1,13 +1,13 @@
 //! What the solves leave behind: the pressure of each particle and the solves' push on the
 //! boundary samples (the reaction the bodies receive).
 
-use bevy::math::{DMat3, DVec3, Vec3};
+use bevy::math::{DMat3, DVec3, Vec3, Vec3A, Vec3Swizzles};
 use rayon::prelude::*;
 
 use crate::boundary::BoundarySamples;
 use crate::coupling::BodyLoads;
 use crate::density::{StepGeometry, StepView};
-use crate::neighbours::NeighbourLists;
+use crate::neighbours::{Image, NeighbourLists};
 
 /// Eq. 17's reaction (eq. 19) of both solves: they changed vᵢ by
 /// −dt Σ_k ((κᵢ + κᵛᵢ)V_k + (κ_k + κᵛ_k)V)∇W_ik through the samples (with this step's
@@ -95,7 +95,7 @@ pub const PRESSURE_SMOOTHING_PASSES: u32 = 2;
 pub fn smooth_pressures(
     lists: &NeighbourLists,
     geo: &StepGeometry,
-    x: &[Vec3],
+    x: &[Vec3A],
     values: &mut Vec<f32>,
     scratch: &mut Vec<f32>,
 ) {
@@ -110,17 +110,17 @@ pub fn smooth_pressures(
                 return p[i];
             }
             // Sums in f32 over offsets in units of h (|d| < 1), the fit's algebra in f64.
-            let (mut s0, mut s1, mut sp) = (w0, Vec3::ZERO, w0 * p[i]);
-            let (mut diag, mut off, mut sxp) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+            let (mut s0, mut s1, mut sp) = (w0, Vec3A::ZERO, w0 * p[i]);
+            let (mut diag, mut off, mut sxp) = (Vec3A::ZERO, Vec3A::ZERO, Vec3A::ZERO);
             for (&j, &w) in nb.fluid.iter().zip(nb.fluid_w) {
-                let d = geo.periodic.delta(xj.get(j), x[i]) * inv_h;
+                let d = geo.periodic.delta_a(xj.get(j), x[i]) * inv_h;
                 let pv = pj.get(j);
                 let wd = d * w;
                 s0 += w;
                 s1 += wd;
                 sp += w * pv;
                 diag += wd * d;
-                off += wd * Vec3::new(d.y, d.z, d.x);
+                off += wd * d.yzx();
                 sxp += wd * pv;
             }
             let (s0, s1, sp) = (s0 as f64, s1.as_dvec3(), sp as f64);

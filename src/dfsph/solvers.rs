@@ -24,8 +24,8 @@ pub struct SolverInput<'a> {
     pub rest_density: f32,
     /// DFSPH factors αᵢ (m²), see [`crate::density`].
     pub factor: &'a [f32],
-    /// Boundary-sample positions (m).
-    pub xb: &'a [Vec3],
+    /// Boundary-sample positions (m), as [`Vec3A`].
+    pub xb: &'a [Vec3A],
     /// Boundary-sample velocities (m/s).
     pub vb: &'a [Vec3],
     /// Boundary-sample volumes V_k (m³), eq. 14.
@@ -64,7 +64,7 @@ impl<'a> SolverInput<'a> {
             density,
             rest_density,
             factor,
-            xb: &boundary.position,
+            xb: &boundary.position_a,
             vb: &boundary.velocity,
             volb: &boundary.volume,
             tolerance: config.density_tolerance,
@@ -121,7 +121,7 @@ fn density_rate<I: Image, V: Lanes>(
         );
         let mut sum = Vec3A::ZERO;
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-            sum += (vi - vb.get(b).a()) * img.delta_a(xi, xb.get(b).a()) * (g * volb.get(b));
+            sum += (vi - vb.get(b).a()) * img.delta_a(xi, xb.get(b)) * (g * volb.get(b));
         }
         rate += sum.element_sum();
     }
@@ -157,12 +157,12 @@ fn apply_stiffness<I: Image, V: Lanes>(
             Some(kb) => {
                 for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
                     let s = ki * volb.get(b) + kb.get(b) * vol;
-                    dv += img.delta_a(xi, xb.get(b).a()) * (s * g);
+                    dv += img.delta_a(xi, xb.get(b)) * (s * g);
                 }
             }
             None if ki != 0.0 => {
                 for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-                    dv += img.delta_a(xi, xb.get(b).a()) * (ki * g * volb.get(b));
+                    dv += img.delta_a(xi, xb.get(b)) * (ki * g * volb.get(b));
                 }
             }
             None => {}

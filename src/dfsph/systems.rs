@@ -160,7 +160,7 @@ pub fn pressure_pass(
             smooth_pressures(
                 &st.lists,
                 &geo,
-                &p.position,
+                &st.position_a,
                 &mut p.pressure,
                 &mut p.scratch,
             );
@@ -207,7 +207,7 @@ pub fn divergence_pass(
         density: &p.density,
         rest_density: rho0,
         factor: &p.factor,
-        xb: &boundary.position,
+        xb: &boundary.position_a,
         vb: &boundary.velocity,
         volb: &boundary.volume,
         tolerance: config.divergence_tolerance,

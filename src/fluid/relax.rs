@@ -108,7 +108,7 @@ pub fn relax_overlaps(
             density: &p.density,
             rest_density: rho0,
             factor: &p.factor,
-            xb: &boundary.position,
+            xb: &boundary.position_a,
             vb: &boundary.velocity,
             volb: &boundary.volume,
             tolerance: 1.0e-3,

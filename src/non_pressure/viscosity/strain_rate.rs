@@ -96,7 +96,7 @@ pub fn strain_rate(
     } = rheology;
     let spacing = geo.spacing;
     let (xb, vb, volb, normalb, depthb) = (
-        &samples.position[..],
+        &samples.position_a[..],
         &samples.velocity[..],
         &samples.volume[..],
         &samples.normal[..],
@@ -127,7 +127,7 @@ pub fn strain_rate(
             k -= outer(d, gw);
         }
         for (&b, &g) in nb.boundary.iter().zip(nb.boundary_g) {
-            let d = geo.periodic.delta_a(xi, xk.get(b).into());
+            let d = geo.periodic.delta_a(xi, xk.get(b));
             let beta = mirror_factor(d.into(), normalk.get(b), depthk.get(b), 0.25 * spacing);
             let gw = d * (g * volk.get(b));
             grad += outer((Vec3A::from(vk.get(b)) - vi) * beta, gw);
