@@ -236,7 +236,7 @@ fn terms<const RATE: bool>(
         lists.boundary_view(if RATE {
             &samples.velocity
         } else {
-            &samples.normal
+            &samples.position
         }),
     );
     let k = &geo.kernel;
