@@ -96,8 +96,8 @@ pub struct SolverResult {
 
 /// Dρᵢ/Dt / ρ0 = Σⱼ V(vᵢ − vⱼ)·∇Wᵢⱼ + Σ_k V_k(vᵢ − v_k)·∇W_ik (1/s), the rate behind eq. 28.
 ///
-/// The products are summed per axis in one [`Vec3A`] and added up at the end: one SSE
-/// multiply-add chain per pair instead of a dependent scalar sum.
+/// The products are summed per axis in one [`Vec3A`] and added up at the end: a vector
+/// multiply and add per pair (SSE, NEON) instead of a chain of dependent scalar ones.
 #[inline(always)]
 fn density_rate<I: Image, V: Lanes>(
     img: I,
