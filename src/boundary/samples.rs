@@ -453,4 +453,33 @@ mod tests {
         let bound = motion.linvel.length() + omega * reach;
         assert!(bound > samples.max_speed() + 0.3, "the bound {bound} m/s");
     }
+
+    /// The hot loops read the samples' positions from their `Vec3A` copy: it holds the same
+    /// positions after samples are added, after a body moves and after a body is removed.
+    #[test]
+    fn the_vec3a_copy_of_the_positions_follows_every_change() {
+        let same = |s: &BoundarySamples| {
+            s.position.len() == s.position_a.len()
+                && s.position
+                    .iter()
+                    .zip(&s.position_a)
+                    .all(|(&p, &a)| Vec3::from(a) == p)
+        };
+        let plate =
+            |y: f32| (0..10).map(move |i| (Vec3::new(i as f32 * 0.1, y, 0.0), Vec3::Y, 1e-3, 0.0));
+        let mut samples = BoundarySamples::default();
+        samples.add_body(None, BodyKind::Static, 0.0, plate(0.0));
+        let moving = samples.add_body(None, BodyKind::Dynamic, 0.0, plate(1.0));
+        samples.add_body(None, BodyKind::Kinematic, 0.0, plate(2.0));
+        assert!(same(&samples));
+        let mut motion = BodyMotion::at(Vec3::new(0.5, -0.25, 2.0), Quat::from_rotation_z(0.3));
+        motion.angvel = Vec3::Z;
+        samples.bodies[moving].motion = Some(motion);
+        samples.place_moving_bodies();
+        assert!(samples.position[15].distance(Vec3::new(0.5, 1.0, 0.0)) > 0.1);
+        assert!(same(&samples));
+        samples.remove_body(0);
+        assert_eq!(samples.len(), 20);
+        assert!(same(&samples));
+    }
 }
